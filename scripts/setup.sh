@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every Debian package form2fit needs (idempotent: skips apt when all are present) and
+# builds it into build/. Usage: scripts/setup.sh [--no-build]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(
+  build-essential cmake pkg-config ccache
+  libmujoco-dev            # physics of the simulated cell
+  libopencv-dev            # images, PNG, warps
+  libeigen3-dev            # transforms, linear algebra
+  libpolyclipping-dev      # polygon offsetting and booleans (Clipper)
+  libtinyobjloader-dev     # Wavefront OBJ meshes
+  nlohmann-json3-dev       # kit files, metadata
+  libcli11-dev             # the command line
+  libfmt-dev               # formatting
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  sudo_cmd=""
+  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+  $sudo_cmd apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+[ "${1:-}" = "--no-build" ] && exit 0
+echo "setup: building into build/ (log: build.log)"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > build.log 2>&1 || { tail -30 build.log; exit 1; }
+cmake --build build -j"$(nproc)" >> build.log 2>&1 || { grep -E 'error' -A3 build.log | head -40; exit 1; }
+echo "setup: done, the tool is build/form2fit"

@@ -1,0 +1,48 @@
+#pragma once
+/// Grayscale + height heightmaps (paper, Sec. "Visual Representation"): an RGB-D frame is lifted to
+/// a point cloud in W and projected straight down onto the workspace grid; the highest point per
+/// cell wins. Cells that no point reached (occlusion, dropout) are filled from their neighbours.
+/// No simulator here: the same code runs on captured sensor files.
+
+#include <filesystem>
+
+#include <opencv2/core.hpp>
+
+#include "form2fit/geometry/workspace.h"
+#include "form2fit/perception/pinhole_camera.h"
+
+namespace form2fit::perception {
+
+struct HeightmapOptions {
+  /// Empty cells are filled with the maximum of valid cells within this many cells (0: no fill).
+  int fill_radius = 3;
+};
+
+/// Two aligned channels on the workspace grid, rows along +y and columns along +x of W.
+struct Heightmap {
+  cv::Mat gray;    ///< (rows x cols) CV_8UC1: intensity of the highest point.
+  cv::Mat height;  ///< (rows x cols) CV_32FC1: metres above the table, 0 where nothing was seen.
+
+  int rows() const { return gray.rows; }
+  int cols() const { return gray.cols; }
+  /// Columns [col0, col0 + ncols) as a new (deep-copied) heightmap.
+  Heightmap Columns(int col0, int ncols) const;
+};
+
+/// Builds the heightmap of one frame on the workspace grid. Points below the table (z < -5 mm)
+/// or outside the grid are dropped; heights are clipped to [0, workspace max_height].
+/// @throws InputError if the frame fails RgbdFrame::Validate.
+Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace,
+                           const HeightmapOptions& options = {});
+
+/// The kit half (columns [0, cols/2)) and the object half (the rest).
+Heightmap KitHalf(const Heightmap& full, const geometry::Workspace& workspace);
+Heightmap ObjectHalf(const Heightmap& full, const geometry::Workspace& workspace);
+
+/// Writes PREFIX_gray.png (8-bit) and PREFIX_depth.png (uint16 millimetres of height).
+void WriteHeightmap(const std::filesystem::path& dir, const std::string& prefix, const Heightmap& hm);
+/// Reads what WriteHeightmap wrote. @throws InputError naming the file on missing files,
+/// unreadable images, wrong types or mismatched sizes.
+Heightmap ReadHeightmap(const std::filesystem::path& dir, const std::string& prefix);
+
+}  // namespace form2fit::perception
