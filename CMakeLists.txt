@@ -47,7 +47,6 @@ endfunction()
 form2fit_module(common DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt)
 form2fit_module(geometry DEPS form2fit_common PkgConfig::POLYCLIPPING tinyobjloader::tinyobjloader)
 form2fit_module(perception DEPS form2fit_geometry ${OpenCV_LIBS})
-target_include_directories(form2fit_perception PUBLIC ${OpenCV_INCLUDE_DIRS})
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot mujoco::mujoco)
 
