@@ -1,1 +1,32 @@
-int main() { return 0; }
+// form2fit: the command-line tool. It parses flags and calls the library, nothing more
+// (DESIGN.md, "Command line"). Errors become one line on stderr and exit code 1.
+
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "form2fit/apps/commands.h"
+#include "form2fit/common/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "form2fit: learning kit assembly from disassembly (Form2Fit, Zakka et al. 2020) on a simulated "
+      "MuJoCo kitting cell or real sensor files."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "form2fit 0.1");
+  form2fit::apps::AddKitsCommands(app);
+  form2fit::apps::AddSceneCommands(app);
+  form2fit::apps::AddDemoCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    // Commands run inside parse() callbacks: any failure ends here as one line.
+    std::fprintf(stderr, "form2fit: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

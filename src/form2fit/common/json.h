@@ -30,6 +30,7 @@ class JsonField {
 
   const Json& json() const { return json_; }
   const std::string& path() const { return path_; }
+  const std::string& context() const { return context_; }
   bool Has(const std::string& key) const { return json_.is_object() && json_.contains(key); }
   JsonField At(const std::string& key) const;  ///< @throws InputError if missing.
   JsonField At(size_t index) const;            ///< @throws InputError if out of range.

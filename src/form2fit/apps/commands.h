@@ -1,0 +1,12 @@
+#pragma once
+/// Registration of the CLI's command groups; each runs its work in a CLI11 callback.
+
+#include <CLI/CLI.hpp>
+
+namespace form2fit::apps {
+
+void AddKitsCommands(CLI::App& app);   ///< kits list | show | make
+void AddSceneCommands(CLI::App& app);  ///< scene render | run
+void AddDemoCommand(CLI::App& app);    ///< demo
+
+}  // namespace form2fit::apps

@@ -1,0 +1,108 @@
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "form2fit/apps/commands.h"
+#include "form2fit/common/error.h"
+#include "form2fit/common/progress.h"
+#include "form2fit/sim/scene_snapshot.h"
+#include "form2fit/sim/trials.h"
+
+namespace form2fit::apps {
+namespace {
+
+struct SceneFlags {
+  std::string kit;
+  uint64_t seed = 0;
+  std::vector<std::string> kit_poses;
+  bool seated = false;
+  bool fixed_kit = false;
+  std::string out;
+  std::string policy = "oracle";
+  int trials = 5;
+  bool json = false;
+  bool novel = false;
+  double depth_noise_mm = 0, dropout = 0;
+};
+
+geometry::Pose2 ParseKitPose(const std::string& text) {
+  double v[3];
+  char extra;
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &extra) != 3)
+    throw InputError(fmt::format("--kit-pose '{}': expected X_MM,Y_MM,YAW_DEG", text));
+  return geometry::Pose2{v[0] * 1e-3, v[1] * 1e-3, v[2] * M_PI / 180};
+}
+
+void RenderCommand(const SceneFlags& f) {
+  const geometry::Workspace ws;
+  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit, ws);
+  Rng rng = MakeRng(f.seed);
+  sim::SceneOptions opt;
+  opt.objects_seated = f.seated;
+  opt.random_kit_pose = !f.fixed_kit;
+  for (const auto& text : f.kit_poses) opt.kit_poses.push_back(ParseKitPose(text));
+  sim::World world(sim::SampleScene(kits, ws, opt, rng));
+  const double settled = world.Settle();
+  sim::SimCameraOptions cam;
+  cam.depth_noise = f.depth_noise_mm * 1e-3;
+  cam.dropout = f.dropout;
+  sim::SimCamera camera(world, cam, f.seed);
+  WriteSceneSnapshot(world, camera, f.out);
+  fmt::print("wrote {}: camera frame, heightmap (full, kit half, object half), scene.json, scene.xml\n", f.out);
+  fmt::print("  kits: {}  objects: {}  settled in {:.2f} s simulated\n", kits.size(), world.num_objects(), settled);
+}
+
+void RunCommand(const SceneFlags& f) {
+  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit);
+  sim::TrialOptions opt;
+  opt.trials = f.trials;
+  opt.seed = f.seed;
+  opt.scene.random_kit_pose = !f.fixed_kit;
+  opt.judge.outline_symmetry = f.novel;
+  if (f.trials < 1) throw InputError(fmt::format("--trials: must be >= 1, got {}", f.trials));
+  sim::MakePolicy(f.policy);  // validate the name before any work
+  Progress progress("trials", f.trials);
+  const Json report = sim::RunTrials(kits, f.policy, opt, [&](int done, int total) { progress.Update(done); });
+  progress.Finish();
+  if (f.json) {
+    std::cout << report.dump(2) << "\n";
+    return;
+  }
+  fmt::print("{} on {} over {} trials (seed {}): success {:.3f}, suction sealed {:.3f} of {} actions, {:.1f} s\n", f.policy, f.kit,
+             f.trials, f.seed, report["success_rate"].get<double>(), report["suction_rate"].get<double>(), report["actions"].get<int>(),
+             report["seconds"].get<double>());
+  for (auto it = report["per_object"].begin(); it != report["per_object"].end(); ++it)
+    fmt::print("  {:<40} {:.2f}\n", it.key(), it.value().get<double>());
+}
+
+}  // namespace
+
+void AddSceneCommands(CLI::App& app) {
+  auto f = std::make_shared<SceneFlags>();
+  CLI::App* scene = app.add_subcommand("scene", "The simulated kitting cell: render a scene, run a scripted policy");
+  scene->require_subcommand(1);
+
+  CLI::App* render = scene->add_subcommand("render", "Lay out a scene, settle it, and write camera images, heightmaps and poses");
+  render->add_option("--kit", f->kit, "Kit name or file; a comma list puts several kits in the scene")->required();
+  render->add_option("--seed", f->seed, "Random seed for poses and sensor noise")->capture_default_str();
+  render->add_option("--kit-pose", f->kit_poses, "Kit pose X_MM,Y_MM,YAW_DEG in the world (once per kit); default random");
+  render->add_flag("--seated", f->seated, "Objects start in their slots (default: loose in the object half)");
+  render->add_flag("--fixed-kit", f->fixed_kit, "Kits at the fixed collection pose instead of random");
+  render->add_option("--depth-noise-mm", f->depth_noise_mm, "Camera depth noise (standard deviation, mm)")->capture_default_str();
+  render->add_option("--dropout", f->dropout, "Camera depth dropout probability")->capture_default_str();
+  render->add_option("--out", f->out, "Output folder")->required();
+  render->callback([f] { RenderCommand(*f); });
+
+  CLI::App* run = scene->add_subcommand("run", "Run a scripted policy (oracle or random) for seeded trials and report success");
+  run->add_option("--kit", f->kit, "Kit name or file; a comma list puts several kits in the scene")->required();
+  run->add_option("--policy", f->policy, "oracle (ground truth) or random")->capture_default_str();
+  run->add_option("--trials", f->trials, "Number of trials (random kit pose and object poses each)")->capture_default_str();
+  run->add_option("--seed", f->seed, "Random seed")->capture_default_str();
+  run->add_flag("--fixed-kit", f->fixed_kit, "Kits at the fixed collection pose instead of random");
+  run->add_flag("--novel", f->novel, "Judge yaw modulo the outline's symmetry (novel kits) instead of the declared one");
+  run->add_flag("--json", f->json, "Print the report as JSON on stdout");
+  run->callback([f] { RunCommand(*f); });
+}
+
+}  // namespace form2fit::apps

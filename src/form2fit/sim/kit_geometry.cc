@@ -1,0 +1,99 @@
+#include "form2fit/sim/kit_geometry.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::sim {
+namespace {
+
+namespace g = geometry;
+/// Hole outlines are simplified at 0.3 mm before building walls: fewer wedges, sub-pixel change.
+constexpr double kWallSimplifyTolerance = 0.0003;
+/// Pieces thinner than this volume (m^3, 0.5 mm^3) are dropped: qhull cannot hull flat sets.
+constexpr double kMinPieceVolume = 5e-10;
+/// Relative area mismatch tolerated between the drafted openings and their union.
+constexpr double kOverlapTolerance = 1e-6;
+
+ConvexPiece Prism(const g::Ring& ring, double z0, double z1) {
+  ConvexPiece p;
+  for (const auto& v : ring) {
+    p.emplace_back(v.x(), v.y(), z0);
+    p.emplace_back(v.x(), v.y(), z1);
+  }
+  return p;
+}
+
+std::string KitContext(const KitModel& kit) { return kit.path.empty() ? kit.name : kit.path.string(); }
+
+}  // namespace
+
+std::vector<ConvexPiece> BuildPlatePieces(const KitModel& kit) {
+  std::vector<ConvexPiece> pieces;
+  const g::Polygon plate = kit.PlateOutline();
+  std::set<double, std::greater<double>> depths;
+  for (const auto& s : kit.slots) depths.insert(s.depth);
+  const std::vector<double> d(depths.begin(), depths.end());
+
+  pieces.push_back(Prism(plate.outer, 0.0, kit.thickness - d.front()));
+  g::PolygonSet previous_top;
+  for (size_t k = 0; k < d.size(); ++k) {
+    const double z0 = kit.thickness - d[k];
+    const double z1 = k + 1 < d.size() ? kit.thickness - d[k + 1] : kit.thickness;
+    g::PolygonSet floor;
+    for (size_t i = 0; i < kit.slots.size(); ++i)
+      if (kit.slots[i].depth >= d[k] - 1e-9) floor = g::Union(floor, kit.CavityFloorOutline(int(i)));
+    g::PolygonSet bottom = g::Union(floor, previous_top);
+    for (auto& p : bottom) p = g::Simplify(p, kWallSimplifyTolerance);
+
+    // Top opening: outer rings grow by the draft, islands (holes of the opening) shrink.
+    g::PolygonSet top;
+    for (const auto& p : bottom) {
+      g::Polygon t;
+      t.outer = g::MiterOffsetRing(p.outer, kit.draft);
+      for (const auto& h : p.holes) t.holes.push_back(g::MiterOffsetRing(h, -kit.draft));
+      top.push_back(t);
+    }
+    double sum = 0;
+    bool simple = true;
+    for (const auto& t : top) {
+      sum += g::Area(t);
+      simple = simple && g::IsSimple(t.outer);
+      for (const auto& h : t.holes) simple = simple && g::IsSimple(h) && std::fabs(g::SignedArea(h)) > 0;
+    }
+    const double united = g::Area(g::Union(top));
+    if (!simple || std::fabs(united - sum) > kOverlapTolerance * std::max(united, 1e-6) + 1e-9)
+      throw InputError(fmt::format("{}: slots: cavity openings at depth {:.1f} mm cross each other or themselves with a {:.1f} mm draft; "
+                                   "move the slots apart or reduce draft_mm",
+                                   KitContext(kit), d[k] * 1e3, kit.draft * 1e3));
+
+    for (const g::Ring& ring : g::ConvexDecomposition(g::Difference({plate}, top))) pieces.push_back(Prism(ring, z0, z1));
+    // Walls: one wedge per edge between the bottom ring and its mitred top ring.
+    auto add_wedges = [&](const g::Ring& b, const g::Ring& t) {
+      const size_t n = b.size();
+      F2F_CHECK(t.size() == n, "mitred offset keeps the vertex count");
+      for (size_t i = 0; i < n; ++i) {
+        const size_t j = (i + 1) % n;
+        const double area = 0.5 * std::fabs((b[j] - b[i]).x() * (t[i] - b[i]).y() - (b[j] - b[i]).y() * (t[i] - b[i]).x()) +
+                            0.5 * std::fabs((t[j] - b[j]).x() * (t[i] - b[j]).y() - (t[j] - b[j]).y() * (t[i] - b[j]).x());
+        if (area * (z1 - z0) / 2 < kMinPieceVolume) continue;
+        pieces.push_back({{b[i].x(), b[i].y(), z0}, {b[j].x(), b[j].y(), z0}, {t[i].x(), t[i].y(), z0},
+                          {t[j].x(), t[j].y(), z0}, {t[i].x(), t[i].y(), z1}, {t[j].x(), t[j].y(), z1}});
+      }
+    };
+    if (kit.draft > 0) {
+      for (size_t i = 0; i < bottom.size(); ++i) {
+        add_wedges(bottom[i].outer, top[i].outer);
+        for (size_t h = 0; h < bottom[i].holes.size(); ++h) add_wedges(bottom[i].holes[h], top[i].holes[h]);
+      }
+    }
+    previous_top = top;
+  }
+  return pieces;
+}
+
+}  // namespace form2fit::sim

@@ -1,0 +1,47 @@
+#pragma once
+/// Scripted policies for the cell (the Ravens idea: a task owns its oracle). The oracle reads the
+/// simulator's ground truth and should fill every kit; the random policy picks anywhere in the
+/// object half and places anywhere in the kit half. Neither is available on a real robot.
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "form2fit/common/random.h"
+#include "form2fit/robot/interfaces.h"
+#include "form2fit/sim/success_judge.h"
+#include "form2fit/sim/world.h"
+
+namespace form2fit::sim {
+
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual std::string name() const = 0;
+  /// The next pick-and-place, or nullopt when the policy considers the task done.
+  virtual std::optional<robot::PickPlaceAction> Next(const World& world, Rng& rng) = 0;
+};
+
+/// Ground-truth assembly: fills the lowest unfilled layer first; picks each object at its
+/// suction point and places it exactly on its slot, turning by the smallest angle its declared
+/// symmetry allows.
+class OraclePolicy : public Policy {
+ public:
+  std::string name() const override { return "oracle"; }
+  std::optional<robot::PickPlaceAction> Next(const World& world, Rng& rng) override;
+};
+
+/// Uniform picks on surfaces in the object half, uniform places in the kit half, uniform theta.
+class RandomPolicy : public Policy {
+ public:
+  std::string name() const override { return "random"; }
+  std::optional<robot::PickPlaceAction> Next(const World& world, Rng& rng) override;
+};
+
+/// The action that moves object `object` from where it is into slot `slot` of kit `kit`.
+robot::PickPlaceAction OracleAction(const World& world, int object, int kit, int slot);
+
+/// "oracle" or "random". @throws InputError for other names.
+std::unique_ptr<Policy> MakePolicy(const std::string& name);
+
+}  // namespace form2fit::sim

@@ -1,0 +1,62 @@
+#include "form2fit/sim/scene_snapshot.h"
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/sim/success_judge.h"
+#include "form2fit/sim/trials.h"
+
+namespace form2fit::sim {
+namespace g = geometry;
+
+Json SceneGroundTruth(const World& world) {
+  const Scene& scene = world.scene();
+  Json j;
+  const g::WorkspaceConfig& w = scene.workspace.config();
+  j["workspace"] = {{"pixel_size_mm", w.pixel_size * 1e3}, {"rows", w.rows}, {"cols", w.cols}, {"kit_half_cols", scene.workspace.half_cols()},
+                    {"frame", "W: origin at the table centre, +z up; heightmap rows along +y, columns along +x from (x_min, y_min)"},
+                    {"x_min_mm", scene.workspace.bounds().x_min * 1e3}, {"y_min_mm", scene.workspace.bounds().y_min * 1e3}};
+  for (size_t k = 0; k < scene.kits.size(); ++k) {
+    Json slots = Json::array();
+    for (size_t s = 0; s < scene.kits[k].slots.size(); ++s) {
+      const g::Pose2 X = SlotPoseW(scene, int(k), int(s));
+      slots.push_back({{"object", scene.kits[k].objects[scene.kits[k].slots[s].object].name},
+                       {"pose_mm_deg", {X.x * 1e3, X.y * 1e3, X.yaw * 180 / M_PI}},
+                       {"seat_mm", SlotSeatZ(scene, int(k), int(s)) * 1e3}});
+    }
+    j["kits"].push_back({{"name", scene.kits[k].name},
+                         {"pose_mm_deg", {scene.X_WK[k].x * 1e3, scene.X_WK[k].y * 1e3, scene.X_WK[k].yaw * 180 / M_PI}},
+                         {"slots", slots}});
+  }
+  const auto verdicts = JudgeAll(world);
+  for (int i = 0; i < world.num_objects(); ++i) {
+    const g::RigidTransform X = world.ObjectPose(i);
+    const Eigen::Quaterniond q(X.rotation());
+    j["objects"].push_back({{"label", ObjectLabel(scene, i)},
+                            {"kit", scene.objects[i].kit},
+                            {"slot", scene.objects[i].slot},
+                            {"position_mm", {X.translation().x() * 1e3, X.translation().y() * 1e3, X.translation().z() * 1e3}},
+                            {"quaternion_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                            {"yaw_deg", g::YawOf(X) * 180 / M_PI},
+                            {"assembled", verdicts[i].success}});
+  }
+  return j;
+}
+
+perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create folder: {}", dir.string(), ec.message()));
+  const perception::RgbdFrame frame = camera.Capture();
+  perception::WriteRgbdFrame(dir, frame);
+  const g::Workspace& ws = world.scene().workspace;
+  const perception::Heightmap hm = perception::ComputeHeightmap(frame, ws);
+  perception::WriteHeightmap(dir, "heightmap", hm);
+  perception::WriteHeightmap(dir, "kit", perception::KitHalf(hm, ws));
+  perception::WriteHeightmap(dir, "object", perception::ObjectHalf(hm, ws));
+  WriteJsonFile(dir / "scene.json", SceneGroundTruth(world));
+  WriteFileAtomic(dir / "scene.xml", world.mjcf());
+  return hm;
+}
+
+}  // namespace form2fit::sim

@@ -1,0 +1,22 @@
+#pragma once
+/// Writing what the cell looks like now: the camera frame, the heightmap (full, kit half, object
+/// half) and the ground-truth poses, in standard files (PNG, JSON) that need no form2fit to read.
+
+#include <filesystem>
+
+#include "form2fit/common/json.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/sim/sim_camera.h"
+#include "form2fit/sim/world.h"
+
+namespace form2fit::sim {
+
+/// Ground truth of the scene: kit poses, object poses, slot poses and seats, in mm and degrees.
+Json SceneGroundTruth(const World& world);
+
+/// Captures a frame and writes into dir: intensity.png, depth.png, camera.json (the sensor files),
+/// heightmap_{gray,depth}.png, kit_{gray,depth}.png, object_{gray,depth}.png, scene.json (ground
+/// truth and workspace) and scene.xml (the MJCF). Returns the heightmap.
+perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, const std::filesystem::path& dir);
+
+}  // namespace form2fit::sim

@@ -1,0 +1,228 @@
+#include "form2fit/sim/world.h"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/sim/kit_geometry.h"
+
+namespace form2fit::sim {
+namespace {
+namespace g = geometry;
+
+/// Decals stand this far (metres) above the object's top so the camera and the suction ray see them.
+constexpr double kDecalLift = 0.0003;
+/// Decal thickness below the top face (metres).
+constexpr double kDecalDepth = 0.0005;
+
+std::string Vertices(const std::vector<Eigen::Vector3d>& pts) {
+  std::string s;
+  s.reserve(pts.size() * 30);
+  for (const auto& p : pts) s += fmt::format("{:.6f} {:.6f} {:.6f} ", p.x(), p.y(), p.z());
+  return s;
+}
+
+std::string Quat(double yaw) { return fmt::format("{:.9f} 0 0 {:.9f}", std::cos(yaw / 2), std::sin(yaw / 2)); }
+
+std::string Rgba(double gray) { return fmt::format("{:.4f} {:.4f} {:.4f} 1", gray, gray, gray); }
+
+}  // namespace
+
+std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
+  std::ostringstream assets, bodies;
+  // Mesh assets are shared by every instance of the same kit file (same name).
+  std::vector<std::string> seen;
+  auto kit_key = [&](int k) { return fmt::format("k{}", k); };
+  for (size_t k = 0; k < scene.kits.size(); ++k) {
+    const KitModel& kit = scene.kits[k];
+    const std::vector<ConvexPiece> plate = BuildPlatePieces(kit);
+    bodies << fmt::format("    <body name=\"kit{}\" pos=\"{:.6f} {:.6f} 0\" quat=\"{}\">\n", k, scene.X_WK[k].x, scene.X_WK[k].y,
+                          Quat(scene.X_WK[k].yaw));
+    for (size_t p = 0; p < plate.size(); ++p) {
+      assets << fmt::format("    <mesh name=\"{}_plate{}\" vertex=\"{}\"/>\n", kit_key(int(k)), p, Vertices(plate[p]));
+      bodies << fmt::format("      <geom type=\"mesh\" mesh=\"{}_plate{}\" rgba=\"{}\"/>\n", kit_key(int(k)), p, Rgba(kit.plate_gray));
+    }
+    bodies << "    </body>\n";
+    for (size_t o = 0; o < kit.objects.size(); ++o) {
+      const ObjectModel& obj = kit.objects[o];
+      for (size_t p = 0; p < obj.pieces.size(); ++p)
+        assets << fmt::format("    <mesh name=\"{}_o{}_p{}\" vertex=\"{}\"/>\n", kit_key(int(k)), o, p, Vertices(obj.pieces[p]));
+      for (size_t m = 0; m < obj.markings.size(); ++m) {
+        size_t piece = 0;
+        for (const g::Ring& ring : g::ConvexDecomposition(g::PolygonSet{obj.markings[m].outline})) {
+          std::vector<Eigen::Vector3d> pts;
+          for (const auto& v : ring) {
+            pts.emplace_back(v.x(), v.y(), obj.height - kDecalDepth);
+            pts.emplace_back(v.x(), v.y(), obj.height + kDecalLift);
+          }
+          assets << fmt::format("    <mesh name=\"{}_o{}_m{}_{}\" vertex=\"{}\"/>\n", kit_key(int(k)), o, m, piece++, Vertices(pts));
+        }
+      }
+    }
+  }
+  for (size_t i = 0; i < scene.objects.size(); ++i) {
+    const SceneObject& so = scene.objects[i];
+    const KitModel& kit = scene.kits[so.kit];
+    const int o = kit.slots[so.slot].object;
+    const ObjectModel& obj = kit.objects[o];
+    bodies << fmt::format("    <body name=\"obj{}\" pos=\"{:.6f} {:.6f} {:.6f}\" quat=\"{}\">\n      <freejoint/>\n", i, so.X_WO.x,
+                          so.X_WO.y, so.z, Quat(so.X_WO.yaw));
+    for (size_t p = 0; p < obj.pieces.size(); ++p)
+      bodies << fmt::format("      <geom type=\"mesh\" mesh=\"{}_o{}_p{}\" density=\"{:.1f}\" rgba=\"{}\"/>\n", kit_key(so.kit), o, p,
+                            obj.density, Rgba(obj.gray));
+    for (size_t m = 0; m < obj.markings.size(); ++m) {
+      const size_t n = g::ConvexDecomposition(g::PolygonSet{obj.markings[m].outline}).size();
+      for (size_t piece = 0; piece < n; ++piece)
+        bodies << fmt::format(
+            "      <geom type=\"mesh\" mesh=\"{}_o{}_m{}_{}\" group=\"{}\" contype=\"0\" conaffinity=\"0\" density=\"0\" rgba=\"{}\"/>\n",
+            kit_key(so.kit), o, m, piece, kDecalGroup, Rgba(obj.markings[m].gray));
+    }
+    bodies << "    </body>\n";
+  }
+  const int ncon = 300 + 200 * int(scene.objects.size());
+  return fmt::format(R"(<mujoco model="form2fit-cell">
+  <compiler angle="radian" inertiafromgeom="true"/>
+  <option timestep="{:.6f}" gravity="0 0 -9.81" solver="Newton" iterations="40" tolerance="1e-8" cone="pyramidal">
+    <flag multiccd="enable"/>
+  </option>
+  <size nconmax="{}" njmax="{}"/>
+  <default>
+    <geom friction="{:.3f} 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001" condim="3" margin="0.0002"/>
+  </default>
+  <asset>
+{}  </asset>
+  <worldbody>
+    <geom name="table" type="plane" size="1.5 1.5 0.1" rgba="{}"/>
+{}  </worldbody>
+</mujoco>
+)",
+                     options.timestep, ncon, 4 * ncon, options.friction, assets.str(), Rgba(options.table_gray), bodies.str());
+}
+
+World::World(Scene scene, const PhysicsOptions& options) : scene_(std::move(scene)), options_(options) {
+  if (scene_.X_WK.size() != scene_.kits.size()) throw InputError("scene: one kit pose per kit required");
+  mjcf_ = BuildMjcf(scene_, options_);
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  const char* name = "form2fit_cell.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), name, int(mjcf_.size())) != 0) throw InputError("scene: MuJoCo VFS is full");
+  const int idx = mj_findFileVFS(vfs.get(), name);
+  std::memcpy(vfs->filedata[idx], mjcf_.data(), mjcf_.size());
+  char error[1000] = "";
+  mjModel* m = mj_loadXML(name, vfs.get(), error, sizeof(error));
+  mj_deleteVFS(vfs.get());
+  if (!m) throw InputError(fmt::format("scene: MuJoCo could not compile the cell: {}", error));
+  model_.reset(m);
+  data_.reset(mj_makeData(m));
+  body_object_.assign(m->nbody, -1);
+  for (int i = 0; i < num_objects(); ++i) {
+    const int b = mj_name2id(m, mjOBJ_BODY, fmt::format("obj{}", i).c_str());
+    F2F_CHECK(b >= 0, "every scene object has a body");
+    object_body_.push_back(b);
+    body_object_[b] = i;
+  }
+  mj_forward(model_.get(), data_.get());
+}
+
+World::~World() = default;
+
+const ObjectModel& World::object_type(int i) const {
+  const SceneObject& o = scene_.objects.at(i);
+  return scene_.kits[o.kit].objects[scene_.kits[o.kit].slots[o.slot].object];
+}
+
+std::string World::object_type_key(int i) const {
+  const SceneObject& o = scene_.objects.at(i);
+  return scene_.kits[o.kit].name + "/" + object_type(i).name;
+}
+
+g::RigidTransform World::ObjectPose(int i) const {
+  const int b = object_body_.at(i);
+  const mjtNum* p = data_->xpos + 3 * b;
+  const mjtNum* q = data_->xquat + 4 * b;
+  g::RigidTransform X = g::RigidTransform::Identity();
+  X.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  X.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+  return X;
+}
+
+void World::SetObjectPose(int i, const g::RigidTransform& X_WO) {
+  const int b = object_body_.at(i);
+  const int j = model_->body_jntadr[b];
+  mjtNum* qpos = data_->qpos + model_->jnt_qposadr[j];
+  mjtNum* qvel = data_->qvel + model_->jnt_dofadr[j];
+  const Eigen::Quaterniond q(X_WO.rotation());
+  qpos[0] = X_WO.translation().x();
+  qpos[1] = X_WO.translation().y();
+  qpos[2] = X_WO.translation().z();
+  qpos[3] = q.w();
+  qpos[4] = q.x();
+  qpos[5] = q.y();
+  qpos[6] = q.z();
+  for (int k = 0; k < 6; ++k) qvel[k] = 0;
+  mj_forward(model_.get(), data_.get());
+}
+
+std::pair<double, double> World::ObjectSpeed(int i) const {
+  const int b = object_body_.at(i);
+  const mjtNum* v = data_->qvel + model_->jnt_dofadr[model_->body_jntadr[b]];
+  return {std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])};
+}
+
+int World::ObjectOfBody(int body) const { return body >= 0 && body < int(body_object_.size()) ? body_object_[body] : -1; }
+
+double World::Penetration(int i) const {
+  const int b = object_body_.at(i);
+  double deepest = 0;
+  for (int c = 0; c < data_->ncon; ++c) {
+    const mjContact& con = data_->contact[c];
+    if (model_->geom_bodyid[con.geom1] != b && model_->geom_bodyid[con.geom2] != b) continue;
+    deepest = std::max(deepest, -con.dist);
+  }
+  return deepest;
+}
+
+void World::Step(int n) {
+  for (int k = 0; k < n; ++k) mj_step(model_.get(), data_.get());
+}
+
+double World::Settle() {
+  const int max_steps = int(options_.max_settle_time / options_.timestep);
+  constexpr int kQuietSteps = 10;  // consecutive slow steps that count as "at rest"
+  int quiet = 0, steps = 0;
+  for (; steps < max_steps && quiet < kQuietSteps; ++steps) {
+    mj_step(model_.get(), data_.get());
+    bool moving = false;
+    for (int i = 0; i < num_objects() && !moving; ++i) {
+      auto [v, w] = ObjectSpeed(i);
+      moving = v > options_.rest_speed || w > options_.rest_spin;
+    }
+    quiet = moving ? 0 : quiet + 1;
+  }
+  return steps * options_.timestep;
+}
+
+std::optional<World::RayHit> World::CastDown(const g::Point2& xy, double from_z, int exclude_body) const {
+  const mjtNum pnt[3] = {xy.x(), xy.y(), from_z};
+  const mjtNum vec[3] = {0, 0, -1};
+  int geom = -1;
+  const mjtNum dist = mj_ray(model_.get(), data_.get(), pnt, vec, nullptr, 1, exclude_body, &geom);
+  if (geom < 0 || dist < 0) return std::nullopt;
+  RayHit hit;
+  hit.z = from_z - dist;
+  hit.geom = geom;
+  hit.body = model_->geom_bodyid[geom];
+  hit.object = ObjectOfBody(hit.body);
+  return hit;
+}
+
+int World::WarningCount() const {
+  int n = 0;
+  for (int w = 0; w < mjNWARNING; ++w) n += data_->warning[w].number;
+  return n;
+}
+
+}  // namespace form2fit::sim
