@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 
 packages=(
   build-essential cmake pkg-config ccache
-  libmujoco-dev            # physics of the simulated cell
+  libmujoco-dev libqhull-dev  # physics of the simulated cell (its CMake config needs qhull headers)
   libopencv-dev            # images, PNG, warps
   libeigen3-dev            # transforms, linear algebra
   libpolyclipping-dev      # polygon offsetting and booleans (Clipper)

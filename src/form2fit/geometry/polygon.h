@@ -77,6 +77,17 @@ Polygon Simplify(const Polygon& polygon, double tolerance);
 std::vector<Ring> ConvexDecomposition(const Polygon& polygon);
 std::vector<Ring> ConvexDecomposition(const PolygonSet& polygons);
 
+/// Convex hull (Andrew's monotone chain), counter-clockwise, collinear points dropped.
+Ring ConvexHull(std::vector<Point2> points);
+
+/// Fewer, nearly convex pieces for collision: starts from ConvexDecomposition and greedily merges
+/// two pieces that share an edge into their convex hull while the area the hull adds (outside
+/// the polygon or over other pieces) stays below `tolerance` times the square root of the hull's
+/// area, i.e. a sliver about `tolerance` metres deep along the hull. Small concavities (a few
+/// millimetres of wiggle in an animal's outline) then cost no extra pieces; real features (legs,
+/// notches) keep theirs. Pieces are convex and counter-clockwise but may overlap slightly.
+std::vector<Ring> ApproximateConvexDecomposition(const PolygonSet& polygons, double tolerance);
+
 /// The order n of rotational symmetry of a shape about its centroid: the largest n in
 /// [1, max_order] such that rotating by 2*pi/n keeps IoU >= iou_threshold, or 0 ("continuous",
 /// e.g. a disc) if every order up to max_order passes. 1 means no symmetry.

@@ -16,8 +16,9 @@ namespace g = geometry;
 constexpr double kWallSimplifyTolerance = 0.0003;
 /// Pieces thinner than this volume (m^3, 0.5 mm^3) are dropped: qhull cannot hull flat sets.
 constexpr double kMinPieceVolume = 5e-10;
-/// Relative area mismatch tolerated between the drafted openings and their union.
-constexpr double kOverlapTolerance = 1e-6;
+/// Area (m^2, 0.1 mm^2) by which the drafted openings may exceed their union: Clipper rounds
+/// to 1e-7 m, which over a metre of outline is 1e-7 m^2.
+constexpr double kOverlapArea = 1e-7;
 
 ConvexPiece Prism(const g::Ring& ring, double z0, double z1) {
   ConvexPiece p;
@@ -29,6 +30,50 @@ ConvexPiece Prism(const g::Ring& ring, double z0, double z1) {
 }
 
 std::string KitContext(const KitModel& kit) { return kit.path.empty() ? kit.name : kit.path.string(); }
+
+/// Mitred corners move delta / sin(angle / 2): past this factor a corner is bevelled first.
+constexpr double kMiterLimit = 2.0;
+/// Length of the bevel cut at a sharp corner, metres.
+constexpr double kBevel = 0.0003;
+
+/// Cuts corners whose mitred offset by delta would spike further than kMiterLimit * |delta|.
+g::Ring BevelSharpCorners(const g::Ring& ring, double delta) {
+  const g::Ring moved = g::MiterOffsetRing(ring, delta);
+  g::Ring out;
+  const size_t n = ring.size();
+  for (size_t i = 0; i < n; ++i) {
+    if ((moved[i] - ring[i]).norm() <= kMiterLimit * std::fabs(delta)) {
+      out.push_back(ring[i]);
+      continue;
+    }
+    const g::Point2& prev = ring[(i + n - 1) % n];
+    const g::Point2& next = ring[(i + 1) % n];
+    const double c1 = std::min(kBevel, 0.3 * (ring[i] - prev).norm()), c2 = std::min(kBevel, 0.3 * (next - ring[i]).norm());
+    out.push_back(ring[i] + (prev - ring[i]).normalized() * c1);
+    out.push_back(ring[i] + (next - ring[i]).normalized() * c2);
+  }
+  return out;
+}
+
+/// True if `top` is a valid drafted version of `bottom`: simple, same orientation, no spikes.
+bool ValidDraft(const g::Ring& bottom, const g::Ring& top, double delta) {
+  if (!g::IsSimple(top) || g::SignedArea(top) * g::SignedArea(bottom) <= 0) return false;
+  for (size_t i = 0; i < top.size(); ++i)
+    if ((top[i] - bottom[i]).norm() > 1.5 * kMiterLimit * std::fabs(delta) + 1e-9) return false;
+  return true;
+}
+
+/// The mitred top ring of a wall: the full draft where the shape allows it, otherwise the largest
+/// of draft/2, draft/4, ... that keeps the ring simple (narrow tongues of plate between two
+/// features cannot lean back by the full draft), and vertical walls as the last resort.
+/// `b` should already have its sharp corners bevelled (BevelSharpCorners).
+g::Ring DraftRing(const g::Ring& b, double delta) {
+  for (double d = delta; std::fabs(d) > 1e-4; d /= 2) {
+    g::Ring t = g::MiterOffsetRing(b, d);
+    if (ValidDraft(b, t, d)) return t;
+  }
+  return b;
+}
 
 }  // namespace
 
@@ -52,25 +97,21 @@ std::vector<ConvexPiece> BuildPlatePieces(const KitModel& kit) {
 
     // Top opening: outer rings grow by the draft, islands (holes of the opening) shrink.
     g::PolygonSet top;
-    for (const auto& p : bottom) {
+    for (auto& p : bottom) {
+      p.outer = BevelSharpCorners(p.outer, kit.draft);
+      for (auto& h : p.holes) h = BevelSharpCorners(h, -kit.draft);
       g::Polygon t;
-      t.outer = g::MiterOffsetRing(p.outer, kit.draft);
-      for (const auto& h : p.holes) t.holes.push_back(g::MiterOffsetRing(h, -kit.draft));
+      t.outer = DraftRing(p.outer, kit.draft);
+      for (auto& h : p.holes) t.holes.push_back(DraftRing(h, -kit.draft));
       top.push_back(t);
     }
     double sum = 0;
-    bool simple = true;
-    for (const auto& t : top) {
-      sum += g::Area(t);
-      simple = simple && g::IsSimple(t.outer);
-      for (const auto& h : t.holes) simple = simple && g::IsSimple(h) && std::fabs(g::SignedArea(h)) > 0;
-    }
+    for (const auto& t : top) sum += g::Area(t);
     const double united = g::Area(g::Union(top));
-    if (!simple || std::fabs(united - sum) > kOverlapTolerance * std::max(united, 1e-6) + 1e-9)
-      throw InputError(fmt::format("{}: slots: cavity openings at depth {:.1f} mm cross each other or themselves with a {:.1f} mm draft; "
+    if (sum - united > kOverlapArea)
+      throw InputError(fmt::format("{}: slots: cavity openings at depth {:.1f} mm run into each other with a {:.1f} mm draft; "
                                    "move the slots apart or reduce draft_mm",
                                    KitContext(kit), d[k] * 1e3, kit.draft * 1e3));
-
     for (const g::Ring& ring : g::ConvexDecomposition(g::Difference({plate}, top))) pieces.push_back(Prism(ring, z0, z1));
     // Walls: one wedge per edge between the bottom ring and its mitred top ring.
     auto add_wedges = [&](const g::Ring& b, const g::Ring& t) {

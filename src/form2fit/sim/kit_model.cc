@@ -17,6 +17,9 @@ constexpr double kMm = 1e-3;
 constexpr double kDeg = M_PI / 180.0;
 /// Outline simplification before convex decomposition: 0.3 mm, below a 2 mm heightmap pixel.
 constexpr double kPieceSimplifyTolerance = 0.0003;
+/// Collision pieces may bridge concavities about 1 mm deep: every piece costs contacts (and
+/// MuJoCo's constraint memory grows with their square), a 1 mm sliver changes no fit.
+constexpr double kPieceConcavity = 0.001;
 /// Mesh footprints are simplified at 0.5 mm (a CAD export may carry thousands of tiny edges).
 constexpr double kMeshFootprintTolerance = 0.0005;
 /// Areas below this (m^2, i.e. 0.01 mm^2) count as "no overlap" after Clipper's rounding.
@@ -39,7 +42,7 @@ std::vector<std::vector<Eigen::Vector3d>> ExtrudePieces(const g::PolygonSet& foo
   std::vector<std::vector<Eigen::Vector3d>> pieces;
   g::PolygonSet simplified;
   for (const auto& p : footprint) simplified.push_back(g::Simplify(p, kPieceSimplifyTolerance));
-  for (const g::Ring& ring : g::ConvexDecomposition(simplified)) {
+  for (const g::Ring& ring : g::ApproximateConvexDecomposition(simplified, kPieceConcavity)) {
     std::vector<Eigen::Vector3d> pts;
     for (const auto& v : ring) {
       pts.emplace_back(v.x(), v.y(), 0.0);
@@ -89,7 +92,7 @@ ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path&
   o.symmetry = symmetry >= 0 ? symmetry : o.outline_symmetry;
   g::PolygonSet simplified;
   for (const auto& p : o.footprint) simplified.push_back(g::Simplify(p, kPieceSimplifyTolerance));
-  for (auto& piece : g::ClipToPrisms(mesh, g::ConvexDecomposition(simplified)))
+  for (auto& piece : g::ClipToPrisms(mesh, g::ApproximateConvexDecomposition(simplified, kPieceConcavity)))
     if (piece.size() >= 4) o.pieces.push_back(std::move(piece));
   if (o.pieces.empty()) throw InputError(fmt::format("{}: no collision pieces could be built", mesh_path.string()));
   const g::Point2 s = g::InteriorPoint(o.footprint);
@@ -274,16 +277,24 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
     }
     if (!supported) problems.Add(fmt::format("slots[{}].layer", i), fmt::format("layer {} slot has no layer {} slot under it", s.layer, s.layer - 1));
   }
-  // Seats of layer L need the final seats of layer L-1: resolve layer by layer.
+  // Seats of layer L need the final seats of layer L-1: resolve layer by layer. A layer-L object
+  // rests on the tops of the layer L-1 objects beneath it, and on its own cavity's floor where its
+  // footprint reaches beyond every deeper cavity.
   for (int layer = 1; layer <= 8; ++layer)
     for (auto& s : kit.slots) {
       if (s.layer != layer) continue;
       const g::PolygonSet here = g::Transformed(kit.objects[s.object].footprint, s.X_KH);
-      for (const auto& below : kit.slots) {
+      g::PolygonSet deeper;
+      double seat = -1;
+      for (size_t j = 0; j < kit.slots.size(); ++j) {
+        const SlotModel& below = kit.slots[j];
+        if (below.depth > s.depth) deeper = g::Union(deeper, kit.CavityFloorOutline(int(j)));
         if (below.layer != layer - 1) continue;
         if (g::Area(g::Intersection(here, g::Transformed(kit.objects[below.object].footprint, below.X_KH))) < kAreaEps) continue;
-        s.seat_z = std::max(s.seat_z, below.seat_z + kit.objects[below.object].height);
+        seat = std::max(seat, below.seat_z + kit.objects[below.object].height);
       }
+      if (g::Area(g::Difference(here, deeper)) > kAreaEps) seat = std::max(seat, kit.thickness - s.depth);
+      s.seat_z = seat;
     }
 
   if (root.Has("train_slots")) {

@@ -29,8 +29,7 @@ bool Covered(const World& world, int i) {
   const mjData* d = world.data();
   const int b = world.object_body(i);
   for (int c = 0; c < d->ncon; ++c) {
-    const mjContact& con = d->contact[c];
-    if (con.dist > 0) continue;
+    const mjContact& con = d->contact[c];  // only contacts within the margin are listed
     const int b1 = m->geom_bodyid[con.geom1], b2 = m->geom_bodyid[con.geom2];
     const double nz = con.frame[2];  // normal points from geom1 to geom2
     if (b1 == b && world.ObjectOfBody(b2) >= 0 && nz > kRestingNormalZ) return true;

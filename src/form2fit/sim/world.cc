@@ -82,10 +82,16 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
     }
     bodies << "    </body>\n";
   }
-  const int ncon = 300 + 200 * int(scene.objects.size());
+  // Constraint buffers: MuJoCo 2.2 allocates njmax^2 numbers (140 ms to load at njmax 2000, 9 ms
+  // at 500), so size them to the scene: up to 4 contacts per collision piece of every object plus
+  // room for the kits' walls, 3 rows per elliptic-cone contact.
+  int pieces = 0;
+  for (const auto& so : scene.objects) pieces += int(scene.kits[so.kit].objects[scene.kits[so.kit].slots[so.slot].object].pieces.size());
+  const int ncon = 60 + 4 * pieces + 8 * int(scene.objects.size());
+  const int njmax = 3 * ncon;
   return fmt::format(R"(<mujoco model="form2fit-cell">
   <compiler angle="radian" inertiafromgeom="true"/>
-  <option timestep="{:.6f}" gravity="0 0 -9.81" solver="Newton" iterations="40" tolerance="1e-8" cone="pyramidal">
+  <option timestep="{:.6f}" gravity="0 0 -9.81" solver="Newton" iterations="40" tolerance="1e-8" cone="elliptic">
     <flag multiccd="enable"/>
   </option>
   <size nconmax="{}" njmax="{}"/>
@@ -99,7 +105,7 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
 {}  </worldbody>
 </mujoco>
 )",
-                     options.timestep, ncon, 4 * ncon, options.friction, assets.str(), Rgba(options.table_gray), bodies.str());
+                     options.timestep, ncon, njmax, options.friction, assets.str(), Rgba(options.table_gray), bodies.str());
 }
 
 World::World(Scene scene, const PhysicsOptions& options) : scene_(std::move(scene)), options_(options) {

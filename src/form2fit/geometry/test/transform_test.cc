@@ -1,0 +1,100 @@
+#include "form2fit/geometry/transform.h"
+
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/geometry/workspace.h"
+
+namespace form2fit::geometry {
+namespace {
+
+// Double arithmetic on metre- and radian-sized values: errors stay near 1e-15.
+constexpr double kTol = 1e-12;
+
+TEST(Pose2, InverseComposesToIdentity) {
+  const Pose2 X_AB{0.3, -0.2, 2.5};
+  for (const Pose2& I : {X_AB * X_AB.Inverse(), X_AB.Inverse() * X_AB}) {
+    EXPECT_NEAR(I.x, 0, kTol);
+    EXPECT_NEAR(I.y, 0, kTol);
+    EXPECT_NEAR(I.yaw, 0, kTol);
+  }
+}
+
+TEST(Pose2, CompositionAppliesRightOperandFirst) {
+  const Pose2 X_WA{1, 0, M_PI / 2};
+  const Pose2 X_AB{1, 0, 0};
+  const Point2 p_W = (X_WA * X_AB) * Point2(0, 0);
+  EXPECT_NEAR(p_W.x(), 1, kTol);  // B's origin is 1 m along A's x axis, which points along W's +y
+  EXPECT_NEAR(p_W.y(), 1, kTol);
+  const Point2 q_W = X_WA * (X_AB * Point2(0.2, 0.1));
+  const Point2 r_W = (X_WA * X_AB) * Point2(0.2, 0.1);
+  EXPECT_NEAR((q_W - r_W).norm(), 0, kTol);
+}
+
+TEST(Pose2, ToTransformMatchesPlanarAction) {
+  const Pose2 X{0.1, 0.2, -0.7};
+  const RigidTransform T = X.ToTransform(0.05);
+  const Eigen::Vector3d p = T * Eigen::Vector3d(0.3, -0.4, 0);
+  const Point2 q = X * Point2(0.3, -0.4);
+  EXPECT_NEAR(p.x(), q.x(), kTol);
+  EXPECT_NEAR(p.y(), q.y(), kTol);
+  EXPECT_NEAR(p.z(), 0.05, kTol);
+  EXPECT_NEAR(YawOf(T), -0.7, kTol);
+}
+
+TEST(WrapAngle, MapsIntoHalfOpenInterval) {
+  EXPECT_NEAR(WrapAngle(3 * M_PI), M_PI, kTol);
+  EXPECT_NEAR(WrapAngle(-M_PI), M_PI, kTol);
+  EXPECT_NEAR(WrapAngle(2 * M_PI + 0.1), 0.1, kTol);
+}
+
+TEST(YawErrorModuloSymmetry, Order2TreatsHalfTurnAsZeroError) {
+  EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI, 2), 0, kTol);
+  EXPECT_NEAR(YawErrorModuloSymmetry(0.1, M_PI, 2), 0.1, kTol);
+  EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI, 1), M_PI, kTol);
+}
+
+TEST(YawErrorModuloSymmetry, Order4ErrorIsAtMostEighthTurnAndOrder0IsZero) {
+  EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI / 2 + 0.05, 4), 0.05, kTol);
+  EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI / 4, 4), M_PI / 4, kTol);
+  EXPECT_EQ(YawErrorModuloSymmetry(0.3, 2.0, 0), 0.0);
+}
+
+TEST(Workspace, CellOfInvertsCellCenter) {
+  const Workspace ws;
+  for (const auto& [row, col] : {std::pair{0, 0}, std::pair{17, 300}, std::pair{359, 463}}) {
+    const Eigen::Vector2d rc = ws.CellOf(ws.CellCenter(row, col));
+    EXPECT_NEAR(rc.x(), row + 0.5, 1e-9);  // the centre is half a cell into the cell
+    EXPECT_NEAR(rc.y(), col + 0.5, 1e-9);
+    EXPECT_EQ(static_cast<int>(std::floor(rc.x())), row);
+    EXPECT_EQ(static_cast<int>(std::floor(rc.y())), col);
+  }
+}
+
+TEST(Workspace, KitHalfIsNegativeXAndIsTheFirstHalfOfColumns) {
+  const Workspace ws;
+  EXPECT_EQ(ws.kit_half().x_max, 0.0);
+  EXPECT_LT(ws.kit_half().x_min, 0.0);
+  EXPECT_EQ(ws.object_half().x_min, 0.0);
+  EXPECT_LT(ws.CellCenter(0, ws.half_cols() - 1).x(), 0.0);
+  EXPECT_GT(ws.CellCenter(0, ws.half_cols()).x(), 0.0);
+  EXPECT_NEAR(ws.bounds().width(), ws.cols() * ws.pixel_size(), kTol);
+}
+
+TEST(Workspace, OddColumnCountIsRejectedWithTheValue) {
+  WorkspaceConfig config;
+  config.cols = 463;
+  try {
+    Workspace ws(config);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cols"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("463"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace form2fit::geometry

@@ -1,0 +1,258 @@
+#include "form2fit/perception/heightmap.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::perception {
+namespace {
+
+constexpr double kMinPointHeight = -0.005;  // points further below the table are noise; dropped.
+constexpr double kMetresPerMillimetre = 0.001;
+constexpr double kMaxHeightMm = 65535.0;                           // uint16 range of the height PNG.
+constexpr float kEmpty = -std::numeric_limits<float>::infinity();  // cell no point reached.
+
+cv::Mat ReadImageFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  cv::Mat image;
+  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
+  return image;
+}
+
+void WritePngFile(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", image, bytes))
+    throw InputError(fmt::format("{}: cannot encode PNG", path.string()));
+  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
+}
+
+// One-dimensional maximum of (height, gray) pairs over a window of +-radius, along a line of `n`
+// contiguous cells. Ties keep the first (lowest index) cell, so output is deterministic. Empty
+// cells hold kEmpty and never win against a seen cell.
+void MaxFilterLine(const float* h_in, const uint8_t* g_in, float* h_out, uint8_t* g_out, int n, int radius) {
+  for (int i = 0; i < n; ++i) {
+    const int lo = std::max(0, i - radius), hi = std::min(n - 1, i + radius);
+    float best = kEmpty;
+    uint8_t best_gray = 0;
+    for (int j = lo; j <= hi; ++j) {  // branchless: which neighbour is higher is data-dependent
+      const uint8_t take = static_cast<uint8_t>(-static_cast<int>(h_in[j] > best));
+      best = std::max(best, h_in[j]);
+      best_gray = static_cast<uint8_t>(best_gray ^ ((best_gray ^ g_in[j]) & take));
+    }
+    h_out[i] = best;
+    g_out[i] = best_gray;
+  }
+}
+
+}  // namespace
+
+Heightmap Heightmap::Columns(int col0, int ncols) const {
+  if (col0 < 0 || ncols < 0 || col0 + ncols > cols())
+    throw InputError(
+        fmt::format("Heightmap::Columns: columns [{}, {}) outside [0, {})", col0, col0 + ncols, cols()));
+  if (height.size() != gray.size())
+    throw InputError(fmt::format("Heightmap::Columns: height {}x{} and gray {}x{} differ", height.cols,
+                                 height.rows, gray.cols, gray.rows));
+  const cv::Range all = cv::Range::all(), range(col0, col0 + ncols);
+  return Heightmap{gray(all, range).clone(), height(all, range).clone()};
+}
+
+Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace,
+                           const HeightmapOptions& options) {
+  frame.Validate("ComputeHeightmap: frame");
+  if (options.fill_radius < 0)
+    throw InputError(fmt::format("ComputeHeightmap: fill_radius: must be >= 0, got {}", options.fill_radius));
+
+  const int rows = workspace.rows(), cols = workspace.cols();
+  const double s = workspace.pixel_size();
+  const float max_height = static_cast<float>(workspace.config().max_height);
+  const geometry::Rect2 bounds = workspace.bounds();
+  const PinholeCamera& cam = frame.camera;
+
+  // p_W = X_WC * Unproject(u, v, z) = z * (a_u R.col(0) + b_v R.col(1) + R.col(2)) + t, with
+  // a_u = (u - cx) / fx and b_v = (v - cy) / fy. Workspace::CellOf is affine too:
+  // (row, col) = ((y - y_min) / s, (x - x_min) / s). Folding both, each pixel costs
+  //   col_f = z * (col_u[u] + col_v) + col_0,  row_f = z * (row_u[u] + row_v) + row_0,
+  //   h     = z * (h_u[u]   + h_v)   + t.z,
+  // with the per-column terms precomputed once and the per-row terms once per image row.
+  const Eigen::Matrix3d R = frame.X_WC.linear();
+  const Eigen::Vector3d t = frame.X_WC.translation();
+  std::vector<double> col_u(cam.width), row_u(cam.width), h_u(cam.width);
+  for (int u = 0; u < cam.width; ++u) {
+    const double a = (u - cam.cx) / cam.fx;
+    col_u[u] = a * R(0, 0) / s;
+    row_u[u] = a * R(1, 0) / s;
+    h_u[u] = a * R(2, 0);
+  }
+  const double col_0 = (t.x() - bounds.x_min) / s, row_0 = (t.y() - bounds.y_min) / s;
+
+  // Highest point per cell and its intensity, accumulated straight into the output (freshly
+  // allocated, so continuous); kEmpty marks cells no point reached until the end.
+  Heightmap hm;
+  hm.gray.create(rows, cols, CV_8UC1);
+  hm.height.create(rows, cols, CV_32FC1);
+  F2F_CHECK(hm.gray.isContinuous() && hm.height.isContinuous(), "fresh heightmap buffers are continuous");
+  hm.gray.setTo(0);
+  hm.height.setTo(kEmpty);
+  const size_t num_cells = static_cast<size_t>(rows) * cols;
+  float* best = hm.height.ptr<float>();
+  uint8_t* best_gray = hm.gray.ptr<uint8_t>();
+  const int width = cam.width, height = cam.height;
+  const double cols_d = cols, rows_d = rows, t_z = t.z();
+  for (int v = 0; v < height; ++v) {
+    const double b = (v - cam.cy) / cam.fy;
+    const double col_v = (b * R(0, 1) + R(0, 2)) / s;
+    const double row_v = (b * R(1, 1) + R(1, 2)) / s;
+    const double h_v = b * R(2, 1) + R(2, 2);
+    const float* depth_row = frame.depth.ptr<float>(v);
+    const uint8_t* gray_row = frame.intensity.ptr<uint8_t>(v);
+    for (int u = 0; u < width; ++u) {
+      const double z = depth_row[u];
+      if (!(z > 0)) continue;  // dropout
+      const double h = z * (h_u[u] + h_v) + t_z;
+      if (h < kMinPointHeight) continue;
+      const double col_f = z * (col_u[u] + col_v) + col_0;
+      const double row_f = z * (row_u[u] + row_v) + row_0;
+      if (!(col_f >= 0 && col_f < cols_d && row_f >= 0 && row_f < rows_d)) continue;
+      const size_t cell = static_cast<size_t>(row_f) * cols + static_cast<size_t>(col_f);
+      // Branchless max: with sensor noise, "higher than the cell so far" is a coin flip.
+      const float hf = static_cast<float>(h), old = best[cell];
+      const uint8_t old_gray = best_gray[cell];
+      const uint8_t take = static_cast<uint8_t>(-static_cast<int>(hf > old));  // 0xff or 0
+      best[cell] = std::max(old, hf);
+      best_gray[cell] = static_cast<uint8_t>(old_gray ^ ((old_gray ^ gray_row[u]) & take));
+    }
+  }
+  bool any_empty = false;
+  for (size_t cell = 0; cell < num_cells; ++cell) {
+    if (best[cell] == kEmpty)
+      any_empty = true;
+    else
+      best[cell] = std::clamp(best[cell], 0.0f, max_height);
+  }
+
+  // Fill cells no point reached. Holes come from two sources: sensor dropout (most often at depth
+  // edges, i.e. object outlines) and occlusion: with a perspective camera the table just beyond an
+  // object's side that faces away from the camera is hidden behind the object's top. We fill with
+  // the MAXIMUM of seen cells within fill_radius (Chebyshev distance, a square window), as
+  // HeightmapOptions documents. This keeps the heightmap an upper envelope of what was seen, like
+  // the highest-point rule per cell: a hidden cell is never reported lower than a visible neighbour,
+  // so objects grow by up to fill_radius cells into their occlusion shadow (conservative for
+  // collisions and never a phantom pit beside an object) instead of shrinking at dropout-ridden
+  // edges, which a minimum fill would do. The cost is that kit cavities look up to fill_radius cells
+  // narrower on the side hidden from the camera. Only originally seen cells feed the fill.
+  if (options.fill_radius > 0 && any_empty) {
+    // Separable: the max over the square window is the max over its rows of each row's max over
+    // the window's columns. Row maxima live in a ring of 2 * radius + 1 rows, computed lazily for
+    // the rows around rows that have empty cells. Every row enters the ring before it is filled:
+    // rows after r are not filled yet, and a row with empty cells entered at its own step at the
+    // latest and keeps its slot for the next 2 * radius steps. So filled cells feed no other cell.
+    const int radius = options.fill_radius, span = 2 * radius + 1;
+    std::vector<float> ring(static_cast<size_t>(span) * cols);
+    std::vector<uint8_t> ring_gray(static_cast<size_t>(span) * cols);
+    std::vector<int> ring_row(span, -1);  // which grid row each slot holds
+    for (int r = 0; r < rows; ++r) {
+      float* h_row = best + static_cast<size_t>(r) * cols;
+      uint8_t* g_row = best_gray + static_cast<size_t>(r) * cols;
+      if (std::find(h_row, h_row + cols, kEmpty) == h_row + cols) continue;
+      const int lo = std::max(0, r - radius), hi = std::min(rows - 1, r + radius);
+      for (int j = lo; j <= hi; ++j) {
+        if (ring_row[j % span] == j) continue;
+        const size_t in = static_cast<size_t>(j) * cols, slot = static_cast<size_t>(j % span) * cols;
+        MaxFilterLine(best + in, best_gray + in, &ring[slot], &ring_gray[slot], cols, radius);
+        ring_row[j % span] = j;
+      }
+      for (int c = 0; c < cols; ++c) {
+        if (h_row[c] != kEmpty) continue;
+        float window = kEmpty;
+        uint8_t window_gray = 0;
+        for (int j = lo; j <= hi; ++j) {
+          const size_t slot = static_cast<size_t>(j % span) * cols + c;
+          if (ring[slot] > window) window = ring[slot], window_gray = ring_gray[slot];
+        }
+        h_row[c] = window;
+        g_row[c] = window_gray;
+      }
+    }
+  }
+
+  // Cells still empty: never seen, no seen neighbour. Their gray is already 0.
+  for (size_t cell = 0; cell < num_cells; ++cell)
+    if (best[cell] == kEmpty) best[cell] = 0.0f;
+  return hm;
+}
+
+Heightmap KitHalf(const Heightmap& full, const geometry::Workspace& workspace) {
+  if (full.rows() != workspace.rows() || full.cols() != workspace.cols())
+    throw InputError(fmt::format("KitHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}",
+                                 full.cols(), full.rows(), workspace.cols(), workspace.rows()));
+  return full.Columns(0, workspace.half_cols());
+}
+
+Heightmap ObjectHalf(const Heightmap& full, const geometry::Workspace& workspace) {
+  if (full.rows() != workspace.rows() || full.cols() != workspace.cols())
+    throw InputError(fmt::format("ObjectHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}",
+                                 full.cols(), full.rows(), workspace.cols(), workspace.rows()));
+  return full.Columns(workspace.half_cols(), workspace.cols() - workspace.half_cols());
+}
+
+void WriteHeightmap(const std::filesystem::path& dir, const std::string& prefix, const Heightmap& hm) {
+  const std::filesystem::path gray_path = dir / (prefix + "_gray.png");
+  const std::filesystem::path depth_path = dir / (prefix + "_depth.png");
+  if (hm.gray.type() != CV_8UC1 || hm.gray.empty())
+    throw InputError(
+        fmt::format("{}: gray must be a non-empty 8-bit single-channel image", gray_path.string()));
+  if (hm.height.type() != CV_32FC1 || hm.height.size() != hm.gray.size())
+    throw InputError(
+        fmt::format("{}: height must be 32-bit float single-channel and {}x{} like gray, got {}x{}",
+                    depth_path.string(), hm.gray.cols, hm.gray.rows, hm.height.cols, hm.height.rows));
+  cv::Mat height_mm(hm.height.size(), CV_16UC1);
+  for (int r = 0; r < hm.height.rows; ++r) {
+    const float* in = hm.height.ptr<float>(r);
+    uint16_t* out = height_mm.ptr<uint16_t>(r);
+    for (int c = 0; c < hm.height.cols; ++c) {
+      const double mm = std::round(static_cast<double>(in[c]) / kMetresPerMillimetre);
+      if (!(mm >= 0 && mm <= kMaxHeightMm))
+        throw InputError(fmt::format("{}: height at (row {}, col {}) is {} m, outside [0, 65.535] m",
+                                     depth_path.string(), r, c, in[c]));
+      out[c] = static_cast<uint16_t>(mm);
+    }
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", dir.string(), ec.message()));
+  WritePngFile(gray_path, hm.gray);
+  WritePngFile(depth_path, height_mm);
+}
+
+Heightmap ReadHeightmap(const std::filesystem::path& dir, const std::string& prefix) {
+  const std::filesystem::path gray_path = dir / (prefix + "_gray.png");
+  const std::filesystem::path depth_path = dir / (prefix + "_depth.png");
+  Heightmap hm;
+  hm.gray = ReadImageFile(gray_path);
+  if (hm.gray.type() != CV_8UC1)
+    throw InputError(fmt::format("{}: expected 8-bit single channel PNG", gray_path.string()));
+  const cv::Mat height_mm = ReadImageFile(depth_path);
+  if (height_mm.type() != CV_16UC1)
+    throw InputError(fmt::format("{}: expected 16-bit single channel PNG", depth_path.string()));
+  if (height_mm.size() != hm.gray.size())
+    throw InputError(fmt::format("{}: size {}x{} does not match {} size {}x{}", depth_path.string(),
+                                 height_mm.cols, height_mm.rows, gray_path.string(), hm.gray.cols,
+                                 hm.gray.rows));
+  height_mm.convertTo(hm.height, CV_32FC1, kMetresPerMillimetre);
+  return hm;
+}
+
+}  // namespace form2fit::perception

@@ -1,0 +1,253 @@
+#include "form2fit/perception/pinhole_camera.h"
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::perception {
+namespace {
+
+constexpr double kMetresPerMillimetre = 0.001;
+constexpr double kMaxDepthMm = 65535.0;   // uint16 range of the depth PNG.
+constexpr double kOrthonormalTol = 1e-6;  // rotation entries from JSON carry ~1e-16 error.
+
+std::string DescribeType(int type) {
+  const int depth = CV_MAT_DEPTH(type);
+  const char* name = depth == CV_8U    ? "8-bit"
+                     : depth == CV_8S  ? "8-bit signed"
+                     : depth == CV_16U ? "16-bit"
+                     : depth == CV_16S ? "16-bit signed"
+                     : depth == CV_32S ? "32-bit integer"
+                     : depth == CV_32F ? "32-bit float"
+                     : depth == CV_64F ? "64-bit float"
+                                       : "unknown";
+  return fmt::format("{} {}-channel", name, CV_MAT_CN(type));
+}
+
+// Reads an image file through imdecode, so that a missing file and an undecodable one give
+// different messages (imread returns an empty Mat for both).
+cv::Mat ReadImageFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  cv::Mat image;
+  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
+  return image;
+}
+
+// Encodes a PNG in memory and writes it atomically (temporary file + rename).
+void WritePngFile(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", image, bytes))
+    throw InputError(fmt::format("{}: cannot encode PNG ({})", path.string(), DescribeType(image.type())));
+  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// PinholeCamera
+
+void PinholeCamera::Validate(const std::string& context) const {
+  ProblemList problems(context);
+  if (width <= 0) problems.Add("width", fmt::format("must be > 0, got {}", width));
+  if (height <= 0) problems.Add("height", fmt::format("must be > 0, got {}", height));
+  if (!(std::isfinite(fx) && fx > 0)) problems.Add("fx", fmt::format("must be > 0, got {}", fx));
+  if (!(std::isfinite(fy) && fy > 0)) problems.Add("fy", fmt::format("must be > 0, got {}", fy));
+  if (!std::isfinite(cx)) problems.Add("cx", fmt::format("must be finite, got {}", cx));
+  if (!std::isfinite(cy)) problems.Add("cy", fmt::format("must be finite, got {}", cy));
+  problems.ThrowIfAny();
+}
+
+Eigen::Vector2d PinholeCamera::Project(const Eigen::Vector3d& p_C) const {
+  return Eigen::Vector2d(fx * p_C.x() / p_C.z() + cx, fy * p_C.y() / p_C.z() + cy);
+}
+
+Eigen::Vector3d PinholeCamera::Unproject(double u, double v, double z) const {
+  return Eigen::Vector3d((u - cx) / fx * z, (v - cy) / fy * z, z);
+}
+
+// ---------------------------------------------------------------------------------------------
+// RgbdFrame
+
+void RgbdFrame::Validate(const std::string& context) const {
+  camera.Validate(context + ": camera");
+  ProblemList problems(context);
+  const std::string expected_size = fmt::format("{}x{}", camera.width, camera.height);
+  if (intensity.type() != CV_8UC1 || intensity.empty())
+    problems.Add("intensity", fmt::format("must be a non-empty 8-bit single-channel image, got {} {}x{}",
+                                          DescribeType(intensity.type()), intensity.cols, intensity.rows));
+  else if (intensity.cols != camera.width || intensity.rows != camera.height)
+    problems.Add("intensity", fmt::format("size {}x{} does not match camera width/height {}", intensity.cols,
+                                          intensity.rows, expected_size));
+  bool depth_ok = true;
+  if (depth.type() != CV_32FC1 || depth.empty()) {
+    problems.Add("depth", fmt::format("must be a non-empty 32-bit float single-channel image, got {} {}x{}",
+                                      DescribeType(depth.type()), depth.cols, depth.rows));
+    depth_ok = false;
+  } else if (depth.cols != camera.width || depth.rows != camera.height) {
+    problems.Add("depth", fmt::format("size {}x{} does not match camera width/height {}", depth.cols,
+                                      depth.rows, expected_size));
+  }
+  if (depth_ok) {
+    // One pass; report how many pixels are bad and where the first one is.
+    long bad = 0;
+    int first_u = -1, first_v = -1;
+    float first_value = 0;
+    for (int v = 0; v < depth.rows; ++v) {
+      const float* row = depth.ptr<float>(v);
+      for (int u = 0; u < depth.cols; ++u) {
+        const float d = row[u];
+        if (std::isfinite(d) && d >= 0) continue;
+        if (bad++ == 0) first_u = u, first_v = v, first_value = d;
+      }
+    }
+    if (bad > 0)
+      problems.Add("depth", fmt::format("{} pixel(s) are NaN, infinite or negative (first at u={}, v={}: {})",
+                                        bad, first_u, first_v, first_value));
+  }
+  if (!X_WC.matrix().allFinite()) problems.Add("X_WC", "must be finite");
+  problems.ThrowIfAny();
+}
+
+// ---------------------------------------------------------------------------------------------
+// JSON
+
+Json ToJson(const PinholeCamera& camera) {
+  return Json{{"width", camera.width}, {"height", camera.height}, {"fx", camera.fx},
+              {"fy", camera.fy},       {"cx", camera.cx},         {"cy", camera.cy}};
+}
+
+PinholeCamera PinholeCameraFromJson(const JsonField& json) {
+  json.ExpectObject();
+  PinholeCamera camera;
+  camera.width = json.At("width").Integer();
+  camera.height = json.At("height").Integer();
+  camera.fx = json.At("fx").Number();
+  camera.fy = json.At("fy").Number();
+  camera.cx = json.At("cx").Number();
+  camera.cy = json.At("cy").Number();
+  camera.Validate(json.Where());
+  return camera;
+}
+
+Json ToJson(const geometry::RigidTransform& X) {
+  const Eigen::Matrix3d R = X.linear();
+  const Eigen::Vector3d t = X.translation();
+  Json rotation = Json::array();
+  for (int i = 0; i < 3; ++i) rotation.push_back(Json{R(i, 0), R(i, 1), R(i, 2)});
+  return Json{{"rotation", rotation}, {"translation", Json{t.x(), t.y(), t.z()}}};
+}
+
+geometry::RigidTransform RigidTransformFromJson(const JsonField& json) {
+  json.ExpectObject();
+  const JsonField rotation = json.At("rotation");
+  rotation.ExpectArray();
+  if (rotation.size() != 3) rotation.Fail(fmt::format("must have 3 rows, got {}", rotation.size()));
+  Eigen::Matrix3d R;
+  for (size_t i = 0; i < 3; ++i) {
+    const JsonField row = rotation.At(i);
+    row.ExpectArray();
+    if (row.size() != 3) row.Fail(fmt::format("must have 3 entries, got {}", row.size()));
+    for (size_t j = 0; j < 3; ++j) R(i, j) = row.At(j).Number();
+  }
+  const double orthonormal_error = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orthonormal_error > kOrthonormalTol)
+    rotation.Fail(fmt::format("must be orthonormal within {}, max |R^T R - I| is {:.3g}", kOrthonormalTol,
+                              orthonormal_error));
+  const double det = R.determinant();
+  if (std::abs(det - 1.0) > kOrthonormalTol)
+    rotation.Fail(fmt::format("must have determinant +1 (a rotation, not a reflection), got {:.6g}", det));
+
+  const JsonField translation = json.At("translation");
+  translation.ExpectArray();
+  if (translation.size() != 3)
+    translation.Fail(fmt::format("must have 3 entries, got {}", translation.size()));
+  geometry::RigidTransform X = geometry::RigidTransform::Identity();
+  X.linear() = R;
+  for (size_t i = 0; i < 3; ++i) X.translation()[i] = translation.At(i).Number();
+  return X;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Files
+
+void WriteRgbdFrame(const std::filesystem::path& dir, const RgbdFrame& frame) {
+  frame.Validate(dir.string());
+  const std::filesystem::path depth_path = dir / "depth.png";
+  cv::Mat depth_mm(frame.depth.size(), CV_16UC1);
+  for (int v = 0; v < frame.depth.rows; ++v) {
+    const float* in = frame.depth.ptr<float>(v);
+    uint16_t* out = depth_mm.ptr<uint16_t>(v);
+    for (int u = 0; u < frame.depth.cols; ++u) {
+      // Readings below 0.5 mm round to 0 and so become invalid; no sensor reads that close.
+      const double mm = std::round(static_cast<double>(in[u]) / kMetresPerMillimetre);
+      if (mm > kMaxDepthMm)
+        throw InputError(
+            fmt::format("{}: depth at u={}, v={} is {} m, above the 65.535 m a uint16 "
+                        "millimetre PNG can hold",
+                        depth_path.string(), u, v, in[u]));
+      out[u] = static_cast<uint16_t>(mm);
+    }
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", dir.string(), ec.message()));
+  WritePngFile(dir / "intensity.png", frame.intensity);
+  WritePngFile(depth_path, depth_mm);
+  // camera.json last: its presence marks a complete frame.
+  Json json = ToJson(frame.camera);
+  json["X_WC"] = ToJson(frame.X_WC);
+  WriteJsonFile(dir / "camera.json", json);
+}
+
+RgbdFrame ReadRgbdFrame(const std::filesystem::path& dir) {
+  const std::filesystem::path camera_path = dir / "camera.json";
+  const std::filesystem::path intensity_path = dir / "intensity.png";
+  const std::filesystem::path depth_path = dir / "depth.png";
+
+  RgbdFrame frame;
+  const Json json = ReadJsonFile(camera_path);
+  const JsonField root(json, camera_path.string(), "");
+  frame.camera = PinholeCameraFromJson(root);
+  frame.X_WC = RigidTransformFromJson(root.At("X_WC"));
+  const int width = frame.camera.width, height = frame.camera.height;
+
+  cv::Mat intensity = ReadImageFile(intensity_path);
+  // A logger may store colour; the heightmap uses one intensity channel.
+  if (intensity.type() == CV_8UC3) {
+    cv::cvtColor(intensity, frame.intensity, cv::COLOR_BGR2GRAY);
+  } else if (intensity.type() == CV_8UC4) {
+    cv::cvtColor(intensity, frame.intensity, cv::COLOR_BGRA2GRAY);
+  } else if (intensity.type() == CV_8UC1) {
+    frame.intensity = intensity;
+  } else {
+    throw InputError(fmt::format("{}: expected 8-bit gray or colour PNG, got {}", intensity_path.string(),
+                                 DescribeType(intensity.type())));
+  }
+  if (frame.intensity.cols != width || frame.intensity.rows != height)
+    throw InputError(fmt::format("{}: size {}x{} does not match camera.json width/height {}x{}",
+                                 intensity_path.string(), frame.intensity.cols, frame.intensity.rows, width,
+                                 height));
+
+  const cv::Mat depth_mm = ReadImageFile(depth_path);
+  if (depth_mm.type() != CV_16UC1)
+    throw InputError(fmt::format("{}: expected 16-bit single channel PNG, got {}", depth_path.string(),
+                                 DescribeType(depth_mm.type())));
+  if (depth_mm.cols != width || depth_mm.rows != height)
+    throw InputError(fmt::format("{}: size {}x{} does not match camera.json width/height {}x{}",
+                                 depth_path.string(), depth_mm.cols, depth_mm.rows, width, height));
+  depth_mm.convertTo(frame.depth, CV_32FC1, kMetresPerMillimetre);
+  return frame;
+}
+
+}  // namespace form2fit::perception

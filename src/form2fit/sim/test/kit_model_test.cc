@@ -1,0 +1,139 @@
+#include "form2fit/sim/kit_model.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::sim {
+namespace {
+
+const std::filesystem::path kTestKits = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "testdata" / "kits";
+
+/// Parses `text` as a kit file named "bad.json" and returns the error message ("" if it parsed).
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseKit(Json::parse(text), "bad.json", kTestKits);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* kGoodKit = R"({
+  "name": "k", "plate": {"size_mm": [100, 70], "thickness_mm": 20},
+  "objects": {"block": {"outline_mm": [[-30, -15], [30, -15], [30, 15], [-30, 15]], "height_mm": 25}},
+  "slots": [{"object": "block", "pose": [0, 0, 0], "depth_mm": 12}]})";
+
+TEST(KitModel, ParsesUnitsIntoMetresAndRadians) {
+  const KitModel kit = ParseKit(Json::parse(kGoodKit), "good.json", kTestKits);
+  EXPECT_DOUBLE_EQ(kit.plate_width, 0.1);
+  EXPECT_DOUBLE_EQ(kit.thickness, 0.02);
+  ASSERT_EQ(kit.slots.size(), 1u);
+  EXPECT_NEAR(kit.slots[0].seat_z, 0.008, 1e-12);
+  EXPECT_NEAR(kit.objects[0].height, 0.025, 1e-12);
+  EXPECT_EQ(kit.objects[0].outline_symmetry, 2);  // a rectangle
+}
+
+TEST(KitModel, OutlineIsRecentredOnItsCentroid) {
+  Json j = Json::parse(kGoodKit);
+  j["objects"]["block"]["outline_mm"] = {{0, 0}, {60, 0}, {60, 30}, {0, 30}};
+  const KitModel kit = ParseKit(j, "shifted.json", kTestKits);
+  const auto c = geometry::Centroid(kit.objects[0].footprint);
+  EXPECT_NEAR(c.norm(), 0, 1e-9);
+}
+
+TEST(KitModel, BadFilesNameFileAndField) {
+  Json j = Json::parse(kGoodKit);
+  j["objects"]["block"]["height_mm"] = -1;
+  EXPECT_EQ(ErrorOf(j.dump()), "bad.json: objects.block.height_mm: must be > 0, got -1");
+
+  j = Json::parse(kGoodKit);
+  j["slots"][0]["object"] = "nope";
+  EXPECT_EQ(ErrorOf(j.dump()), "bad.json: slots[0].object: unknown object 'nope'");
+
+  j = Json::parse(kGoodKit);
+  j["plate"].erase("thickness_mm");
+  EXPECT_EQ(ErrorOf(j.dump()), "bad.json: plate.thickness_mm: missing");
+
+  j = Json::parse(kGoodKit);
+  j["slots"][0]["depth_mm"] = 25;
+  EXPECT_NE(ErrorOf(j.dump()).find("bad.json: slots[0].depth_mm: must be in (0, plate thickness"), std::string::npos);
+
+  j = Json::parse(kGoodKit);
+  j["objects"]["block"]["outline_mm"] = {{0, 0}, {10, 10}, {10, 0}, {0, 10}};  // a bow tie
+  EXPECT_EQ(ErrorOf(j.dump()), "bad.json: objects.block.outline_mm: outline crosses itself");
+
+  j = Json::parse(kGoodKit);
+  j["objects"]["block"]["gray"] = "light";
+  EXPECT_EQ(ErrorOf(j.dump()), "bad.json: objects.block.gray: must be a number, got \"light\"");
+}
+
+TEST(KitModel, ObjectThatDoesNotFitThePlateIsAnError) {
+  Json j = Json::parse(kGoodKit);
+  j["plate"]["size_mm"] = {60, 40};
+  const std::string e = ErrorOf(j.dump());
+  EXPECT_NE(e.find("bad.json: slots[0]: cavity for 'block'"), std::string::npos) << e;
+  EXPECT_NE(e.find("crosses the plate edge"), std::string::npos) << e;
+}
+
+TEST(KitModel, OverlappingCavitiesOfOneLayerAreAnError) {
+  Json j = Json::parse(kGoodKit);
+  j["plate"]["size_mm"] = {200, 70};
+  j["slots"].push_back({{"object", "block"}, {"pose", {40, 0, 0}}, {"depth_mm", 12}});
+  const std::string e = ErrorOf(j.dump());
+  EXPECT_NE(e.find("bad.json: slots[1]: cavity overlaps slots[0]"), std::string::npos) << e;
+}
+
+TEST(KitModel, KitLargerThanTheKitHalfIsAnError) {
+  Json j = Json::parse(kGoodKit);
+  j["plate"]["size_mm"] = {400, 400};
+  const std::string e = ErrorOf(j.dump());
+  EXPECT_NE(e.find("bad.json: plate.size_mm: plate diagonal 566 mm does not fit"), std::string::npos) << e;
+}
+
+TEST(KitModel, UpperLayerSeatsOnTheObjectsBelow) {
+  Json j = Json::parse(kGoodKit);
+  j["plate"]["size_mm"] = {120, 80};
+  j["plate"]["thickness_mm"] = 50;
+  j["slots"] = {{{"object", "block"}, {"pose", {0, 0, 0}}, {"depth_mm", 45}, {"layer", 0}},
+                {{"object", "block"}, {"pose", {0, 0, 0}}, {"depth_mm", 15}, {"layer", 1}}};
+  const KitModel kit = ParseKit(j, "layers.json", kTestKits);
+  EXPECT_NEAR(kit.slots[1].seat_z, 0.005 + 0.025, 1e-12);  // floor at 5 mm + a 25 mm block
+}
+
+TEST(KitModel, UpperLayerWithoutSupportIsAnError) {
+  Json j = Json::parse(kGoodKit);
+  j["slots"][0]["layer"] = 1;
+  EXPECT_NE(ErrorOf(j.dump()).find("bad.json: slots[0].layer: layer 1 slot has no layer 0 slot under it"), std::string::npos);
+}
+
+TEST(KitModel, MissingFileAndUnknownKitAreReported) {
+  try {
+    LoadKit("/nonexistent/kit.json");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "/nonexistent/kit.json: cannot open file");
+  }
+  try {
+    ResolveKit("no-such-kit");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown kit 'no-such-kit'"), std::string::npos);
+  }
+}
+
+TEST(KitModel, MalformedJsonNamesTheFile) {
+  const auto path = std::filesystem::temp_directory_path() / "form2fit_malformed_kit.json";
+  std::ofstream(path) << "{\"name\": \"x\", ";
+  try {
+    LoadKit(path);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(path.string() + ": not valid JSON", 0), 0u) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace form2fit::sim

@@ -1,0 +1,81 @@
+// Claims about every kit in the library (kits/): it loads, its objects fit their own cavities and
+// do not fit turned by 90 degrees, the oracle fills it in the physical cell and random does not.
+
+#include <gtest/gtest.h>
+
+#include "form2fit/sim/kit_model.h"
+#include "form2fit/sim/trials.h"
+
+namespace form2fit::sim {
+namespace {
+
+namespace g = geometry;
+/// Areas below 0.01 mm^2 are Clipper rounding, not overlap.
+constexpr double kAreaEps = 1e-8;
+
+class LibraryKit : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(LibraryKit, ObjectsFitTheirCavitiesWithClearance) {
+  const KitModel kit = LoadKit(ResolveKit(GetParam()));
+  for (size_t s = 0; s < kit.slots.size(); ++s) {
+    const auto placed = g::Transformed(kit.objects[kit.slots[s].object].footprint, kit.slots[s].X_KH);
+    // With 90% of the clearance added, the footprint still lies inside the cavity floor.
+    EXPECT_LT(g::Area(g::Difference(g::Offset(placed, 0.9 * kit.clearance), kit.CavityFloorOutline(int(s)))), kAreaEps)
+        << GetParam() << " slot " << s;
+  }
+}
+
+TEST_P(LibraryKit, ObjectsTurned90DegreesCannotReachTheFloorUnlessSymmetric) {
+  // The floor outline is the narrowest part of a drafted cavity: an object that does not fit it
+  // cannot be seated (the physical version of this claim is in suction_tool_test.cc).
+  const KitModel kit = LoadKit(ResolveKit(GetParam()));
+  for (size_t s = 0; s < kit.slots.size(); ++s) {
+    const ObjectModel& o = kit.objects[kit.slots[s].object];
+    if (o.outline_symmetry == 0 || o.outline_symmetry % 4 == 0) continue;  // discs, squares, crosses
+    g::Pose2 turned = kit.slots[s].X_KH;
+    turned.yaw += M_PI / 2;
+    const double outside = g::Area(g::Difference(g::Transformed(o.footprint, turned), kit.CavityFloorOutline(int(s))));
+    EXPECT_GT(outside, 1e-6) << GetParam() << " slot " << s << " (" << o.name << "): more than 1 mm^2 must stick out";
+  }
+}
+
+TEST_P(LibraryKit, OracleFillsTheKitAndRandomDoesNot) {
+  const std::vector<KitModel> kits = LoadKits(GetParam());
+  TrialOptions opt;
+  opt.trials = 2;
+  opt.seed = 11;
+  const Json oracle = RunTrials(kits, "oracle", opt);
+  EXPECT_GE(oracle["success_rate"].get<double>(), 0.99) << oracle.dump(1);
+  const Json random = RunTrials(kits, "random", opt);
+  EXPECT_LE(random["success_rate"].get<double>(), 0.2) << random.dump(1);
+}
+
+INSTANTIATE_TEST_SUITE_P(Kits, LibraryKit, ::testing::ValuesIn(ListKits()), [](const auto& info) {
+  std::string name = info.param;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return name;
+});
+
+TEST(Library, HasThePapersTrainingKitsAndFourNovelKits) {
+  const auto names = ListKits();
+  for (const char* k : {"tape-runner", "black-floss", "fruits", "deodorants", "zoo-animals"})
+    EXPECT_NE(std::find(names.begin(), names.end(), k), names.end()) << k;
+  EXPECT_GE(std::count_if(names.begin(), names.end(), [](const std::string& n) { return n.rfind("novel-", 0) == 0; }), 4);
+  const KitModel zoo = LoadKit(ResolveKit("zoo-animals"));
+  EXPECT_EQ(zoo.slots.size(), 7u);
+  EXPECT_EQ(zoo.train_slots.size(), 5u);
+}
+
+TEST(Library, MultiKitScenesOfThePapersTableIIIAreFilledByTheOracle) {
+  for (const char* list : {"tape-runner,tape-runner,tape-runner", "tape-runner,tape-runner,black-floss,black-floss"}) {
+    TrialOptions opt;
+    opt.trials = 2;
+    opt.seed = 5;
+    const Json r = RunTrials(LoadKits(list), "oracle", opt);
+    EXPECT_GE(r["success_rate"].get<double>(), 0.99) << list << "\n" << r.dump(1);
+  }
+}
+
+}  // namespace
+}  // namespace form2fit::sim

@@ -1,0 +1,93 @@
+#include "form2fit/sim/sim_camera.h"
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/sim/test/test_scenes.h"
+
+namespace form2fit::sim {
+namespace {
+
+using testing::BlockScene;
+/// Rasterised depth is exact up to float rounding of the 1/z interpolation.
+constexpr double kDepthTolerance = 1e-5;
+/// Heightmap heights: 2 mm cells, exact flat surfaces, float storage.
+constexpr double kHeightTolerance = 1e-4;
+
+TEST(SimCamera, TableAtKnownDistanceRendersItsDepth) {
+  World world(BlockScene(false));
+  SimCameraOptions opt;
+  opt.height = 0.8;
+  SimCamera camera(world, opt);
+  const perception::RgbdFrame f = camera.Capture();
+  ASSERT_EQ(f.depth.cols, opt.intrinsics.width);
+  // Pixel over bare table at world (0.35, 0.25): camera looks down from 0.8 m.
+  const Eigen::Vector2d uv = opt.intrinsics.Project(f.X_WC.inverse() * Eigen::Vector3d(0.35, 0.25, 0));
+  EXPECT_NEAR(f.depth.at<float>(int(std::round(uv.y())), int(std::round(uv.x()))), 0.8, kDepthTolerance);
+  EXPECT_EQ(f.intensity.at<uint8_t>(int(std::round(uv.y())), int(std::round(uv.x()))), uint8_t(std::lround(0.15 * 255)));
+}
+
+TEST(SimCamera, ObjectTopAndKitRimRenderAtTheirHeights) {
+  World world(BlockScene(false));
+  world.Settle();
+  SimCamera camera(world);
+  const perception::RgbdFrame f = camera.Capture();
+  auto depth_at = [&](double x, double y) {
+    const Eigen::Vector2d uv = f.camera.Project(f.X_WC.inverse() * Eigen::Vector3d(x, y, 0));
+    return f.depth.at<float>(int(std::round(uv.y())), int(std::round(uv.x())));
+  };
+  const double block_top = world.ObjectPose(0).translation().z() + 0.025;
+  EXPECT_NEAR(depth_at(0.2, 0.0), 1.0 - block_top, kDepthTolerance);
+  EXPECT_NEAR(depth_at(-0.2 + 0.045, 0.0), 1.0 - 0.020, kDepthTolerance);  // rim of the 20 mm plate
+  EXPECT_NEAR(depth_at(-0.2, 0.0), 1.0 - 0.008, kDepthTolerance);          // empty cavity floor
+}
+
+TEST(SimCamera, HeightmapOfTheRenderShowsKitAndObject) {
+  World world(BlockScene(false));
+  world.Settle();
+  SimCamera camera(world);
+  const geometry::Workspace ws;
+  const perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
+  auto height_at = [&](double x, double y) {
+    const Eigen::Vector2d rc = ws.CellOf(geometry::Point2(x, y));
+    return hm.height.at<float>(int(rc.x()), int(rc.y()));
+  };
+  EXPECT_NEAR(height_at(0.2, 0.0), world.ObjectPose(0).translation().z() + 0.025, kHeightTolerance);
+  EXPECT_NEAR(height_at(-0.2 + 0.045, 0.0), 0.020, kHeightTolerance);
+  EXPECT_NEAR(height_at(-0.2, 0.0), 0.008, kHeightTolerance);
+  EXPECT_NEAR(height_at(0.4, 0.3), 0.0, kHeightTolerance);
+}
+
+TEST(SimCamera, DropoutRemovesTheRequestedFractionAndIsSeeded) {
+  World world(BlockScene(false));
+  SimCameraOptions opt;
+  opt.dropout = 0.2;
+  opt.depth_noise = 0.001;
+  SimCamera a(world, opt, 7), b(world, opt, 7);
+  const perception::RgbdFrame fa = a.Capture(), fb = b.Capture();
+  const double zero = 1.0 - double(cv::countNonZero(fa.depth)) / double(fa.depth.total());
+  EXPECT_NEAR(zero, 0.2, 0.01);  // 616k pixels: the binomial spread is far below 1%
+  EXPECT_EQ(cv::norm(fa.depth, fb.depth, cv::NORM_INF), 0.0) << "same seed, same noise";
+}
+
+TEST(SimCamera, BadOptionsAreRejected) {
+  World world(BlockScene(false));
+  SimCameraOptions opt;
+  opt.dropout = 1.5;
+  auto message = [&] {
+    try {
+      SimCamera camera(world, opt);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(message(), "camera: dropout: must be in [0, 1), got 1.5");
+  opt = {};
+  opt.intrinsics.fx = -1;
+  EXPECT_NE(message().find("fx"), std::string::npos) << message();
+}
+
+}  // namespace
+}  // namespace form2fit::sim

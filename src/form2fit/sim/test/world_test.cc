@@ -1,0 +1,102 @@
+#include "form2fit/sim/world.h"
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+
+#include "form2fit/sim/trials.h"
+#include "form2fit/sim/test/test_scenes.h"
+
+namespace form2fit::sim {
+namespace {
+
+TEST(World, SeatedBlockRestsOnTheCavityFloorWithoutWarnings) {
+  World world(testing::BlockScene(true));
+  world.Settle();
+  EXPECT_NEAR(world.ObjectPose(0).translation().z(), 0.008, 0.001);  // seat of the 12 mm deep cavity
+  const auto [v, w] = world.ObjectSpeed(0);
+  EXPECT_LT(v, world.options().rest_speed);
+  EXPECT_EQ(world.WarningCount(), 0);
+}
+
+TEST(World, SameSeedGivesTheSameRunBitForBit) {
+  auto run = [] {
+    const auto kits = LoadKits("fruits");
+    Rng rng = MakeRng(3);
+    World world(SampleScene(kits, geometry::Workspace(), SceneOptions{}, rng));
+    OraclePolicy oracle;
+    RunTrial(world, oracle, rng, 2 * world.num_objects());
+    std::vector<double> q(world.data()->qpos, world.data()->qpos + world.model()->nq);
+    return q;
+  };
+  EXPECT_EQ(run(), run());
+}
+
+TEST(Scene, LooseObjectsDoNotInterpenetrate) {
+  for (const char* name : {"zoo-animals", "fruits", "deodorants"})
+  for (uint64_t seed = 0; seed < 2; ++seed) {
+    const auto kits = LoadKits(name);
+    Rng rng = MakeRng(seed);
+    World world(SampleScene(kits, geometry::Workspace(), SceneOptions{}, rng));
+    for (int i = 0; i < world.num_objects(); ++i) EXPECT_LT(world.Penetration(i), 1e-3) << name << " seed " << seed << " object " << i;
+  }
+}
+
+TEST(Scene, RandomKitPosesStayInTheKitHalfWithinTheYawRange) {
+  const auto kits = LoadKits("tape-runner,tape-runner,black-floss,black-floss");
+  const geometry::Workspace ws;
+  for (uint64_t seed = 0; seed < 10; ++seed) {
+    Rng rng = MakeRng(seed);
+    const Scene s = SampleScene(kits, ws, SceneOptions{}, rng);
+    for (size_t k = 0; k < kits.size(); ++k) {
+      EXPECT_LE(std::fabs(s.X_WK[k].yaw), 120 * M_PI / 180 + 1e-12);
+      const auto plate = geometry::BoundingBox(geometry::Transformed(kits[k].PlateOutline(), s.X_WK[k]));
+      EXPECT_GE(plate.x_min, ws.kit_half().x_min);
+      EXPECT_LE(plate.x_max, ws.kit_half().x_max);
+      EXPECT_GE(plate.y_min, ws.kit_half().y_min);
+      EXPECT_LE(plate.y_max, ws.kit_half().y_max);
+    }
+  }
+}
+
+TEST(Scene, GivenKitPoseOutsideTheHalfIsAnError) {
+  SceneOptions opt;
+  opt.kit_poses = {geometry::Pose2{0.1, 0, 0}};  // in the object half
+  Rng rng = MakeRng(0);
+  try {
+    SampleScene({LoadKit(testing::TestKit("rect"))}, geometry::Workspace(), opt, rng);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("kit 'rect': pose (100.0 mm, 0.0 mm, 0.0 deg) puts the plate outside the kit half"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Deodorants, UpperSlotsCannotBeFilledFirst) {
+  const auto kits = LoadKits("deodorants");
+  SceneOptions opt;
+  opt.random_kit_pose = false;
+  Rng rng = MakeRng(0);
+  World world(SampleScene(kits, geometry::Workspace(), opt, rng));
+  world.Settle();
+  SuctionTool tool(world);
+  const KitModel& kit = world.scene().kits[0];
+  int upper = -1;
+  for (size_t s = 0; s < kit.slots.size(); ++s)
+    if (kit.slots[s].layer == 1) upper = int(s);
+  ASSERT_GE(upper, 0);
+  // Put object 0 straight into an upper slot while the lower layer is empty.
+  const auto r = tool.Execute(OracleAction(world, 0, 0, upper));
+  ASSERT_TRUE(r.suction_sealed);
+  const auto v = JudgeAll(world)[0];
+  EXPECT_FALSE(v.success) << "an upper deodorant has nothing to rest on";
+  // Filling the lower layer first and then the upper one works (the oracle's order).
+  World again(SampleScene(kits, geometry::Workspace(), opt, rng));
+  OraclePolicy oracle;
+  const TrialOutcome out = RunTrial(again, oracle, rng, 2 * again.num_objects());
+  EXPECT_DOUBLE_EQ(SuccessRate(out.verdicts), 1.0);
+}
+
+}  // namespace
+}  // namespace form2fit::sim
