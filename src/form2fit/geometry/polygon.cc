@@ -1010,15 +1010,20 @@ Point2 InteriorPoint(const Polygon& polygon, double resolution) {
   constexpr int kRefine = 8;
   const Rect2 box = BoundingBox(p);
   const double step = std::max(resolution, std::max(box.width(), box.height()) / kMaxCells);
+  // Among points of (nearly) equal clearance, as along the middle of a rectangle, prefer the one
+  // nearest the centroid: the score loses kCentrePull metres per metre away from it.
+  constexpr double kCentrePull = 0.05;
+  const Point2 centroid = Centroid(p);
   Point2 best = Point2::Zero();
-  double best_d = -1;
+  double best_d = -1, best_score = -std::numeric_limits<double>::infinity();
   const int nx = std::max(1, static_cast<int>(std::ceil(box.width() / step)));
   const int ny = std::max(1, static_cast<int>(std::ceil(box.height() / step)));
   for (int iy = 0; iy < ny; ++iy) {
     for (int ix = 0; ix < nx; ++ix) {
       const Point2 q(box.x_min + (ix + 0.5) * box.width() / nx, box.y_min + (iy + 0.5) * box.height() / ny);
-      const double d = Clearance(p, q, best_d);
-      if (d > best_d) best_d = d, best = q;
+      const double pull = kCentrePull * (q - centroid).norm();
+      const double d = Clearance(p, q, std::max(0.0, best_score + pull));
+      if (d > 0 && d - pull > best_score) best_score = d - pull, best_d = d, best = q;
     }
   }
   if (best_d < 0) {
@@ -1032,11 +1037,13 @@ Point2 InteriorPoint(const Polygon& polygon, double resolution) {
   }
   const double fine = step / kRefine;
   const Point2 centre = best;
+  best_score = best_d - kCentrePull * (best - centroid).norm();
   for (int iy = -kRefine; iy <= kRefine; ++iy) {
     for (int ix = -kRefine; ix <= kRefine; ++ix) {
       const Point2 q = centre + fine * Point2(ix, iy);
-      const double d = Clearance(p, q, best_d);
-      if (d > best_d) best_d = d, best = q;
+      const double pull = kCentrePull * (q - centroid).norm();
+      const double d = Clearance(p, q, std::max(0.0, best_score + pull));
+      if (d > 0 && d - pull > best_score) best_score = d - pull, best_d = d, best = q;
     }
   }
   return best;

@@ -19,7 +19,7 @@
 namespace form2fit::sim {
 
 struct SuctionOptions {
-  double cup_radius = 0.006;      ///< metres; the seal is checked on this circle.
+  double cup_radius = 0.004;      ///< metres (an 8 mm cup); the seal is checked on this circle.
   int rim_rays = 8;               ///< rays on the cup's rim.
   double flatness = 0.002;        ///< metres: max height difference over the cup for a seal.
   double reach_below = 0.01;      ///< metres: how far below p the cup may still meet a surface.

@@ -101,7 +101,7 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
   <asset>
 {}  </asset>
   <worldbody>
-    <geom name="table" type="plane" size="1.5 1.5 0.1" rgba="{}"/>
+    <geom name="table" type="box" pos="0 0 -0.025" size="0.6 0.45 0.025" rgba="{}"/>
 {}  </worldbody>
 </mujoco>
 )",

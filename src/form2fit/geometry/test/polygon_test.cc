@@ -472,3 +472,16 @@ TEST(InteriorPoint, ThinSliverStillGivesAPointInside) {
 
 }  // namespace
 }  // namespace form2fit::geometry
+
+namespace form2fit::geometry {
+namespace {
+
+TEST(InteriorPointTieBreak, LongRectanglePicksItsCentre) {
+  // Every point on the middle 62 mm of a 100 x 38 mm rectangle is 19 mm from the boundary; the
+  // suction point should be the one at the centre, not at an end of that segment.
+  const Point2 p = InteriorPoint(MakeRectangle(0.100, 0.038));
+  EXPECT_LT(p.norm(), 0.002) << p.transpose();
+}
+
+}  // namespace
+}  // namespace form2fit::geometry

@@ -29,7 +29,7 @@ TEST(SuctionSeal, EmptyTableAndKitPlateDoNotSeal) {
 TEST(SuctionSeal, CupOverTheObjectsEdgeDoesNotSeal) {
   World world(BlockScene(false));
   world.Settle();
-  // 2 mm inside the 30 mm edge: part of the 6 mm cup hangs over the table.
+  // 2 mm inside the 30 mm edge: part of the 4 mm radius cup hangs over the table.
   EXPECT_FALSE(SuctionSeal(world, Eigen::Vector3d(0.2 + 0.028, 0, kBlockTop)));
 }
 

@@ -1,0 +1,112 @@
+// Speed of the simulated cell (issue: "one camera frame + heightmap in at most 50 ms; one
+// pick-and-place primitive including settling in at most 150 ms", on one core).
+// Run: build/form2fit_bench --benchmark_filter=Cell
+
+#include <memory>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/sim/policies.h"
+#include "form2fit/sim/scene.h"
+#include "form2fit/sim/sim_camera.h"
+#include "form2fit/sim/suction_tool.h"
+
+namespace form2fit::sim {
+namespace {
+
+const char* const kKits[] = {"tape-runner", "black-floss", "fruits", "deodorants", "zoo-animals"};
+
+std::unique_ptr<World> MakeWorld(const std::string& kit, bool seated) {
+  Rng rng = MakeRng(1);
+  SceneOptions opt;
+  opt.objects_seated = seated;
+  opt.random_kit_pose = false;
+  auto world = std::make_unique<World>(SampleScene(LoadKits(kit), geometry::Workspace(), opt, rng));
+  world->Settle();
+  return world;
+}
+
+void BM_CellCameraFrameAndHeightmap(benchmark::State& state) {
+  cv::setNumThreads(1);
+  auto world = MakeWorld(kKits[state.range(0)], true);
+  SimCamera camera(*world);
+  const geometry::Workspace ws;
+  for (auto _ : state) {
+    const perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
+    benchmark::DoNotOptimize(hm.height.data);
+  }
+  state.SetLabel(kKits[state.range(0)]);
+}
+BENCHMARK(BM_CellCameraFrameAndHeightmap)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+
+void BM_CellRenderOnly(benchmark::State& state) {
+  auto world = MakeWorld(kKits[state.range(0)], true);
+  SimCamera camera(*world);
+  for (auto _ : state) benchmark::DoNotOptimize(camera.Capture().depth.data);
+  state.SetLabel(kKits[state.range(0)]);
+}
+BENCHMARK(BM_CellRenderOnly)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+
+// Disassembly and its rewind, as the collector will run them: every object is picked from its
+// slot (upper layers first) and placed at a random pose in the object half, then each is put back
+// in reverse order. Each iteration is one primitive including settling.
+void BM_CellPickAndPlace(benchmark::State& state) {
+  auto owned = MakeWorld(kKits[state.range(0)], true);
+  World& world = *owned;
+  SuctionTool tool(world);
+  Rng rng = MakeRng(2);
+  std::vector<int> order(world.num_objects());
+  for (int i = 0; i < world.num_objects(); ++i) order[i] = i;
+  const KitModel& kit = world.scene().kits[0];
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return kit.slots[world.scene().objects[a].slot].layer > kit.slots[world.scene().objects[b].slot].layer;
+  });
+  const int n = world.num_objects();
+  int step = 0, sealed = 0, count = 0;
+  geometry::PolygonSet placed;
+  for (auto _ : state) {
+    const bool out = step < n;
+    const int object = out ? order[step] : order[2 * n - 1 - step];
+    robot::PickPlaceAction a;
+    if (out) {
+      // A random free pose in the object half, as the collector samples it.
+      if (step == 0) placed.clear();
+      const ObjectModel& type = world.object_type(object);
+      const geometry::Pose2 X_WO = {world.ObjectPose(object).translation().x(), world.ObjectPose(object).translation().y(),
+                                    geometry::YawOf(world.ObjectPose(object))};
+      geometry::Pose2 X_new;
+      SampleFreePose(type.footprint, placed, world.scene().workspace.object_half(), M_PI, 0.01, 2000, rng, &X_new);
+      placed = geometry::Union(placed, geometry::Transformed(type.footprint, X_new));
+      a.p_W = world.ObjectPose(object) * type.suction_point_O;
+      a.theta = geometry::WrapAngle(X_new.yaw - X_WO.yaw);
+      const geometry::Point2 q = X_new * geometry::Point2(type.suction_point_O.x(), type.suction_point_O.y());
+      a.q_W = Eigen::Vector3d(q.x(), q.y(), 0);
+    } else {
+      a = OracleAction(world, object, world.scene().objects[object].kit, world.scene().objects[object].slot);
+    }
+    sealed += tool.Execute(a).suction_sealed;
+    ++count;
+    step = (step + 1) % (2 * n);
+  }
+  state.counters["sealed"] = double(sealed) / std::max(1, count);
+  state.SetLabel(kKits[state.range(0)]);
+}
+BENCHMARK(BM_CellPickAndPlace)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+
+void BM_CellBuildWorld(benchmark::State& state) {
+  const auto kits = LoadKits(kKits[state.range(0)]);
+  for (auto _ : state) {
+    Rng rng = MakeRng(1);
+    SceneOptions opt;
+    opt.objects_seated = true;
+    World world(SampleScene(kits, geometry::Workspace(), opt, rng));
+    benchmark::DoNotOptimize(world.data());
+  }
+  state.SetLabel(kKits[state.range(0)]);
+}
+BENCHMARK(BM_CellBuildWorld)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace form2fit::sim
