@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# CLI tests: run the built tool the way a user does and check exit codes, files and messages.
+# Usage: scripts/cli_test.sh path/to/form2fit
+set -u
+bin=${1:?usage: cli_test.sh path/to/form2fit}
+root=$(cd "$(dirname "$0")/.." && pwd)
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+failures=0
+
+check() {  # check "what" command...: the command must succeed
+  local what=$1; shift
+  if ! "$@" >"$tmp/out" 2>"$tmp/err"; then
+    echo "FAIL: $what: exit $? from: $*"; sed 's/^/  | /' "$tmp/err" | tail -5; failures=$((failures + 1))
+  fi
+}
+fails_with() {  # fails_with "what" "expected stderr text" command...: must fail with one stderr line containing the text
+  local what=$1 text=$2; shift 2
+  if "$@" >"$tmp/out" 2>"$tmp/err"; then
+    echo "FAIL: $what: succeeded but should have failed: $*"; failures=$((failures + 1)); return
+  fi
+  if ! grep -qF -- "$text" "$tmp/err" || [ "$(wc -l <"$tmp/err")" -ne 1 ]; then
+    echo "FAIL: $what: expected one stderr line containing '$text', got:"; sed 's/^/  | /' "$tmp/err" | head -5
+    failures=$((failures + 1))
+  fi
+}
+contains() {  # contains "what" file text
+  grep -qF -- "$3" "$2" || { echo "FAIL: $1: '$3' not in output"; head -20 "$2" | sed 's/^/  | /'; failures=$((failures + 1)); }
+}
+
+# Help for every command.
+for cmd in "" "kits" "kits list" "kits show" "kits make" "scene" "scene render" "scene run" "heightmap" "demo"; do
+  check "--help of '$cmd'" $bin $cmd --help
+done
+
+# Kit library.
+check "kits list" $bin kits list
+contains "kits list" "$tmp/out" "zoo-animals"
+check "kits list --json" $bin kits list --json
+contains "kits list --json" "$tmp/out" '"name": "deodorants"'
+check "kits show" $bin kits show deodorants
+contains "kits show" "$tmp/out" "layer 1"
+
+# Bad kit files: one line naming file and field, non-zero exit.
+printf '{"name": "bad", "plate": {"size_mm": [100, 70], "thickness_mm": -3}, "objects": {}, "slots": []}' >"$tmp/bad.json"
+fails_with "bad kit thickness" "$tmp/bad.json: plate.thickness_mm: must be > 0, got -3" $bin kits show "$tmp/bad.json"
+printf '{"name": "bad", "plate": {"size_mm": [100, 70], "thickness_mm": 20}, ' >"$tmp/trunc.json"
+fails_with "truncated kit file" "$tmp/trunc.json: not valid JSON" $bin kits show "$tmp/trunc.json"
+fails_with "missing kit file" "$tmp/none.json: kit file not found" $bin scene run --kit "$tmp/none.json"
+fails_with "unknown kit name" "unknown kit 'no-such-kit'" $bin scene run --kit no-such-kit
+fails_with "unknown policy" "--policy: unknown policy 'smart'" $bin scene run --kit tape-runner --policy smart
+
+# kits make on meshes: an OBJ with groups and quads, a binary STL with a through hole.
+check "kits make" $bin kits make --objects "$root/testdata/meshes/bracket.obj" "$root/testdata/meshes/hexnut.stl" --out "$tmp/made.json"
+contains "kits make" "$tmp/out" "2 objects"
+check "oracle on the made kit" $bin scene run --kit "$tmp/made.json" --trials 2 --json
+contains "oracle on the made kit" "$tmp/out" '"success_rate": 1.0'
+fails_with "kits make with a missing mesh" "$tmp/nope.obj" $bin kits make --objects "$tmp/nope.obj" --out "$tmp/x.json"
+fails_with "kits make with huge parts" "does not fit" $bin kits make --objects "$root/testdata/meshes/bracket.obj" --units m --out "$tmp/x.json"
+
+# scene render writes sensor files, heightmaps and ground truth; heightmap reads them back.
+check "scene render" $bin scene render --kit fruits --seated --seed 3 --out "$tmp/render"
+for f in intensity.png depth.png camera.json heightmap_gray.png heightmap_depth.png kit_gray.png kit_depth.png object_gray.png object_depth.png scene.json scene.xml; do
+  [ -s "$tmp/render/$f" ] || { echo "FAIL: scene render did not write $f"; failures=$((failures + 1)); }
+done
+contains "scene.json" "$tmp/render/scene.json" '"assembled": true'
+check "heightmap from captured files" $bin heightmap --frame "$tmp/render" --out "$tmp/hm"
+[ -s "$tmp/hm/kit_depth.png" ] || { echo "FAIL: heightmap did not write kit_depth.png"; failures=$((failures + 1)); }
+fails_with "heightmap of a missing frame" "$tmp/nothing" $bin heightmap --frame "$tmp/nothing" --out "$tmp/hm2"
+fails_with "kit pose in the object half" "outside the kit half" $bin scene render --kit tape-runner --kit-pose 200,0,0 --out "$tmp/r2"
+fails_with "malformed kit pose" "--kit-pose 'abc'" $bin scene render --kit tape-runner --kit-pose abc --out "$tmp/r2"
+
+# scene run: JSON for scripts, deterministic for a seed.
+check "scene run --json" $bin scene run --kit tape-runner,black-floss --policy oracle --trials 2 --seed 4 --json
+for key in '"success_rate"' '"trials": 2' '"per_object"' '"k1:black-floss/floss#0"'; do contains "scene run --json" "$tmp/out" "$key"; done
+cp "$tmp/out" "$tmp/run1.json"
+check "scene run again" $bin scene run --kit tape-runner,black-floss --policy oracle --trials 2 --seed 4 --json
+grep -v '"seconds"' "$tmp/run1.json" >"$tmp/a"; grep -v '"seconds"' "$tmp/out" >"$tmp/b"
+cmp -s "$tmp/a" "$tmp/b" || { echo "FAIL: scene run is not repeatable for a seed"; failures=$((failures + 1)); }
+fails_with "zero trials" "--trials: must be >= 1" $bin scene run --kit tape-runner --trials 0
+
+if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi
+echo "cli_test: all checks passed"

@@ -15,6 +15,7 @@ packages=(
   libcli11-dev             # the command line
   libfmt-dev               # formatting
   libgtest-dev libgmock-dev libbenchmark-dev
+  assimp-testmodels        # third-party OBJ/STL files the kit-maker tests read (not made here)
 )
 
 missing=()

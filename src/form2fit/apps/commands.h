@@ -8,5 +8,6 @@ namespace form2fit::apps {
 void AddKitsCommands(CLI::App& app);   ///< kits list | show | make
 void AddSceneCommands(CLI::App& app);  ///< scene render | run
 void AddDemoCommand(CLI::App& app);    ///< demo
+void AddHeightmapCommand(CLI::App& app);  ///< heightmap (from captured files)
 
 }  // namespace form2fit::apps

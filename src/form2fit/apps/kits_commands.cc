@@ -20,6 +20,8 @@ struct KitsFlags {
   std::vector<int> symmetry;
   std::string out;
   double depth_fraction = 0.6;
+  std::string up = "z";
+  double size_mm = 0;
 };
 
 Eigen::Vector3d ParseScale(const std::string& text, double unit) {
@@ -86,6 +88,10 @@ void MakeKitCommand(const KitsFlags& f) {
   if (unit < 0) throw InputError(fmt::format("--units '{}': expected mm, cm, m or in", f.units));
   opt.scale = ParseScale(f.scale, unit);
   opt.symmetry = f.symmetry;
+  if (f.up != "x" && f.up != "y" && f.up != "z") throw InputError(fmt::format("--up '{}': expected x, y or z", f.up));
+  opt.up = f.up[0];
+  if (f.size_mm < 0 || (f.size_mm > 0 && f.size_mm < 5)) throw InputError(fmt::format("--size-mm: must be >= 5, got {}", f.size_mm));
+  opt.fit_size = f.size_mm * 1e-3;
   opt.depth_fraction = f.depth_fraction;
   if (!(opt.depth_fraction > 0.1 && opt.depth_fraction < 1.0))
     throw InputError(fmt::format("--depth-fraction: must be in (0.1, 1), got {}", opt.depth_fraction));
@@ -119,6 +125,8 @@ void AddKitsCommands(CLI::App& app) {
   make->add_option("--objects", flags->objects, "Mesh files (.obj, .stl), one object each")->required()->expected(1, -1);
   make->add_option("--scale", flags->scale, "Scale X,Y,Z (or one number) applied in --units")->capture_default_str();
   make->add_option("--units", flags->units, "Units of the mesh files: mm, cm, m, in")->capture_default_str();
+  make->add_option("--up", flags->up, "Up axis of the mesh files (x, y or z); it becomes +z")->capture_default_str();
+  make->add_option("--size-mm", flags->size_mm, "Scale each mesh uniformly so its footprint's longer side is this long (mm)");
   make->add_option("--symmetry", flags->symmetry, "Rotational symmetry order per mesh (0 continuous, 1 none, -1 estimate)");
   make->add_option("--depth-fraction", flags->depth_fraction, "Cavity depth as a fraction of object height")->capture_default_str();
   make->add_option("--out", flags->out, "Output kit JSON file")->required();

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "form2fit 0.1");
   form2fit::apps::AddKitsCommands(app);
   form2fit::apps::AddSceneCommands(app);
+  form2fit::apps::AddHeightmapCommand(app);
   form2fit::apps::AddDemoCommand(app);
   try {
     app.parse(argc, argv);

@@ -21,6 +21,7 @@ Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesy
     std::string name;
     std::filesystem::path mesh;
     ObjectModel model;
+    MeshImport import;
     double w = 0, h = 0;  // bounding box of footprint + clearance + draft
   };
   std::vector<Part> parts;
@@ -32,7 +33,15 @@ Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesy
       p.name = fmt::format("{}-{}", stem, n);
     p.mesh = std::filesystem::absolute(meshes[i]);
     const int sym = opt.symmetry.empty() ? -1 : opt.symmetry[i];
-    p.model = ObjectFromMesh(p.name, p.mesh, opt.scale, opt.object_gray, sym);
+    MeshImport import{opt.scale, opt.up};
+    if (opt.fit_size > 0) {
+      const g::Rect2 b = g::BoundingBox(g::Footprint(ImportMesh(p.mesh, import)));
+      const double longer = std::max(b.width(), b.height());
+      if (!(longer > 0)) throw InputError(fmt::format("{}: the mesh has no footprint to fit", p.mesh.string()));
+      import.scale *= opt.fit_size / longer;
+    }
+    p.import = import;
+    p.model = ObjectFromMesh(p.name, p.mesh, import, opt.object_gray, sym);
     const g::Rect2 b = g::BoundingBox(g::Offset(p.model.footprint, opt.clearance + opt.draft));
     p.w = b.width();
     p.h = b.height();
@@ -88,7 +97,8 @@ Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesy
     const double depth = std::max(0.003, opt.depth_fraction * p.model.height);
     max_depth = std::max(max_depth, depth);
     objects[p.name] = {{"mesh", std::filesystem::relative(p.mesh, out_dir).string()},
-                       {"scale", {opt.scale.x(), opt.scale.y(), opt.scale.z()}},
+                       {"scale", {p.import.scale.x(), p.import.scale.y(), p.import.scale.z()}},
+                       {"up", std::string(1, p.import.up)},
                        {"gray", opt.object_gray},
                        {"symmetry", p.model.symmetry}};
     slots.push_back({{"object", p.name}, {"pose", {c.x() * 1e3, c.y() * 1e3, 0.0}}, {"depth_mm", depth * 1e3}, {"layer", 0}});
@@ -96,7 +106,11 @@ Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesy
   kit["plate"] = {{"size_mm", {best_w * 1e3, best_h * 1e3}}, {"thickness_mm", (max_depth + opt.floor) * 1e3}, {"gray", opt.plate_gray}};
   kit["objects"] = objects;
   kit["slots"] = slots;
-  ParseKit(kit, out.string(), out_dir);  // throws if the parts do not fit the kit half
+  try {
+    ParseKit(kit, out.string(), out_dir);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{} (scale the meshes with --scale/--units or --size-mm)", e.what()));
+  }
   return kit;
 }
 

@@ -15,6 +15,9 @@ namespace form2fit::sim {
 
 struct KitMakerOptions {
   Eigen::Vector3d scale{1e-3, 1e-3, 1e-3};  ///< mesh units -> metres (default: millimetre meshes).
+  char up = 'z';                            ///< the meshes' up axis.
+  double fit_size = 0;                      ///< > 0: scale each mesh uniformly (after `scale`) so the
+                                            ///< longer side of its footprint is this many metres.
   double clearance = 0.0015;                ///< metres.
   double draft = 0.004;                     ///< metres.
   double wall = 0.008;                      ///< metres between cavity openings and to the plate edge.

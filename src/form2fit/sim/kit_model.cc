@@ -70,10 +70,20 @@ double TopHeightAt(const g::TriangleMesh& mesh, const g::Point2& xy) {
 
 }  // namespace
 
-ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path,
-                           const Eigen::Vector3d& scale, double gray, int symmetry) {
+g::TriangleMesh ImportMesh(const std::filesystem::path& mesh_path, const MeshImport& import) {
   g::TriangleMesh mesh = g::ReadMesh(mesh_path);
-  g::ScaleMesh(mesh, scale);
+  for (auto& v : mesh.vertices) {
+    if (import.up == 'y') v = Eigen::Vector3d(v.x(), -v.z(), v.y());  // +90 degrees about x
+    else if (import.up == 'x') v = Eigen::Vector3d(-v.z(), v.y(), v.x());  // -90 degrees about y
+    else if (import.up != 'z') throw InputError(fmt::format("{}: up axis must be x, y or z, got '{}'", mesh_path.string(), import.up));
+  }
+  g::ScaleMesh(mesh, import.scale);
+  return mesh;
+}
+
+ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path, const MeshImport& import,
+                           double gray, int symmetry) {
+  g::TriangleMesh mesh = ImportMesh(mesh_path, import);
   g::PolygonSet footprint = g::Footprint(mesh, kMeshFootprintTolerance);
   if (footprint.empty() || g::Area(footprint) < 1e-6)
     throw InputError(fmt::format("{}: footprint is empty or under 1 mm^2 after scaling", mesh_path.string()));
@@ -82,7 +92,7 @@ ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path&
   g::TranslateMesh(mesh, Eigen::Vector3d(-c.x(), -c.y(), -box.min().z()));
   ObjectModel o;
   o.name = name;
-  o.source = mesh_path.string();
+  o.source = std::filesystem::weakly_canonical(mesh_path).string();
   o.footprint = g::Transformed(footprint, g::Pose2{-c.x(), -c.y(), 0});
   o.height = box.max().z() - box.min().z();
   if (o.height < 1e-3)
@@ -120,16 +130,21 @@ ObjectModel ParseObject(const JsonField& entry, const std::string& name, const s
   }
   ObjectModel o;
   if (f.Has("mesh")) {
-    Eigen::Vector3d scale(kMm, kMm, kMm);
+    MeshImport import;
     if (f.Has("scale")) {
       JsonField s = f.At("scale");
       s.ExpectArray(3);
       for (int i = 0; i < 3; ++i) {
-        scale[i] = s.At(size_t(i)).Number();
-        if (!(scale[i] > 0)) s.At(size_t(i)).Fail(fmt::format("must be > 0, got {}", scale[i]));
+        import.scale[i] = s.At(size_t(i)).Number();
+        if (!(import.scale[i] > 0)) s.At(size_t(i)).Fail(fmt::format("must be > 0, got {}", import.scale[i]));
       }
     }
-    o = ObjectFromMesh(name, base_dir / f.At("mesh").String(), scale, gray, symmetry);
+    if (f.Has("up")) {
+      const std::string up = f.At("up").String();
+      if (up != "x" && up != "y" && up != "z") f.At("up").Fail(fmt::format("must be \"x\", \"y\" or \"z\", got \"{}\"", up));
+      import.up = up[0];
+    }
+    o = ObjectFromMesh(name, base_dir / f.At("mesh").String(), import, gray, symmetry);
   } else {
     g::Polygon poly;
     poly.outer = ParseRing(f.At("outline_mm"));

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "form2fit/common/json.h"
+#include "form2fit/geometry/mesh.h"
 #include "form2fit/geometry/polygon.h"
 #include "form2fit/geometry/workspace.h"
 
@@ -85,10 +86,20 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
 /// Builds an object type from its JSON entry (docs/KITS.md). @throws InputError.
 ObjectModel ParseObject(const JsonField& json, const std::string& name, const std::filesystem::path& base_dir);
 
+/// How a mesh file is brought into the object frame.
+struct MeshImport {
+  Eigen::Vector3d scale{1e-3, 1e-3, 1e-3};  ///< per-axis factor from file units to metres.
+  char up = 'z';                            ///< the file's up axis ('x', 'y' or 'z'), turned to +z.
+};
+
+/// Reads a mesh, turns its up axis to +z and scales it (no re-centring).
+/// @throws InputError naming the file.
+geometry::TriangleMesh ImportMesh(const std::filesystem::path& mesh_path, const MeshImport& import);
+
 /// Builds an object type from a mesh (re-centred so that O is the footprint centroid at the bottom).
 /// symmetry < 0 estimates it from the footprint. @throws InputError naming the file.
-ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path,
-                           const Eigen::Vector3d& scale, double gray, int symmetry);
+ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path, const MeshImport& import,
+                           double gray, int symmetry);
 
 /// The kit library folder: $FORM2FIT_KITS if set, else the repository's kits/.
 std::filesystem::path KitLibraryDir();

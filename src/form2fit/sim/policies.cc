@@ -1,18 +1,46 @@
 #include "form2fit/sim/policies.h"
 
 #include <cmath>
+#include <limits>
+#include <algorithm>
 #include <set>
 
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/sim/suction_tool.h"
 
 namespace form2fit::sim {
 namespace g = geometry;
 
+std::optional<Eigen::Vector3d> OracleSuctionPoint(const World& world, int object) {
+  const ObjectModel& type = world.object_type(object);
+  const g::RigidTransform X_WO = world.ObjectPose(object);
+  const Eigen::Vector3d preferred = X_WO * type.suction_point_O;
+  if (SuctionSeal(world, preferred) == object) return type.suction_point_O;
+  // Curved or partly covered tops: search the footprint for a patch that seals, nearest the
+  // centroid first.
+  constexpr double kStep = 0.003;  // metres between candidate points
+  const g::Rect2 box = g::BoundingBox(type.footprint);
+  std::vector<g::Point2> candidates;
+  for (double x = box.x_min + kStep / 2; x < box.x_max; x += kStep)
+    for (double y = box.y_min + kStep / 2; y < box.y_max; y += kStep)
+      if (g::Contains(type.footprint, g::Point2(x, y))) candidates.emplace_back(x, y);
+  std::sort(candidates.begin(), candidates.end(), [](const g::Point2& a, const g::Point2& b) { return a.norm() < b.norm(); });
+  for (const g::Point2& c : candidates) {
+    const Eigen::Vector3d above = X_WO * Eigen::Vector3d(c.x(), c.y(), type.height);
+    const auto hit = world.CastDown(above.head<2>());
+    if (!hit || hit->object != object) continue;
+    const Eigen::Vector3d p_W(above.x(), above.y(), hit->z);
+    if (SuctionSeal(world, p_W) == object) return X_WO.inverse() * p_W;
+  }
+  return std::nullopt;
+}
+
 robot::PickPlaceAction OracleAction(const World& world, int object, int kit, int slot) {
   const ObjectModel& type = world.object_type(object);
   const g::RigidTransform X_WO = world.ObjectPose(object);
+  const Eigen::Vector3d s_O = OracleSuctionPoint(world, object).value_or(type.suction_point_O);
   const g::Pose2 X_WH = SlotPoseW(world.scene(), kit, slot);
   // Smallest turn that brings the object onto the slot's yaw modulo its declared symmetry.
   double theta = g::WrapAngle(X_WH.yaw - g::YawOf(X_WO));
@@ -23,10 +51,10 @@ robot::PickPlaceAction OracleAction(const World& world, int object, int kit, int
     theta = std::remainder(theta, period);
   }
   robot::PickPlaceAction a;
-  a.p_W = X_WO * type.suction_point_O;
+  a.p_W = X_WO * s_O;
   a.theta = theta;
   const g::Pose2 X_target{X_WH.x, X_WH.y, g::YawOf(X_WO) + theta};
-  const g::Point2 q = X_target * g::Point2(type.suction_point_O.x(), type.suction_point_O.y());
+  const g::Point2 q = X_target * g::Point2(s_O.x(), s_O.y());
   a.q_W = Eigen::Vector3d(q.x(), q.y(), SlotSeatZ(world.scene(), kit, slot) + type.height);
   return a;
 }
@@ -39,19 +67,27 @@ std::optional<robot::PickPlaceAction> OraclePolicy::Next(const World& world, Rng
     if (v.success) filled.insert({v.kit, v.slot});
   // Lowest layer first: an upper slot rests on the objects of the layer below.
   for (int layer = 0; layer <= 8; ++layer) {
+    int best_kit = -1, best_slot = -1, best_object = -1, best_tries = std::numeric_limits<int>::max();
     for (size_t k = 0; k < scene.kits.size(); ++k) {
       const KitModel& kit = scene.kits[k];
       for (size_t s = 0; s < kit.slots.size(); ++s) {
         if (kit.slots[s].layer != layer || filled.count({int(k), int(s)})) continue;
+        const int tries = attempts_[{int(k), int(s)}];
+        if (tries >= best_tries) continue;
         const std::string key = kit.name + "/" + kit.objects[kit.slots[s].object].name;
-        // Any unassembled object of this type; prefer the one the slot was made for.
+        // Any unassembled object of this type that can be picked; prefer the one the slot was made for.
         int chosen = -1;
         for (int i = 0; i < world.num_objects(); ++i) {
-          if (verdicts[i].success || world.object_type_key(i) != key) continue;
+          if (verdicts[i].success || world.object_type_key(i) != key || !OracleSuctionPoint(world, i)) continue;
           if (chosen < 0 || (scene.objects[i].kit == int(k) && scene.objects[i].slot == int(s))) chosen = i;
         }
-        if (chosen >= 0) return OracleAction(world, chosen, int(k), int(s));
+        if (chosen < 0) continue;
+        best_kit = int(k), best_slot = int(s), best_object = chosen, best_tries = tries;
       }
+    }
+    if (best_object >= 0) {
+      ++attempts_[{best_kit, best_slot}];
+      return OracleAction(world, best_object, best_kit, best_slot);
     }
   }
   return std::nullopt;

@@ -3,6 +3,7 @@
 /// simulator's ground truth and should fill every kit; the random policy picks anywhere in the
 /// object half and places anywhere in the kit half. Neither is available on a real robot.
 
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -24,11 +25,15 @@ class Policy {
 
 /// Ground-truth assembly: fills the lowest unfilled layer first; picks each object at its
 /// suction point and places it exactly on its slot, turning by the smallest angle its declared
-/// symmetry allows.
+/// symmetry allows. Within a layer it tries the slot it has tried least, so one object that will
+/// not seat does not use up the whole budget.
 class OraclePolicy : public Policy {
  public:
   std::string name() const override { return "oracle"; }
   std::optional<robot::PickPlaceAction> Next(const World& world, Rng& rng) override;
+
+ private:
+  std::map<std::pair<int, int>, int> attempts_;  // (kit, slot) -> actions spent on it
 };
 
 /// Uniform picks on surfaces in the object half, uniform places in the kit half, uniform theta.
@@ -37,6 +42,10 @@ class RandomPolicy : public Policy {
   std::string name() const override { return "random"; }
   std::optional<robot::PickPlaceAction> Next(const World& world, Rng& rng) override;
 };
+
+/// A point on object `object`'s top, in O, where the suction tool seals now: its suction point
+/// if that works, else the sealing point of a 3 mm grid over its footprint nearest its centre.
+std::optional<Eigen::Vector3d> OracleSuctionPoint(const World& world, int object);
 
 /// The action that moves object `object` from where it is into slot `slot` of kit `kit`.
 robot::PickPlaceAction OracleAction(const World& world, int object, int kit, int slot);

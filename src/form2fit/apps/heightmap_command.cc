@@ -1,0 +1,47 @@
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "form2fit/apps/commands.h"
+#include "form2fit/common/error.h"
+#include "form2fit/perception/heightmap.h"
+
+namespace form2fit::apps {
+namespace {
+
+struct HeightmapFlags {
+  std::string frame;
+  std::string out;
+  int fill_radius = 3;
+};
+
+// The perception path on captured files: the same function the simulated cell uses.
+void HeightmapCommand(const HeightmapFlags& f) {
+  const perception::RgbdFrame frame = perception::ReadRgbdFrame(f.frame);
+  const geometry::Workspace ws;
+  perception::HeightmapOptions opt;
+  if (f.fill_radius < 0 || f.fill_radius > 20) throw InputError(fmt::format("--fill-radius: must be in [0, 20], got {}", f.fill_radius));
+  opt.fill_radius = f.fill_radius;
+  const perception::Heightmap hm = perception::ComputeHeightmap(frame, ws, opt);
+  std::filesystem::create_directories(f.out);
+  perception::WriteHeightmap(f.out, "heightmap", hm);
+  perception::WriteHeightmap(f.out, "kit", perception::KitHalf(hm, ws));
+  perception::WriteHeightmap(f.out, "object", perception::ObjectHalf(hm, ws));
+  double max_h = 0;
+  cv::minMaxLoc(hm.height, nullptr, &max_h);
+  fmt::print("wrote {}: heightmap {} x {} at {:.1f} mm cells (kit and object halves {} x {}), highest point {:.1f} mm\n", f.out, hm.rows(),
+             hm.cols(), ws.pixel_size() * 1e3, hm.rows(), ws.half_cols(), max_h * 1e3);
+}
+
+}  // namespace
+
+void AddHeightmapCommand(CLI::App& app) {
+  auto f = std::make_shared<HeightmapFlags>();
+  CLI::App* cmd = app.add_subcommand("heightmap", "Grayscale + height heightmaps from captured RGB-D files (a real sensor's or scene render's)");
+  cmd->add_option("--frame", f->frame, "Folder with intensity.png (8-bit), depth.png (uint16 mm) and camera.json")->required();
+  cmd->add_option("--fill-radius", f->fill_radius, "Fill unseen cells from valid cells within this many cells")->capture_default_str();
+  cmd->add_option("--out", f->out, "Output folder")->required();
+  cmd->callback([f] { HeightmapCommand(*f); });
+}
+
+}  // namespace form2fit::apps
