@@ -53,7 +53,7 @@ void DemoCommand(const DemoFlags& f) {
   }
   fmt::print("\nmean oracle success {:.2f} over {} kits (kit poses random, yaw within +-120 deg; objects loose in the object half)\n",
              oracle_sum / std::max<size_t>(1, names.size()), names.size());
-  fmt::print("pictures: {}/scene/ (intensity.png, depth.png, heightmap_gray.png, kit_gray.png, object_gray.png, ...)\n", f.out);
+  fmt::print("pictures: {}/scene/preview.png (heightmap: gray above, height below), and the camera frame and heightmap files beside it\n", f.out);
   fmt::print("not yet in the demo: disassembly collection, training, learned assembly (see the open issues)\n");
 }
 

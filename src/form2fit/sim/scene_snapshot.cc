@@ -1,6 +1,8 @@
 #include "form2fit/sim/scene_snapshot.h"
 
 #include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
 #include "form2fit/sim/success_judge.h"
@@ -8,6 +10,27 @@
 
 namespace form2fit::sim {
 namespace g = geometry;
+
+void WriteHeightmapPreview(const std::filesystem::path& path, const perception::Heightmap& hm, const g::Workspace& ws) {
+  // Gray channel above, height below (colour map from 0 to the highest point), kit half on the
+  // left; drawn with row 0 at the bottom so +y points up as in the world frame.
+  double max_h = 0;
+  cv::minMaxLoc(hm.height, nullptr, &max_h);
+  cv::Mat height8;
+  hm.height.convertTo(height8, CV_8U, 255.0 / std::max(max_h, 1e-3));
+  cv::Mat colour, gray3;
+  cv::applyColorMap(height8, colour, cv::COLORMAP_VIRIDIS);
+  cv::cvtColor(hm.gray, gray3, cv::COLOR_GRAY2BGR);
+  cv::flip(gray3, gray3, 0);
+  cv::flip(colour, colour, 0);
+  cv::Mat both;
+  cv::vconcat(gray3, colour, both);
+  const int split = ws.half_cols();
+  cv::line(both, {split, 0}, {split, both.rows - 1}, cv::Scalar(255, 255, 255), 1);
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", both, png)) throw InputError(fmt::format("{}: PNG encoding failed", path.string()));
+  WriteFileAtomic(path, std::string(png.begin(), png.end()));
+}
 
 Json SceneGroundTruth(const World& world) {
   const Scene& scene = world.scene();
@@ -54,6 +77,7 @@ perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, 
   perception::WriteHeightmap(dir, "heightmap", hm);
   perception::WriteHeightmap(dir, "kit", perception::KitHalf(hm, ws));
   perception::WriteHeightmap(dir, "object", perception::ObjectHalf(hm, ws));
+  WriteHeightmapPreview(dir / "preview.png", hm, ws);
   WriteJsonFile(dir / "scene.json", SceneGroundTruth(world));
   WriteFileAtomic(dir / "scene.xml", world.mjcf());
   return hm;

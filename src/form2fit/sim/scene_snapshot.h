@@ -14,7 +14,10 @@ namespace form2fit::sim {
 /// Ground truth of the scene: kit poses, object poses, slot poses and seats, in mm and degrees.
 Json SceneGroundTruth(const World& world);
 
-/// Captures a frame and writes into dir: intensity.png, depth.png, camera.json (the sensor files),
+/// A picture for people: the gray heightmap above its colour-mapped height, +y up, kit half left.
+void WriteHeightmapPreview(const std::filesystem::path& path, const perception::Heightmap& hm, const geometry::Workspace& ws);
+
+/// Captures a frame and writes into dir: preview.png (WriteHeightmapPreview), intensity.png, depth.png, camera.json (the sensor files),
 /// heightmap_{gray,depth}.png, kit_{gray,depth}.png, object_{gray,depth}.png, scene.json (ground
 /// truth and workspace) and scene.xml (the MJCF). Returns the heightmap.
 perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, const std::filesystem::path& dir);

@@ -34,7 +34,7 @@ Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy_name
   std::map<std::string, std::pair<int, int>> per_object;  // label -> (successes, count)
   std::vector<std::string> order;
   Json per_trial = Json::array();
-  int successes = 0, objects = 0, actions = 0, sealed = 0;
+  int successes = 0, objects = 0, actions = 0, sealed = 0, warnings = 0;
   for (int t = 0; t < options.trials; ++t) {
     Rng rng = MakeRng(options.seed, uint64_t(t));
     World world(SampleScene(kits, geometry::Workspace(), options.scene, rng), options.physics);
@@ -53,6 +53,7 @@ Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy_name
     objects += world.num_objects();
     actions += out.actions;
     sealed += out.sealed;
+    warnings += world.WarningCount();
     Json kit_poses = Json::array();
     for (const auto& X : world.scene().X_WK) kit_poses.push_back({X.x * 1e3, X.y * 1e3, X.yaw * 180 / M_PI});
     per_trial.push_back({{"trial", t}, {"success_rate", double(ok) / std::max(1, world.num_objects())}, {"actions", out.actions},
@@ -71,6 +72,7 @@ Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy_name
   report["actions"] = actions;
   report["suction_rate"] = actions ? double(sealed) / actions : 0.0;
   report["per_trial"] = per_trial;
+  report["mujoco_warnings"] = warnings;
   report["config"] = {{"random_kit_pose", options.scene.random_kit_pose},
                       {"kit_yaw_range_deg", options.scene.kit_yaw_range * 180 / M_PI},
                       {"object_yaw_range_deg", options.scene.object_yaw_range * 180 / M_PI},

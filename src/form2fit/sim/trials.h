@@ -35,7 +35,7 @@ TrialOutcome RunTrial(World& world, Policy& policy, Rng& rng, int max_actions, c
 
 /// Seeded trials of `policy` on `kits`; trial t uses MakeRng(seed, t) for its scene and actions.
 /// The JSON has "success_rate", "trials", "per_object" (name -> rate), "per_trial", "suction_rate"
-/// and the configuration. `progress` (may be empty) is called after each trial with (done, total).
+/// "mujoco_warnings" (physics trouble: full contact buffers, instability) and the configuration. `progress` (may be empty) is called after each trial with (done, total).
 Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy, const TrialOptions& options,
                const std::function<void(int, int)>& progress = {});
 

@@ -1,6 +1,7 @@
 #include "form2fit/sim/world.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <sstream>
 
@@ -83,11 +84,11 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
     bodies << "    </body>\n";
   }
   // Constraint buffers: MuJoCo 2.2 allocates njmax^2 numbers (140 ms to load at njmax 2000, 9 ms
-  // at 500), so size them to the scene: up to 4 contacts per collision piece of every object plus
-  // room for the kits' walls, 3 rows per elliptic-cone contact.
+  // at 500), so size them to the scene: up to 6 contacts per collision piece of every object plus
+  // room for the kits' walls and objects dropped on each other, 3 rows per elliptic-cone contact.
   int pieces = 0;
   for (const auto& so : scene.objects) pieces += int(scene.kits[so.kit].objects[scene.kits[so.kit].slots[so.slot].object].pieces.size());
-  const int ncon = 60 + 4 * pieces + 8 * int(scene.objects.size());
+  const int ncon = 100 + 6 * pieces + 8 * int(scene.objects.size());
   const int njmax = 3 * ncon;
   return fmt::format(R"(<mujoco model="form2fit-cell">
   <compiler angle="radian" inertiafromgeom="true"/>
@@ -108,7 +109,14 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
                      options.timestep, ncon, njmax, options.friction, assets.str(), Rgba(options.table_gray), bodies.str());
 }
 
+namespace {
+/// MuJoCo prints warnings on stdout by default, which would corrupt --json output: send them to
+/// stderr instead. They are also counted in mjData::warning (World::WarningCount).
+void WarnOnStderr(const char* msg) { std::fprintf(stderr, "mujoco: warning: %s\n", msg); }
+}  // namespace
+
 World::World(Scene scene, const PhysicsOptions& options) : scene_(std::move(scene)), options_(options) {
+  mju_user_warning = WarnOnStderr;
   if (scene_.X_WK.size() != scene_.kits.size()) throw InputError("scene: one kit pose per kit required");
   mjcf_ = BuildMjcf(scene_, options_);
   auto vfs = std::make_unique<mjVFS>();

@@ -46,8 +46,10 @@ TEST_P(LibraryKit, OracleFillsTheKitAndRandomDoesNot) {
   opt.seed = 11;
   const Json oracle = RunTrials(kits, "oracle", opt);
   EXPECT_GE(oracle["success_rate"].get<double>(), 0.99) << oracle.dump(1);
+  EXPECT_EQ(oracle["mujoco_warnings"].get<int>(), 0);
   const Json random = RunTrials(kits, "random", opt);
   EXPECT_LE(random["success_rate"].get<double>(), 0.2) << random.dump(1);
+  EXPECT_EQ(random["mujoco_warnings"].get<int>(), 0) << "random drops objects anywhere: the contact buffers must hold";
 }
 
 INSTANTIATE_TEST_SUITE_P(Kits, LibraryKit, ::testing::ValuesIn(ListKits()), [](const auto& info) {
