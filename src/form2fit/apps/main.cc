@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
       "form2fit: learning kit assembly from disassembly (Form2Fit, Zakka et al. 2020) on a simulated "
       "MuJoCo kitting cell or real sensor files."};
   app.require_subcommand(1);
+  // Flag errors read like every other error: one line on stderr.
+  app.failure_message([](const CLI::App*, const CLI::Error& e) { return fmt::format("form2fit: error: {} (see --help)\n", e.what()); });
   app.set_version_flag("--version", "form2fit 0.1");
   form2fit::apps::AddKitsCommands(app);
   form2fit::apps::AddSceneCommands(app);

@@ -24,6 +24,9 @@ struct SceneFlags {
   bool json = false;
   bool novel = false;
   double depth_noise_mm = 0, dropout = 0;
+  std::string camera;
+  double place_noise_mm = 0, place_noise_deg = 0;
+  int attempts = 2;
 };
 
 geometry::Pose2 ParseKitPose(const std::string& text) {
@@ -45,6 +48,12 @@ void RenderCommand(const SceneFlags& f) {
   sim::World world(sim::SampleScene(kits, ws, opt, rng));
   const double settled = world.Settle();
   sim::SimCameraOptions cam;
+  if (!f.camera.empty()) {
+    const Json j = ReadJsonFile(f.camera);
+    const JsonField root(j, f.camera, "");
+    cam.intrinsics = perception::PinholeCameraFromJson(root);
+    cam.X_WC = perception::RigidTransformFromJson(root.At("X_WC"));
+  }
   cam.depth_noise = f.depth_noise_mm * 1e-3;
   cam.dropout = f.dropout;
   sim::SimCamera camera(world, cam, f.seed);
@@ -60,6 +69,12 @@ void RunCommand(const SceneFlags& f) {
   opt.seed = f.seed;
   opt.scene.random_kit_pose = !f.fixed_kit;
   opt.judge.outline_symmetry = f.novel;
+  if (f.place_noise_mm < 0 || f.place_noise_mm > 50) throw InputError(fmt::format("--place-noise-mm: must be in [0, 50], got {}", f.place_noise_mm));
+  if (f.place_noise_deg < 0 || f.place_noise_deg > 180) throw InputError(fmt::format("--place-noise-deg: must be in [0, 180], got {}", f.place_noise_deg));
+  if (f.attempts < 1) throw InputError(fmt::format("--attempts: must be >= 1, got {}", f.attempts));
+  opt.actions_per_object = f.attempts;
+  opt.place_noise = f.place_noise_mm * 1e-3;
+  opt.place_yaw_noise = f.place_noise_deg * M_PI / 180;
   if (f.trials < 1) throw InputError(fmt::format("--trials: must be >= 1, got {}", f.trials));
   sim::MakePolicy(f.policy);  // validate the name before any work
   Progress progress("trials", f.trials);
@@ -89,6 +104,8 @@ void AddSceneCommands(CLI::App& app) {
   render->add_option("--kit-pose", f->kit_poses, "Kit pose X_MM,Y_MM,YAW_DEG in the world (once per kit); default random");
   render->add_flag("--seated", f->seated, "Objects start in their slots (default: loose in the object half)");
   render->add_flag("--fixed-kit", f->fixed_kit, "Kits at the fixed collection pose instead of random");
+  render->add_option("--camera", f->camera, "camera.json with intrinsics and pose X_WC (the format scene render writes); default overhead")
+      ->check(CLI::ExistingFile);
   render->add_option("--depth-noise-mm", f->depth_noise_mm, "Camera depth noise (standard deviation, mm)")->capture_default_str();
   render->add_option("--dropout", f->dropout, "Camera depth dropout probability")->capture_default_str();
   render->add_option("--out", f->out, "Output folder")->required();
@@ -100,6 +117,9 @@ void AddSceneCommands(CLI::App& app) {
   run->add_option("--trials", f->trials, "Number of trials (random kit pose and object poses each)")->capture_default_str();
   run->add_option("--seed", f->seed, "Random seed")->capture_default_str();
   run->add_flag("--fixed-kit", f->fixed_kit, "Kits at the fixed collection pose instead of random");
+  run->add_option("--attempts", f->attempts, "Action budget per object in each trial")->capture_default_str();
+  run->add_option("--place-noise-mm", f->place_noise_mm, "Oracle only: land each object up to this far off its slot centre in x and y")->capture_default_str();
+  run->add_option("--place-noise-deg", f->place_noise_deg, "Oracle only: and turned by up to this many degrees")->capture_default_str();
   run->add_flag("--novel", f->novel, "Judge yaw modulo the outline's symmetry (novel kits) instead of the declared one");
   run->add_flag("--json", f->json, "Print the report as JSON on stdout");
   run->callback([f] { RunCommand(*f); });

@@ -154,11 +154,9 @@ ObjectModel ParseObject(const JsonField& entry, const std::string& name, const s
       for (size_t i = 0; i < holes.size(); ++i) poly.holes.push_back(ParseRing(holes.At(i)));
     }
     poly = g::Normalized(poly);
-    // Holes must lie inside the outline: the polygon's area must equal outer minus holes.
-    const double expected = std::fabs(g::SignedArea(poly.outer)) -
-                            [&] { double a = 0; for (auto& h : poly.holes) a += std::fabs(g::SignedArea(h)); return a; }();
-    const g::PolygonSet cleaned = g::Union({poly});
-    if (std::fabs(g::Area(cleaned) - expected) > 1e-7) f.At("holes_mm").Fail("holes must lie inside the outline and not overlap");
+    // Holes must lie inside the outline and apart: then the filled area is outer minus holes.
+    if (!poly.holes.empty() && std::fabs(g::Area(g::Union({poly})) - g::Area(poly)) > kAreaEps)
+      f.At("holes_mm").Fail("holes must lie inside the outline and not overlap");
     const double height = f.At("height_mm").Number() * kMm;
     if (!(height > 0)) f.At("height_mm").Fail(fmt::format("must be > 0, got {}", height / kMm));
     const g::Point2 c = g::Centroid(poly);
@@ -254,7 +252,7 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
     if (!(slot.depth > 0 && slot.depth < kit.thickness - 1e-3))
       s.At("depth_mm").Fail(fmt::format("must be in (0, plate thickness - 1 mm = {:.1f}), got {}", kit.thickness / kMm - 1, slot.depth / kMm));
     slot.layer = s.Has("layer") ? s.At("layer").Integer() : 0;
-    if (slot.layer < 0 || slot.layer > 8) s.At("layer").Fail(fmt::format("must be in [0, 8], got {}", slot.layer));
+    if (slot.layer < 0 || slot.layer > kMaxLayer) s.At("layer").Fail(fmt::format("must be in [0, {}], got {}", kMaxLayer, slot.layer));
     kit.slots.push_back(slot);
   }
 
@@ -276,27 +274,13 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
                      fmt::format("cavity overlaps slots[{}] or leaves a wall under {} mm between them", j, kMinWall / kMm));
     }
   }
-  // Seats: layer 0 on the floor; layer L on the tops of the layer L-1 objects beneath.
-  for (size_t i = 0; i < kit.slots.size(); ++i) {
-    SlotModel& s = kit.slots[i];
-    s.seat_z = kit.thickness - s.depth;
-    if (s.layer == 0) continue;
-    const g::PolygonSet here = g::Transformed(kit.objects[s.object].footprint, s.X_KH);
-    bool supported = false;
-    for (size_t j = 0; j < kit.slots.size(); ++j) {
-      const SlotModel& below = kit.slots[j];
-      if (below.layer != s.layer - 1) continue;
-      const g::PolygonSet under = g::Transformed(kit.objects[below.object].footprint, below.X_KH);
-      if (g::Area(g::Intersection(here, under)) < kAreaEps) continue;
-      supported = true;
-    }
-    if (!supported) problems.Add(fmt::format("slots[{}].layer", i), fmt::format("layer {} slot has no layer {} slot under it", s.layer, s.layer - 1));
-  }
-  // Seats of layer L need the final seats of layer L-1: resolve layer by layer. A layer-L object
-  // rests on the tops of the layer L-1 objects beneath it, and on its own cavity's floor where its
-  // footprint reaches beyond every deeper cavity.
-  for (int layer = 1; layer <= 8; ++layer)
-    for (auto& s : kit.slots) {
+  // Seats, layer by layer (layer L needs the final seats of layer L-1): layer 0 rests on its cavity
+  // floor; a layer-L object rests on the tops of the layer L-1 objects beneath it, and on its own
+  // cavity's floor where its footprint reaches beyond every deeper cavity.
+  for (auto& s : kit.slots) s.seat_z = kit.thickness - s.depth;
+  for (int layer = 1; layer <= kMaxLayer; ++layer)
+    for (size_t i = 0; i < kit.slots.size(); ++i) {
+      SlotModel& s = kit.slots[i];
       if (s.layer != layer) continue;
       const g::PolygonSet here = g::Transformed(kit.objects[s.object].footprint, s.X_KH);
       g::PolygonSet deeper;
@@ -307,6 +291,10 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
         if (below.layer != layer - 1) continue;
         if (g::Area(g::Intersection(here, g::Transformed(kit.objects[below.object].footprint, below.X_KH))) < kAreaEps) continue;
         seat = std::max(seat, below.seat_z + kit.objects[below.object].height);
+      }
+      if (seat < 0) {
+        problems.Add(fmt::format("slots[{}].layer", i), fmt::format("layer {} slot has no layer {} slot under it", layer, layer - 1));
+        continue;
       }
       if (g::Area(g::Difference(here, deeper)) > kAreaEps) seat = std::max(seat, kit.thickness - s.depth);
       s.seat_z = seat;

@@ -71,6 +71,9 @@ struct KitModel {
   double BoundingRadius() const;
 };
 
+/// Highest cavity layer a kit may have.
+inline constexpr int kMaxLayer = 8;
+
 /// Minimum wall between cavities of one layer and between a cavity and the plate edge, metres.
 inline constexpr double kMinWall = 0.003;
 

@@ -66,7 +66,7 @@ std::optional<robot::PickPlaceAction> OraclePolicy::Next(const World& world, Rng
   for (const auto& v : verdicts)
     if (v.success) filled.insert({v.kit, v.slot});
   // Lowest layer first: an upper slot rests on the objects of the layer below.
-  for (int layer = 0; layer <= 8; ++layer) {
+  for (int layer = 0; layer <= kMaxLayer; ++layer) {
     int best_kit = -1, best_slot = -1, best_object = -1, best_tries = std::numeric_limits<int>::max();
     for (size_t k = 0; k < scene.kits.size(); ++k) {
       const KitModel& kit = scene.kits[k];
@@ -87,7 +87,18 @@ std::optional<robot::PickPlaceAction> OraclePolicy::Next(const World& world, Rng
     }
     if (best_object >= 0) {
       ++attempts_[{best_kit, best_slot}];
-      return OracleAction(world, best_object, best_kit, best_slot);
+      robot::PickPlaceAction a = OracleAction(world, best_object, best_kit, best_slot);
+      if (place_noise_ > 0 || place_yaw_noise_ > 0) {
+        // Land the object's centre d off the slot centre c, turned by e: the cup turns about
+        // itself, so q' = c + d + R(e) (q - c).
+        const g::Pose2 X_WH = SlotPoseW(scene, best_kit, best_slot);
+        const Eigen::Vector2d c(X_WH.x, X_WH.y);
+        const Eigen::Vector2d d(Uniform(rng, -place_noise_, place_noise_), Uniform(rng, -place_noise_, place_noise_));
+        const double e = place_yaw_noise_ > 0 ? Uniform(rng, -place_yaw_noise_, place_yaw_noise_) : 0.0;
+        a.theta += e;
+        a.q_W.head<2>() = c + d + Eigen::Rotation2Dd(e) * (a.q_W.head<2>() - c);
+      }
+      return a;
     }
   }
   return std::nullopt;
@@ -105,8 +116,8 @@ std::optional<robot::PickPlaceAction> RandomPolicy::Next(const World& world, Rng
   return a;
 }
 
-std::unique_ptr<Policy> MakePolicy(const std::string& name) {
-  if (name == "oracle") return std::make_unique<OraclePolicy>();
+std::unique_ptr<Policy> MakePolicy(const std::string& name, double place_noise, double place_yaw_noise) {
+  if (name == "oracle") return std::make_unique<OraclePolicy>(place_noise, place_yaw_noise);
   if (name == "random") return std::make_unique<RandomPolicy>();
   throw InputError(fmt::format("--policy: unknown policy '{}' (known: oracle, random)", name));
 }

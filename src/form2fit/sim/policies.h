@@ -29,11 +29,17 @@ class Policy {
 /// not seat does not use up the whole budget.
 class OraclePolicy : public Policy {
  public:
+  /// @param place_noise      each place lands off the slot centre by up to this much in x and y
+  ///                         (uniform), metres: how forgiving the cavities are to a planner's error.
+  /// @param place_yaw_noise  and turned by up to this much (uniform), radians.
+  explicit OraclePolicy(double place_noise = 0, double place_yaw_noise = 0)
+      : place_noise_(place_noise), place_yaw_noise_(place_yaw_noise) {}
   std::string name() const override { return "oracle"; }
   std::optional<robot::PickPlaceAction> Next(const World& world, Rng& rng) override;
 
  private:
   std::map<std::pair<int, int>, int> attempts_;  // (kit, slot) -> actions spent on it
+  double place_noise_, place_yaw_noise_;
 };
 
 /// Uniform picks on surfaces in the object half, uniform places in the kit half, uniform theta.
@@ -50,7 +56,8 @@ std::optional<Eigen::Vector3d> OracleSuctionPoint(const World& world, int object
 /// The action that moves object `object` from where it is into slot `slot` of kit `kit`.
 robot::PickPlaceAction OracleAction(const World& world, int object, int kit, int slot);
 
-/// "oracle" or "random". @throws InputError for other names.
-std::unique_ptr<Policy> MakePolicy(const std::string& name);
+/// "oracle" or "random"; the noise applies to the oracle (see OraclePolicy).
+/// @throws InputError for other names.
+std::unique_ptr<Policy> MakePolicy(const std::string& name, double place_noise = 0, double place_yaw_noise = 0);
 
 }  // namespace form2fit::sim

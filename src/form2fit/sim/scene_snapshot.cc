@@ -78,7 +78,9 @@ perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, 
   perception::WriteHeightmap(dir, "kit", perception::KitHalf(hm, ws));
   perception::WriteHeightmap(dir, "object", perception::ObjectHalf(hm, ws));
   WriteHeightmapPreview(dir / "preview.png", hm, ws);
-  WriteJsonFile(dir / "scene.json", SceneGroundTruth(world));
+  Json truth = SceneGroundTruth(world);
+  truth["camera"] = {{"intrinsics", perception::ToJson(frame.camera)}, {"X_WC", perception::ToJson(frame.X_WC)}};
+  WriteJsonFile(dir / "scene.json", truth);
   WriteFileAtomic(dir / "scene.xml", world.mjcf());
   return hm;
 }

@@ -63,9 +63,10 @@ g::RigidTransform OverheadCameraPose(double height) {
 }
 
 SimCamera::SimCamera(const World& world, const SimCameraOptions& options, uint64_t seed)
-    : world_(world), options_(options), X_WC_(OverheadCameraPose(options.height)), rng_(MakeRng(seed, 0xCA3E7A)) {
+    : world_(world), options_(options), X_WC_(options.X_WC), rng_(MakeRng(seed, 0xCA3E7A)) {
   options_.intrinsics.Validate("camera");
-  if (!(options.height > 0.2)) throw InputError(fmt::format("camera: height: must be > 0.2 m, got {}", options.height));
+  const double z = options.X_WC.translation().z();
+  if (!(z > 0.2)) throw InputError(fmt::format("camera: X_WC.translation: the camera must be above 0.2 m, got z = {}", z));
   if (!(options.depth_noise >= 0 && options.depth_noise < 0.05))
     throw InputError(fmt::format("camera: depth_noise: must be in [0, 0.05) m, got {}", options.depth_noise));
   if (!(options.dropout >= 0 && options.dropout < 1))

@@ -9,24 +9,26 @@
 
 namespace form2fit::sim {
 
+/// The camera pose for an overhead camera at `height`: +z_C points down, +x_C along +x_W, +y_C along -y_W.
+geometry::RigidTransform OverheadCameraPose(double height);
+
 struct SimCameraOptions {
   /// 880 x 700 pixels, f = 800: from 1 m up it sees 1.1 x 0.875 m of table (1.25 mm pixels),
   /// the whole 0.928 x 0.72 m workspace even at the top of a 0.1 m tall kit.
   perception::PinholeCamera intrinsics{880, 700, 800.0, 800.0, 439.5, 349.5};
-  double height = 1.0;                   ///< camera centre above the table centre, metres; looks straight down.
+  /// Camera pose in W; default straight down from 1 m above the table centre. Any pose that sees
+  /// the workspace works (the heightmap is built from the pose, as with a real camera).
+  geometry::RigidTransform X_WC = OverheadCameraPose(1.0);
   double depth_noise = 0.0;              ///< standard deviation of additive depth noise, metres.
   double dropout = 0.0;                  ///< probability that a pixel has no depth reading.
   double intensity_noise = 0.0;          ///< standard deviation of intensity noise, 0..255 units.
 };
 
-/// The camera pose for an overhead camera at `height`: +z_C points down, +x_C along +x_W, +y_C along -y_W.
-geometry::RigidTransform OverheadCameraPose(double height);
-
 class SimCamera : public perception::Camera {
  public:
   /// @param world  must outlive the camera.
   /// @param seed   seeds the noise and dropout.
-  /// @throws InputError on bad intrinsics, height <= 0 or noise/dropout out of range.
+  /// @throws InputError on bad intrinsics, a camera below 0.2 m or noise/dropout out of range.
   SimCamera(const World& world, const SimCameraOptions& options = {}, uint64_t seed = 0);
   perception::RgbdFrame Capture() override;
 

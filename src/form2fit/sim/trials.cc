@@ -38,7 +38,7 @@ Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy_name
   for (int t = 0; t < options.trials; ++t) {
     Rng rng = MakeRng(options.seed, uint64_t(t));
     World world(SampleScene(kits, geometry::Workspace(), options.scene, rng), options.physics);
-    auto policy = MakePolicy(policy_name);
+    auto policy = MakePolicy(policy_name, options.place_noise, options.place_yaw_noise);
     const TrialOutcome out = RunTrial(world, *policy, rng, options.actions_per_object * world.num_objects(), options.suction, options.judge);
     int ok = 0;
     for (int i = 0; i < world.num_objects(); ++i) {
@@ -77,6 +77,8 @@ Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy_name
                       {"kit_yaw_range_deg", options.scene.kit_yaw_range * 180 / M_PI},
                       {"object_yaw_range_deg", options.scene.object_yaw_range * 180 / M_PI},
                       {"actions_per_object", options.actions_per_object},
+                      {"place_noise_mm", options.place_noise * 1e3},
+                      {"place_noise_deg", options.place_yaw_noise * 180 / M_PI},
                       {"judge", {{"max_xy_error_mm", options.judge.max_xy_error * 1e3},
                                  {"max_yaw_error_deg", options.judge.max_yaw_error * 180 / M_PI},
                                  {"max_seat_error_mm", options.judge.max_seat_error * 1e3},

@@ -18,6 +18,8 @@ struct TrialOptions {
   uint64_t seed = 0;
   SceneOptions scene;        ///< default: random kit poses, loose objects.
   int actions_per_object = 2;  ///< action budget per trial = this x number of objects.
+  double place_noise = 0;      ///< oracle place error, metres (OraclePolicy).
+  double place_yaw_noise = 0;  ///< oracle place yaw error, radians.
   JudgeOptions judge;
   PhysicsOptions physics;
   SuctionOptions suction;
@@ -34,8 +36,9 @@ TrialOutcome RunTrial(World& world, Policy& policy, Rng& rng, int max_actions, c
                       const JudgeOptions& judge = {});
 
 /// Seeded trials of `policy` on `kits`; trial t uses MakeRng(seed, t) for its scene and actions.
-/// The JSON has "success_rate", "trials", "per_object" (name -> rate), "per_trial", "suction_rate"
-/// "mujoco_warnings" (physics trouble: full contact buffers, instability) and the configuration. `progress` (may be empty) is called after each trial with (done, total).
+/// The JSON has "success_rate", "trials", "per_object" (name -> rate), "per_trial", "suction_rate",
+/// "mujoco_warnings" (physics trouble: full contact buffers, instability) and the configuration.
+/// `progress` (may be empty) is called after each trial with (done, total).
 Json RunTrials(const std::vector<KitModel>& kits, const std::string& policy, const TrialOptions& options,
                const std::function<void(int, int)>& progress = {});
 

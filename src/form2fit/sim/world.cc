@@ -34,9 +34,10 @@ std::string Rgba(double gray) { return fmt::format("{:.4f} {:.4f} {:.4f} 1", gra
 
 std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
   std::ostringstream assets, bodies;
-  // Mesh assets are shared by every instance of the same kit file (same name).
-  std::vector<std::string> seen;
+  // Mesh assets per kit k: its plate pieces, and the collision and decal pieces of its object types.
   auto kit_key = [&](int k) { return fmt::format("k{}", k); };
+  // decal_pieces[k][o][m]: how many convex pieces marking m of object type o of kit k became.
+  std::vector<std::vector<std::vector<size_t>>> decal_pieces(scene.kits.size());
   for (size_t k = 0; k < scene.kits.size(); ++k) {
     const KitModel& kit = scene.kits[k];
     const std::vector<ConvexPiece> plate = BuildPlatePieces(kit);
@@ -47,6 +48,7 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
       bodies << fmt::format("      <geom type=\"mesh\" mesh=\"{}_plate{}\" rgba=\"{}\"/>\n", kit_key(int(k)), p, Rgba(kit.plate_gray));
     }
     bodies << "    </body>\n";
+    decal_pieces[k].resize(kit.objects.size());
     for (size_t o = 0; o < kit.objects.size(); ++o) {
       const ObjectModel& obj = kit.objects[o];
       for (size_t p = 0; p < obj.pieces.size(); ++p)
@@ -61,6 +63,7 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
           }
           assets << fmt::format("    <mesh name=\"{}_o{}_m{}_{}\" vertex=\"{}\"/>\n", kit_key(int(k)), o, m, piece++, Vertices(pts));
         }
+        decal_pieces[k][o].push_back(piece);
       }
     }
   }
@@ -75,8 +78,7 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
       bodies << fmt::format("      <geom type=\"mesh\" mesh=\"{}_o{}_p{}\" density=\"{:.1f}\" rgba=\"{}\"/>\n", kit_key(so.kit), o, p,
                             obj.density, Rgba(obj.gray));
     for (size_t m = 0; m < obj.markings.size(); ++m) {
-      const size_t n = g::ConvexDecomposition(g::PolygonSet{obj.markings[m].outline}).size();
-      for (size_t piece = 0; piece < n; ++piece)
+      for (size_t piece = 0; piece < decal_pieces[so.kit][o][m]; ++piece)
         bodies << fmt::format(
             "      <geom type=\"mesh\" mesh=\"{}_o{}_m{}_{}\" group=\"{}\" contype=\"0\" conaffinity=\"0\" density=\"0\" rgba=\"{}\"/>\n",
             kit_key(so.kit), o, m, piece, kDecalGroup, Rgba(obj.markings[m].gray));

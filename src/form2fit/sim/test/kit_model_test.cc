@@ -137,3 +137,18 @@ TEST(KitModel, MalformedJsonNamesTheFile) {
 
 }  // namespace
 }  // namespace form2fit::sim
+
+namespace form2fit::sim {
+namespace {
+
+TEST(KitModel, HoleOutsideTheOutlineIsAnError) {
+  Json j = Json::parse(kGoodKit);
+  j["objects"]["block"]["holes_mm"] = {{{40, 0}, {45, 0}, {45, 5}, {40, 5}}};
+  EXPECT_EQ(ErrorOf(j.dump()), "bad.json: objects.block.holes_mm: holes must lie inside the outline and not overlap");
+  j["objects"]["block"]["holes_mm"] = {{{-5, -5}, {5, -5}, {5, 5}, {-5, 5}}};
+  const KitModel kit = ParseKit(j, "holed.json", kTestKits);
+  EXPECT_NEAR(geometry::Area(kit.objects[0].footprint), 60e-3 * 30e-3 - 10e-3 * 10e-3, 1e-9);
+}
+
+}  // namespace
+}  // namespace form2fit::sim

@@ -18,7 +18,7 @@ constexpr double kHeightTolerance = 1e-4;
 TEST(SimCamera, TableAtKnownDistanceRendersItsDepth) {
   World world(BlockScene(false));
   SimCameraOptions opt;
-  opt.height = 0.8;
+  opt.X_WC = OverheadCameraPose(0.8);
   SimCamera camera(world, opt);
   const perception::RgbdFrame f = camera.Capture();
   ASSERT_EQ(f.depth.cols, opt.intrinsics.width);
@@ -69,6 +69,26 @@ TEST(SimCamera, DropoutRemovesTheRequestedFractionAndIsSeeded) {
   const double zero = 1.0 - double(cv::countNonZero(fa.depth)) / double(fa.depth.total());
   EXPECT_NEAR(zero, 0.2, 0.01);  // 616k pixels: the binomial spread is far below 1%
   EXPECT_EQ(cv::norm(fa.depth, fb.depth, cv::NORM_INF), 0.0) << "same seed, same noise";
+}
+
+TEST(SimCamera, TiltedCameraGivesTheSameHeightmap) {
+  // The heightmap comes from the camera pose, so a camera looking down at 20 degrees from the
+  // side sees the same top surfaces (away from occlusion edges).
+  World world(BlockScene(false));
+  world.Settle();
+  SimCameraOptions tilted;
+  tilted.X_WC = OverheadCameraPose(1.0);
+  tilted.X_WC.linear() = Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * tilted.X_WC.linear();
+  tilted.X_WC.translation() = Eigen::Vector3d(0.35, 0, 1.0);  // the optical axis meets the table near its centre
+  const geometry::Workspace ws;
+  const perception::Heightmap a = perception::ComputeHeightmap(SimCamera(world).Capture(), ws);
+  const perception::Heightmap b = perception::ComputeHeightmap(SimCamera(world, tilted).Capture(), ws);
+  auto height_at = [&](const perception::Heightmap& hm, double x, double y) {
+    const Eigen::Vector2d rc = ws.CellOf(geometry::Point2(x, y));
+    return hm.height.at<float>(int(rc.x()), int(rc.y()));
+  };
+  for (const auto& [x, y] : std::vector<std::pair<double, double>>{{0.2, 0.0}, {-0.2, 0.0}, {-0.155, 0.0}, {0.3, 0.2}})
+    EXPECT_NEAR(height_at(b, x, y), height_at(a, x, y), kHeightTolerance) << x << ", " << y;
 }
 
 TEST(SimCamera, BadOptionsAreRejected) {
