@@ -12,31 +12,13 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/perception/image_io.h"
 
 namespace form2fit::perception {
 namespace {
 
 constexpr double kMinPointHeight = -0.005;  // points further below the table are noise; dropped.
-constexpr double kMetresPerMillimetre = 0.001;
-constexpr double kMaxHeightMm = 65535.0;                           // uint16 range of the height PNG.
 constexpr float kEmpty = -std::numeric_limits<float>::infinity();  // cell no point reached.
-
-cv::Mat ReadImageFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
-  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  cv::Mat image;
-  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-  if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
-  return image;
-}
-
-void WritePngFile(const std::filesystem::path& path, const cv::Mat& image) {
-  std::vector<unsigned char> bytes;
-  if (!cv::imencode(".png", image, bytes))
-    throw InputError(fmt::format("{}: cannot encode PNG", path.string()));
-  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
-}
 
 // One-dimensional maximum of (height, gray) pairs over a window of +-radius, along a line of `n`
 // contiguous cells. Ties keep the first (lowest index) cell, so output is deterministic. Empty
@@ -224,7 +206,7 @@ void WriteHeightmap(const std::filesystem::path& dir, const std::string& prefix,
     uint16_t* out = height_mm.ptr<uint16_t>(r);
     for (int c = 0; c < hm.height.cols; ++c) {
       const double mm = std::round(static_cast<double>(in[c]) / kMetresPerMillimetre);
-      if (!(mm >= 0 && mm <= kMaxHeightMm))
+      if (!(mm >= 0 && mm <= kMaxPngMillimetres))
         throw InputError(fmt::format("{}: height at (row {}, col {}) is {} m, outside [0, 65.535] m",
                                      depth_path.string(), r, c, in[c]));
       out[c] = static_cast<uint16_t>(mm);

@@ -11,46 +11,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/perception/image_io.h"
 
 namespace form2fit::perception {
 namespace {
 
-constexpr double kMetresPerMillimetre = 0.001;
-constexpr double kMaxDepthMm = 65535.0;   // uint16 range of the depth PNG.
 constexpr double kOrthonormalTol = 1e-6;  // rotation entries from JSON carry ~1e-16 error.
-
-std::string DescribeType(int type) {
-  const int depth = CV_MAT_DEPTH(type);
-  const char* name = depth == CV_8U    ? "8-bit"
-                     : depth == CV_8S  ? "8-bit signed"
-                     : depth == CV_16U ? "16-bit"
-                     : depth == CV_16S ? "16-bit signed"
-                     : depth == CV_32S ? "32-bit integer"
-                     : depth == CV_32F ? "32-bit float"
-                     : depth == CV_64F ? "64-bit float"
-                                       : "unknown";
-  return fmt::format("{} {}-channel", name, CV_MAT_CN(type));
-}
-
-// Reads an image file through imdecode, so that a missing file and an undecodable one give
-// different messages (imread returns an empty Mat for both).
-cv::Mat ReadImageFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
-  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  cv::Mat image;
-  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-  if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
-  return image;
-}
-
-// Encodes a PNG in memory and writes it atomically (temporary file + rename).
-void WritePngFile(const std::filesystem::path& path, const cv::Mat& image) {
-  std::vector<unsigned char> bytes;
-  if (!cv::imencode(".png", image, bytes))
-    throw InputError(fmt::format("{}: cannot encode PNG ({})", path.string(), DescribeType(image.type())));
-  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
-}
 
 }  // namespace
 
@@ -191,7 +157,7 @@ void WriteRgbdFrame(const std::filesystem::path& dir, const RgbdFrame& frame) {
     for (int u = 0; u < frame.depth.cols; ++u) {
       // Readings below 0.5 mm round to 0 and so become invalid; no sensor reads that close.
       const double mm = std::round(static_cast<double>(in[u]) / kMetresPerMillimetre);
-      if (mm > kMaxDepthMm)
+      if (mm > kMaxPngMillimetres)
         throw InputError(
             fmt::format("{}: depth at u={}, v={} is {} m, above the 65.535 m a uint16 "
                         "millimetre PNG can hold",

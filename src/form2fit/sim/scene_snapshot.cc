@@ -1,10 +1,10 @@
 #include "form2fit/sim/scene_snapshot.h"
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/perception/image_io.h"
 #include "form2fit/sim/success_judge.h"
 #include "form2fit/sim/trials.h"
 
@@ -27,9 +27,7 @@ void WriteHeightmapPreview(const std::filesystem::path& path, const perception::
   cv::vconcat(gray3, colour, both);
   const int split = ws.half_cols();
   cv::line(both, {split, 0}, {split, both.rows - 1}, cv::Scalar(255, 255, 255), 1);
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", both, png)) throw InputError(fmt::format("{}: PNG encoding failed", path.string()));
-  WriteFileAtomic(path, std::string(png.begin(), png.end()));
+  perception::WritePngFile(path, both);
 }
 
 Json SceneGroundTruth(const World& world) {

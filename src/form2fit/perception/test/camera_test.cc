@@ -11,44 +11,17 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "form2fit/perception/test/test_util.h"
+
 #include "form2fit/common/error.h"
 
 namespace form2fit::perception {
 namespace {
 
 namespace fs = std::filesystem;
-
-class TempDir {
- public:
-  TempDir() {
-    const auto ticks = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() / fmt::format("form2fit_camera_test_{}_{}", ::getpid(), ticks);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-::testing::AssertionResult Contains(const std::string& text, const std::string& part) {
-  if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "\"" << text << "\" does not contain \"" << part << "\"";
-}
-
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
+using testing::Contains;
+using testing::MessageOf;
+using testing::TempDir;
 
 // A tiny frame whose intensity is `tag` everywhere, so replayed frames can be told apart.
 RgbdFrame TaggedFrame(uint8_t tag) {
@@ -60,7 +33,7 @@ RgbdFrame TaggedFrame(uint8_t tag) {
 }
 
 TEST(FileCamera, PlaysNumberedFramesInOrderThenThrows) {
-  TempDir tmp;
+  TempDir tmp("camera_test");
   // Written out of order; 000010 sorts after 000002 by number. Other entries are ignored.
   WriteRgbdFrame(tmp.path() / "000010", TaggedFrame(30));
   WriteRgbdFrame(tmp.path() / "000000", TaggedFrame(10));
@@ -79,7 +52,7 @@ TEST(FileCamera, PlaysNumberedFramesInOrderThenThrows) {
 }
 
 TEST(FileCamera, DirectoryHoldingOneFramePlaysItOnce) {
-  TempDir tmp;
+  TempDir tmp("camera_test");
   WriteRgbdFrame(tmp.path(), TaggedFrame(77));
   FileCamera camera(tmp.path());
   ASSERT_EQ(camera.num_frames(), 1);
@@ -90,14 +63,14 @@ TEST(FileCamera, DirectoryHoldingOneFramePlaysItOnce) {
 }
 
 TEST(FileCamera, IsACamera) {
-  TempDir tmp;
+  TempDir tmp("camera_test");
   WriteRgbdFrame(tmp.path() / "000000", TaggedFrame(5));
   std::unique_ptr<Camera> camera = std::make_unique<FileCamera>(tmp.path());
   EXPECT_EQ(camera->Capture().intensity.at<uint8_t>(1, 1), 5);
 }
 
 TEST(FileCamera, EmptyOrMissingDirectoryIsAnError) {
-  TempDir tmp;
+  TempDir tmp("camera_test");
   EXPECT_TRUE(Contains(MessageOf([&] { FileCamera camera(tmp.path()); }),
                        tmp.path().string() + ": no frames (expected camera.json or numbered subdirectories"));
   EXPECT_EQ(MessageOf([&] { FileCamera camera(tmp.path() / "nope"); }),
@@ -105,7 +78,7 @@ TEST(FileCamera, EmptyOrMissingDirectoryIsAnError) {
 }
 
 TEST(FileCamera, BadFrameErrorNamesItsFile) {
-  TempDir tmp;
+  TempDir tmp("camera_test");
   WriteRgbdFrame(tmp.path() / "000000", TaggedFrame(1));
   WriteRgbdFrame(tmp.path() / "000001", TaggedFrame(2));
   fs::remove(tmp.path() / "000001" / "intensity.png");

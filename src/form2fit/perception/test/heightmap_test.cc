@@ -14,6 +14,8 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+
+#include "form2fit/perception/test/test_util.h"
 #include <opencv2/imgcodecs.hpp>
 
 #include "form2fit/common/error.h"
@@ -22,6 +24,9 @@ namespace form2fit::perception {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Contains;
+using testing::MessageOf;
+using testing::TempDir;
 using geometry::Point2;
 using geometry::RigidTransform;
 using geometry::Workspace;
@@ -30,38 +35,6 @@ using geometry::Workspace;
 constexpr double kHeightTol = 1e-6;
 // Height PNGs hold rounded millimetres: half a millimetre, plus float32 rounding.
 constexpr double kHeightFileTol = 0.0005 + 1e-6;
-
-class TempDir {
- public:
-  TempDir() {
-    const auto ticks = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() / fmt::format("form2fit_heightmap_test_{}_{}", ::getpid(), ticks);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-::testing::AssertionResult Contains(const std::string& text, const std::string& part) {
-  if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "\"" << text << "\" does not contain \"" << part << "\"";
-}
-
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
 
 // The default 800x620 camera 1 m above W's origin looking straight down (C's x along W's x, C's y
 // along -y). Its footprint on the table (1.0 x 0.775 m) covers the whole default grid
@@ -415,7 +388,7 @@ TEST(Heightmap, HalvesRejectAHeightmapOfAnotherGrid) {
 }
 
 TEST(Heightmap, WriteReadRoundTripWithinHalfAMillimetre) {
-  TempDir tmp;
+  TempDir tmp("heightmap_test");
   const Workspace ws;
   const Heightmap hm = PatternHeightmap(ws, 42);
   WriteHeightmap(tmp.path() / "maps", "kit", hm);
@@ -436,7 +409,7 @@ TEST(Heightmap, WriteReadRoundTripWithinHalfAMillimetre) {
 }
 
 TEST(Heightmap, ReadErrorsNameTheFile) {
-  TempDir tmp;
+  TempDir tmp("heightmap_test");
   const Workspace ws;
   EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
             (tmp.path() / "obj_gray.png").string() + ": cannot open file");

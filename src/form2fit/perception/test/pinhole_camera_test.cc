@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+
+#include "form2fit/perception/test/test_util.h"
 #include <opencv2/imgcodecs.hpp>
 
 #include "form2fit/common/error.h"
@@ -18,6 +20,9 @@ namespace form2fit::perception {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Contains;
+using testing::MessageOf;
+using testing::TempDir;
 using geometry::RigidTransform;
 
 // Project/Unproject are a few double operations: round trips lose a few ulps of ~1e3 pixels.
@@ -28,23 +33,6 @@ constexpr double kPointTol = 1e-12;
 constexpr double kDepthFileTol = 0.0005 + 1e-6;
 
 // A fresh directory under the system temp dir, removed at scope exit.
-class TempDir {
- public:
-  TempDir() {
-    const auto ticks = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() / fmt::format("form2fit_pinhole_test_{}_{}", ::getpid(), ticks);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
 // Looks straight down from 1 m above W's origin: C's x along W's x, C's y along -y, optical axis -z.
 RigidTransform DownLookingPose() {
   RigidTransform X_WC = RigidTransform::Identity();
@@ -70,21 +58,6 @@ RgbdFrame MakeSmallFrame() {
 }
 
 // Passes if `text` contains `part`; prints both otherwise.
-::testing::AssertionResult Contains(const std::string& text, const std::string& part) {
-  if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "\"" << text << "\" does not contain \"" << part << "\"";
-}
-
-std::string MessageOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
-
 TEST(PinholeCamera, ProjectUnprojectRoundTrip) {
   const PinholeCamera camera{800, 620, 812.5, 790.25, 401.3, 305.7};
   for (double u : {0.0, 17.25, 399.5, 799.0})
@@ -190,7 +163,7 @@ TEST(RgbdFrame, ValidateRejectsImagesNotMatchingIntrinsics) {
 }
 
 TEST(RgbdFrame, WriteReadRoundTrip) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   const fs::path dir = tmp.path() / "frame";
   const RgbdFrame frame = MakeSmallFrame();
   WriteRgbdFrame(dir, frame);
@@ -225,7 +198,7 @@ TEST(RgbdFrame, WriteReadRoundTrip) {
 }
 
 TEST(RgbdFrame, WriteRejectsDepthBeyondUint16Millimetres) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   RgbdFrame frame = MakeSmallFrame();
   frame.depth.at<float>(2, 3) = 70.0f;
   const std::string message = MessageOf([&] { WriteRgbdFrame(tmp.path() / "f", frame); });
@@ -235,7 +208,7 @@ TEST(RgbdFrame, WriteRejectsDepthBeyondUint16Millimetres) {
 }
 
 TEST(RgbdFrame, ReadMissingDepthNamesThePath) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   WriteRgbdFrame(tmp.path(), MakeSmallFrame());
   fs::remove(tmp.path() / "depth.png");
   EXPECT_EQ(MessageOf([&] { ReadRgbdFrame(tmp.path()); }),
@@ -243,7 +216,7 @@ TEST(RgbdFrame, ReadMissingDepthNamesThePath) {
 }
 
 TEST(RgbdFrame, ReadWrongDepthSizeNamesFileAndSizes) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   RgbdFrame frame;  // default 800x620 camera
   frame.intensity = cv::Mat(620, 800, CV_8UC1, cv::Scalar(9));
   frame.depth = cv::Mat(620, 800, CV_32FC1, cv::Scalar(1.0f));
@@ -256,7 +229,7 @@ TEST(RgbdFrame, ReadWrongDepthSizeNamesFileAndSizes) {
 }
 
 TEST(RgbdFrame, ReadEightBitDepthIsRejected) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   WriteRgbdFrame(tmp.path(), MakeSmallFrame());
   ASSERT_TRUE(cv::imwrite((tmp.path() / "depth.png").string(), cv::Mat(30, 40, CV_8UC1, cv::Scalar(1))));
   EXPECT_TRUE(Contains(MessageOf([&] { ReadRgbdFrame(tmp.path()); }),
@@ -264,7 +237,7 @@ TEST(RgbdFrame, ReadEightBitDepthIsRejected) {
 }
 
 TEST(RgbdFrame, ReadBadCameraFieldNamesFileAndField) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   WriteRgbdFrame(tmp.path(), MakeSmallFrame());
   const fs::path camera_path = tmp.path() / "camera.json";
   Json json = ReadJsonFile(camera_path);
@@ -281,7 +254,7 @@ TEST(RgbdFrame, ReadBadCameraFieldNamesFileAndField) {
 }
 
 TEST(RgbdFrame, ReadConvertsColourIntensityToGray) {
-  TempDir tmp;
+  TempDir tmp("pinhole_camera_test");
   const RgbdFrame frame = MakeSmallFrame();
   WriteRgbdFrame(tmp.path(), frame);
   ASSERT_TRUE(

@@ -1,0 +1,47 @@
+#include "form2fit/perception/image_io.h"
+
+#include <fstream>
+#include <iterator>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "form2fit/common/error.h"
+#include "form2fit/common/json.h"
+
+namespace form2fit::perception {
+
+std::string DescribeType(int type) {
+  const int depth = CV_MAT_DEPTH(type);
+  const char* name = depth == CV_8U    ? "8-bit"
+                     : depth == CV_8S  ? "8-bit signed"
+                     : depth == CV_16U ? "16-bit"
+                     : depth == CV_16S ? "16-bit signed"
+                     : depth == CV_32S ? "32-bit integer"
+                     : depth == CV_32F ? "32-bit float"
+                     : depth == CV_64F ? "64-bit float"
+                                       : "unknown";
+  return fmt::format("{} {}-channel", name, CV_MAT_CN(type));
+}
+
+// Through imdecode, so that a missing file and an undecodable one give different messages
+// (imread returns an empty Mat for both).
+cv::Mat ReadImageFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  cv::Mat image;
+  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
+  return image;
+}
+
+void WritePngFile(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", image, bytes))
+    throw InputError(fmt::format("{}: cannot encode PNG ({})", path.string(), DescribeType(image.type())));
+  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
+}
+
+}  // namespace form2fit::perception

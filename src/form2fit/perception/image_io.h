@@ -1,0 +1,27 @@
+#pragma once
+/// PNG files for frames and heightmaps: reading with messages that tell a missing file from an
+/// undecodable one, and atomic writing (temporary file + rename).
+
+#include <filesystem>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace form2fit::perception {
+
+/// Millimetres per metre, for the uint16 millimetre PNGs (depth and height).
+inline constexpr double kMetresPerMillimetre = 0.001;
+/// Largest value a uint16 millimetre PNG holds.
+inline constexpr double kMaxPngMillimetres = 65535.0;
+
+/// Reads any image OpenCV decodes, unchanged (depth, channels).
+/// @throws InputError "PATH: cannot open file" or "PATH: cannot decode image".
+cv::Mat ReadImageFile(const std::filesystem::path& path);
+
+/// Encodes `image` as PNG and writes it atomically. @throws InputError "PATH: cannot encode PNG (TYPE)".
+void WritePngFile(const std::filesystem::path& path, const cv::Mat& image);
+
+/// "16-bit 1-channel" and the like, for messages.
+std::string DescribeType(int type);
+
+}  // namespace form2fit::perception
