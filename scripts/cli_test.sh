@@ -79,5 +79,10 @@ grep -v '"seconds"' "$tmp/run1.json" >"$tmp/a"; grep -v '"seconds"' "$tmp/out" >
 cmp -s "$tmp/a" "$tmp/b" || { echo "FAIL: scene run is not repeatable for a seed"; failures=$((failures + 1)); }
 fails_with "zero trials" "--trials: must be >= 1" $bin scene run --kit tape-runner --trials 0
 
+# The demo (the README's main command), on one kit to keep the test short.
+check "demo" $bin demo --kit tape-runner --trials 1 --out "$tmp/demo"
+contains "demo" "$tmp/out" "tape-runner"
+[ -s "$tmp/demo/scene/preview.png" ] || { echo "FAIL: demo did not write scene/preview.png"; failures=$((failures + 1)); }
+
 if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi
 echo "cli_test: all checks passed"

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/apps/commands.h"
+#include "form2fit/common/strings.h"
 #include "form2fit/sim/scene_snapshot.h"
 #include "form2fit/sim/trials.h"
 
@@ -20,13 +21,7 @@ struct DemoFlags {
 // oracle and random policies on every library kit.
 void DemoCommand(const DemoFlags& f) {
   const geometry::Workspace ws;
-  std::vector<std::string> names = f.kits.empty() ? sim::ListKits() : std::vector<std::string>{};
-  for (size_t start = 0; !f.kits.empty() && start <= f.kits.size();) {
-    size_t end = f.kits.find(',', start);
-    if (end == std::string::npos) end = f.kits.size();
-    names.push_back(f.kits.substr(start, end - start));
-    start = end + 1;
-  }
+  const std::vector<std::string> names = f.kits.empty() ? sim::ListKits() : SplitCommaList(f.kits);
   fmt::print("form2fit demo: the simulated kitting cell (seed {}, {} trials per kit and policy)\n\n", f.seed, f.trials);
   {
     Rng rng = MakeRng(f.seed);

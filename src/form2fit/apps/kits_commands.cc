@@ -5,6 +5,7 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/common/error.h"
+#include "form2fit/common/strings.h"
 #include "form2fit/sim/kit_maker.h"
 #include "form2fit/sim/kit_model.h"
 
@@ -26,19 +27,14 @@ struct KitsFlags {
 
 Eigen::Vector3d ParseScale(const std::string& text, double unit) {
   std::vector<double> v;
-  size_t start = 0;
-  while (start <= text.size()) {
-    size_t end = text.find(',', start);
-    if (end == std::string::npos) end = text.size();
+  for (const std::string& item : SplitCommaList(text)) {
     try {
       size_t used = 0;
-      const std::string item = text.substr(start, end - start);
       v.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
       throw InputError(fmt::format("--scale '{}': expected X,Y,Z numbers", text));
     }
-    start = end + 1;
   }
   if (v.size() == 1) v = {v[0], v[0], v[0]};
   if (v.size() != 3 || !(v[0] > 0 && v[1] > 0 && v[2] > 0))

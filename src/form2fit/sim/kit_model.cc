@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/strings.h"
 #include "form2fit/geometry/mesh.h"
 
 namespace form2fit::sim {
@@ -342,7 +343,9 @@ std::vector<std::string> ListKits() {
 }
 
 std::filesystem::path ResolveKit(const std::string& name_or_path) {
-  if (name_or_path.find('/') != std::string::npos || name_or_path.size() > 5 && name_or_path.substr(name_or_path.size() - 5) == ".json") {
+  const bool looks_like_path = name_or_path.find('/') != std::string::npos ||
+                               std::filesystem::path(name_or_path).extension() == ".json";
+  if (looks_like_path) {
     if (!std::filesystem::exists(name_or_path)) throw InputError(fmt::format("{}: kit file not found", name_or_path));
     return name_or_path;
   }
@@ -357,14 +360,9 @@ std::filesystem::path ResolveKit(const std::string& name_or_path) {
 
 std::vector<KitModel> LoadKits(const std::string& comma_list, const g::Workspace& workspace) {
   std::vector<KitModel> kits;
-  size_t start = 0;
-  while (start <= comma_list.size()) {
-    size_t end = comma_list.find(',', start);
-    if (end == std::string::npos) end = comma_list.size();
-    const std::string item = comma_list.substr(start, end - start);
+  for (const std::string& item : SplitCommaList(comma_list)) {
     if (item.empty()) throw InputError(fmt::format("--kit '{}': empty kit name in the list", comma_list));
     kits.push_back(LoadKit(ResolveKit(item), workspace));
-    start = end + 1;
   }
   return kits;
 }
