@@ -100,3 +100,42 @@ TEST(Deodorants, UpperSlotsCannotBeFilledFirst) {
 
 }  // namespace
 }  // namespace form2fit::sim
+
+namespace form2fit::sim {
+namespace {
+
+TEST(Scene, FixedKitPosesOfTheMultiKitSceneFitWithoutOverlap) {
+  const auto kits = LoadKits("tape-runner,tape-runner,black-floss,black-floss");
+  const geometry::Workspace ws;
+  const auto poses = FixedKitPoses(kits, ws);
+  ASSERT_EQ(poses.size(), kits.size());
+  geometry::PolygonSet occupied;
+  for (size_t k = 0; k < kits.size(); ++k) {
+    EXPECT_EQ(poses[k].yaw, 0.0);
+    const auto plate = geometry::PolygonSet{geometry::Transformed(kits[k].PlateOutline(), poses[k])};
+    const auto box = geometry::BoundingBox(plate);
+    EXPECT_TRUE(ws.kit_half().Contains(geometry::Point2(box.x_min, box.y_min)) && ws.kit_half().Contains(geometry::Point2(box.x_max, box.y_max)));
+    EXPECT_LT(geometry::Area(geometry::Intersection(plate, occupied)), 1e-9) << "kit " << k;
+    occupied = geometry::Union(occupied, plate);
+  }
+}
+
+TEST(Scene, TooManyKitsForTheHalfIsAnError) {
+  const auto kits = LoadKits("zoo-animals,zoo-animals,zoo-animals");
+  try {
+    FixedKitPoses(kits, geometry::Workspace());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "kits: 3 kits do not fit side by side in the kit half");
+  }
+  Rng rng = MakeRng(0);
+  try {
+    SampleScene(kits, geometry::Workspace(), SceneOptions{}, rng);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no free pose in the kit half"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace form2fit::sim
