@@ -60,7 +60,7 @@ fails_with "kits make with huge parts" "does not fit" $bin kits make --objects "
 
 # scene render writes sensor files, heightmaps and ground truth; heightmap reads them back.
 check "scene render" $bin scene render --kit fruits --seated --seed 3 --out "$tmp/render"
-for f in intensity.png depth.png camera.json heightmap_gray.png heightmap_depth.png kit_gray.png kit_depth.png object_gray.png object_depth.png scene.json scene.xml; do
+for f in truth_labels.png preview.png intensity.png depth.png camera.json heightmap_gray.png heightmap_depth.png kit_gray.png kit_depth.png object_gray.png object_depth.png scene.json scene.xml; do
   [ -s "$tmp/render/$f" ] || { echo "FAIL: scene render did not write $f"; failures=$((failures + 1)); }
 done
 contains "scene.json" "$tmp/render/scene.json" '"assembled": true'

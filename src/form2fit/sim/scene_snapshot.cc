@@ -5,6 +5,7 @@
 
 #include "form2fit/common/error.h"
 #include "form2fit/perception/image_io.h"
+#include "form2fit/sim/ground_truth.h"
 #include "form2fit/sim/success_judge.h"
 #include "form2fit/sim/trials.h"
 
@@ -76,7 +77,12 @@ perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, 
   perception::WriteHeightmap(dir, "kit", perception::KitHalf(hm, ws));
   perception::WriteHeightmap(dir, "object", perception::ObjectHalf(hm, ws));
   WriteHeightmapPreview(dir / "preview.png", hm, ws);
+  // Ground-truth segmentation on the heightmap grid: 16-bit, object index + 1, 0 = table or kit.
+  cv::Mat labels16;
+  ObjectLabelMap(world, ws).convertTo(labels16, CV_16U, 1.0, 1.0);
+  perception::WritePngFile(dir / "truth_labels.png", labels16);
   Json truth = SceneGroundTruth(world);
+  truth["truth_labels_png"] = "heightmap grid, uint16: object index + 1 (objects[] order), 0 = table or kit";
   truth["camera"] = {{"intrinsics", perception::ToJson(frame.camera)}, {"X_WC", perception::ToJson(frame.X_WC)}};
   WriteJsonFile(dir / "scene.json", truth);
   WriteFileAtomic(dir / "scene.xml", world.mjcf());

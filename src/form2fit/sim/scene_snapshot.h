@@ -19,7 +19,8 @@ void WriteHeightmapPreview(const std::filesystem::path& path, const perception::
 
 /// Captures a frame and writes into dir: preview.png (WriteHeightmapPreview), intensity.png, depth.png, camera.json (the sensor files),
 /// heightmap_{gray,depth}.png, kit_{gray,depth}.png, object_{gray,depth}.png, scene.json (ground
-/// truth, workspace and camera) and scene.xml (the MJCF). Returns the heightmap.
+/// truth, workspace and camera), truth_labels.png (ObjectLabelMap as uint16, object index + 1) and
+/// scene.xml (the MJCF). Returns the heightmap.
 perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, const std::filesystem::path& dir);
 
 }  // namespace form2fit::sim
