@@ -48,6 +48,7 @@ form2fit_module(common DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt)
 form2fit_module(geometry DEPS form2fit_common PkgConfig::POLYCLIPPING tinyobjloader::tinyobjloader)
 form2fit_module(perception DEPS form2fit_geometry ${OpenCV_LIBS})
 form2fit_module(robot DEPS form2fit_geometry)
+form2fit_module(data DEPS form2fit_perception)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot mujoco::mujoco)
 
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
@@ -70,6 +71,7 @@ form2fit_tests(common unit)
 form2fit_tests(geometry unit)
 form2fit_tests(perception unit)
 form2fit_tests(robot unit)
+form2fit_tests(data unit)
 form2fit_tests(sim sim)
 
 # CLI tests run the built tool the way a user does.

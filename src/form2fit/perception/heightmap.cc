@@ -127,14 +127,17 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
 
   // Fill cells no point reached. Holes come from two sources: sensor dropout (most often at depth
   // edges, i.e. object outlines) and occlusion: with a perspective camera the table just beyond an
-  // object's side that faces away from the camera is hidden behind the object's top. We fill with
-  // the MAXIMUM of seen cells within fill_radius (Chebyshev distance, a square window), as
-  // HeightmapOptions documents. This keeps the heightmap an upper envelope of what was seen, like
-  // the highest-point rule per cell: a hidden cell is never reported lower than a visible neighbour,
-  // so objects grow by up to fill_radius cells into their occlusion shadow (conservative for
-  // collisions and never a phantom pit beside an object) instead of shrinking at dropout-ridden
-  // edges, which a minimum fill would do. The cost is that kit cavities look up to fill_radius cells
-  // narrower on the side hidden from the camera. Only originally seen cells feed the fill.
+  // object's side that faces away from the camera is hidden behind the object's top. The fill
+  // takes the lowest (default) or the highest seen cell within fill_radius (Chebyshev distance, a
+  // square window); only originally seen cells feed it. Lowest gives an occlusion shadow the
+  // height of the surface it hides, so objects keep their size; dropout inside an object's top is
+  // still filled with the top. Highest is an upper envelope (objects grow by up to fill_radius
+  // cells into their shadow, cavities look narrower on their hidden side). The machinery below
+  // takes maxima; the lowest fill runs it on negated heights.
+  const bool lowest = options.fill == HeightmapFill::kLowest;
+  if (lowest && options.fill_radius > 0 && any_empty)
+    for (size_t cell = 0; cell < num_cells; ++cell)
+      if (best[cell] != kEmpty) best[cell] = -best[cell];
   if (options.fill_radius > 0 && any_empty) {
     // Separable: the max over the square window is the max over its rows of each row's max over
     // the window's columns. Row maxima live in a ring of 2 * radius + 1 rows, computed lazily for
@@ -171,8 +174,9 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
   }
 
   // Cells still empty: never seen, no seen neighbour. Their gray is already 0.
+  const bool negated = lowest && options.fill_radius > 0 && any_empty;
   for (size_t cell = 0; cell < num_cells; ++cell)
-    if (best[cell] == kEmpty) best[cell] = 0.0f;
+    best[cell] = best[cell] == kEmpty ? 0.0f : (negated ? -best[cell] : best[cell]);
   return hm;
 }
 

@@ -13,9 +13,19 @@
 
 namespace form2fit::perception {
 
+/// How cells that no point reached are filled from the seen cells around them.
+enum class HeightmapFill {
+  kLowest,   ///< the lowest seen neighbour: occlusion shadows (always behind something taller, on
+             ///< the side away from the camera) take the height of the surface they hide.
+  kHighest,  ///< the highest seen neighbour: an upper envelope; objects grow into their shadows.
+};
+
 struct HeightmapOptions {
-  /// Empty cells are filled with the maximum of valid cells within this many cells (0: no fill).
+  /// Empty cells are filled from seen cells within this many cells (0: no fill).
   int fill_radius = 3;
+  /// kLowest keeps objects their true size: with kHighest a 35 mm tall object 0.3 m off the
+  /// camera axis grew by its 3-cell shadow and image-difference masks lost ~10% IoU.
+  HeightmapFill fill = HeightmapFill::kLowest;
 };
 
 /// Two aligned channels on the workspace grid, rows along +y and columns along +x of W.

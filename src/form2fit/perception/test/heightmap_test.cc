@@ -230,12 +230,18 @@ TEST(Heightmap, BoxUnderTheCameraHasItsHeight) {
   EXPECT_EQ(cv::countNonZero(hm.gray == 0), 0) << "the default fill closes the box's occlusion shadow";
 
   // The box top hides the table out to 0.05 / 0.95 = 0.0526 m on every side, so cells 206 and 257
-  // (x in [-0.052, -0.05) and [0.05, 0.052)) see nothing; the max fill gives them the box.
+  // (x in [-0.052, -0.05) and [0.05, 0.052)) see nothing. The default (lowest) fill gives them
+  // the table they hide, so the box keeps its size; the highest fill gives them the box.
   const Heightmap unfilled = ComputeHeightmap(frame, ws, Fill(0));
+  HeightmapOptions highest = Fill(3);
+  highest.fill = HeightmapFill::kHighest;
+  const Heightmap envelope = ComputeHeightmap(frame, ws, highest);
   for (int col : {206, 257}) {
     EXPECT_EQ(unfilled.gray.at<uint8_t>(180, col), 0) << "col " << col;
-    EXPECT_NEAR(hm.height.at<float>(180, col), kBoxHeight, kHeightTol) << "col " << col;
-    EXPECT_EQ(hm.gray.at<uint8_t>(180, col), 200) << "col " << col;
+    EXPECT_NEAR(hm.height.at<float>(180, col), 0.0, kHeightTol) << "col " << col;
+    EXPECT_EQ(hm.gray.at<uint8_t>(180, col), 100) << "col " << col;
+    EXPECT_NEAR(envelope.height.at<float>(180, col), kBoxHeight, kHeightTol) << "col " << col;
+    EXPECT_EQ(envelope.gray.at<uint8_t>(180, col), 200) << "col " << col;
   }
 }
 
