@@ -44,6 +44,10 @@ StepLabels TimeReversalLabels(const DisassemblyStep& step, const geometry::Works
       if (!labels.hole_mask.at<uint8_t>(r, c)) continue;
       // Continuous coordinates as Workspace::CellOf: cell (r, c) spans [r, r + 1) x [c, c + 1).
       const Eigen::Vector2d o = MapKitToObject(Eigen::Vector2d(r + 0.5, c + 0.5), step.p_rc, step.q_rc, step.theta);
+      // Keep pairs whose object end is on the (image-difference) object mask: the hole mask's rim
+      // cells, only partly covered by the object, would otherwise map just off it.
+      const int orow = int(std::floor(o.x())), ocol = int(std::floor(o.y())) - half;
+      if (orow < 0 || orow >= rows || ocol < 0 || ocol >= labels.object_mask.cols || !labels.object_mask.at<uint8_t>(orow, ocol)) continue;
       labels.correspondences.push_back({Eigen::Vector2i(r, c), Eigen::Vector2d(o.x(), o.y() - half)});
     }
   return labels;

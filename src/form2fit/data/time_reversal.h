@@ -50,7 +50,7 @@ struct StepLabels {
   PointLabel place;                     ///< on after's kit half: p, the place just emptied.
   cv::Mat hole_mask;                    ///< kit half (rows x half_cols) CV_8UC1, 255 = hole.
   cv::Mat object_mask;                  ///< object half, 255 = the placed object.
-  std::vector<Correspondence> correspondences;  ///< one per hole pixel.
+  std::vector<Correspondence> correspondences;  ///< one per hole pixel that maps onto object_mask.
   double theta = 0;                     ///< the rotation (kit to object), radians.
 };
 
