@@ -25,6 +25,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
+find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
@@ -50,10 +51,11 @@ form2fit_module(perception DEPS form2fit_geometry ${OpenCV_LIBS})
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot mujoco::mujoco)
+form2fit_module(collect DEPS form2fit_sim form2fit_data Threads::Threads)
 
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
 add_executable(form2fit ${app_srcs})
-target_link_libraries(form2fit PRIVATE form2fit_sim CLI11::CLI11)
+target_link_libraries(form2fit PRIVATE form2fit_collect CLI11::CLI11)
 set_target_properties(form2fit PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 # Tests: one executable per module, labelled by module (sim tests also carry "sim").
@@ -73,6 +75,7 @@ form2fit_tests(perception unit)
 form2fit_tests(robot unit)
 form2fit_tests(data unit)
 form2fit_tests(sim sim)
+form2fit_tests(collect sim)
 
 # CLI tests run the built tool the way a user does.
 add_test(NAME cli COMMAND ${CMAKE_SOURCE_DIR}/scripts/cli_test.sh ${CMAKE_BINARY_DIR}/form2fit)

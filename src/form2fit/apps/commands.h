@@ -9,5 +9,6 @@ void AddKitsCommands(CLI::App& app);   ///< kits list | show | make
 void AddSceneCommands(CLI::App& app);  ///< scene render | run
 void AddDemoCommand(CLI::App& app);    ///< demo
 void AddHeightmapCommand(CLI::App& app);  ///< heightmap (from captured files)
+void AddCollectCommands(CLI::App& app);   ///< collect, data check
 
 }  // namespace form2fit::apps

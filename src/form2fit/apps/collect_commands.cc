@@ -1,0 +1,98 @@
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "form2fit/apps/commands.h"
+#include "form2fit/collect/collector.h"
+#include "form2fit/common/error.h"
+#include "form2fit/common/progress.h"
+#include "form2fit/data/dataset.h"
+
+namespace form2fit::apps {
+namespace {
+
+struct CollectFlags {
+  std::string kit;
+  int sequences = 10;
+  std::string out;
+  int workers = 1;
+  uint64_t seed = 0;
+  bool resume = false;
+  int bootstrap_labels = 0;
+  std::string suction_model;
+  bool online = false;
+  bool json = false;
+  std::string data_dir;
+};
+
+void CollectCommand(const CollectFlags& f) {
+  if (!f.suction_model.empty() || f.online)
+    throw InputError("--suction-model/--online: the suction network arrives with the networks issue; collect runs on exploration for now");
+  const auto kits = sim::LoadKits(f.kit);
+  if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': collection runs on one kit at a time", f.kit));
+  collect::CollectorOptions opt;
+  opt.sequences = f.sequences;
+  opt.seed = f.seed;
+  opt.workers = f.workers;
+  opt.resume = f.resume;
+  opt.bootstrap_labels = f.bootstrap_labels;
+  Progress progress("sequences", f.sequences);
+  const collect::CollectionStats st = collect::Collect(kits[0], f.out, opt, [&](int done, int, const collect::CollectionStats& t) {
+    progress.Update(done, fmt::format("{} steps, suction {:.2f}", t.steps, t.suction_attempts ? double(t.suction_successes) / t.suction_attempts : 0.0));
+  });
+  progress.Finish();
+  Json j = st.ToJson();
+  j["out"] = f.out;
+  j["steps_per_second"] = st.seconds > 0 ? (st.steps + st.rewind_steps) / st.seconds : 0.0;
+  if (f.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  fmt::print("wrote {}: {} sequences, {} disassembly steps ({} rewind steps) in {:.1f} s ({:.1f} steps/s)\n", f.out, st.sequences, st.steps,
+             st.rewind_steps, st.seconds, j["steps_per_second"].get<double>());
+  fmt::print("  suction: {} of {} attempts sealed ({:.2f}); bootstrap {} of {}\n", st.suction_successes, st.suction_attempts,
+             j["suction_success_rate"].get<double>(), st.bootstrap_successes, st.bootstrap_attempts);
+  fmt::print("  rewind: {} of {} steps re-seated their object; kit reset by rewinding alone in {} of {} sequences, {} corrections\n",
+             st.rewind_successes, st.rewind_steps, st.resets_by_rewind, st.sequences, st.corrections);
+}
+
+void CheckCommand(const CollectFlags& f) {
+  const Json report = data::CheckDataset(f.data_dir);
+  if (f.json) {
+    std::cout << report.dump(2) << "\n";
+  } else {
+    for (auto it = report.begin(); it != report.end(); ++it)
+      if (it.key() != "problems") fmt::print("{:<28} {}\n", it.key(), it.value().dump());
+    for (const auto& p : report["problems"]) fmt::print(stderr, "problem: {}\n", p.get<std::string>());
+  }
+  if (!report["problems"].empty()) throw InputError(fmt::format("{}: {} problem(s) found", f.data_dir, report["problems"].size()));
+}
+
+}  // namespace
+
+void AddCollectCommands(CLI::App& app) {
+  auto f = std::make_shared<CollectFlags>();
+  CLI::App* collect = app.add_subcommand("collect", "Self-supervised disassembly with time reversal: writes a training dataset");
+  collect->add_option("--kit", f->kit, "Kit name or file (one kit)")->required();
+  collect->add_option("--sequences", f->sequences, "Disassembly sequences to collect")->capture_default_str();
+  collect->add_option("--out", f->out, "Dataset folder")->required();
+  collect->add_option("--workers", f->workers, "Parallel workers (the data does not depend on it)")->capture_default_str();
+  collect->add_option("--seed", f->seed, "Random seed")->capture_default_str();
+  collect->add_flag("--resume", f->resume, "Continue a killed run in --out");
+  collect->add_option("--bootstrap-labels", f->bootstrap_labels, "First N suction choices from ground truth (the paper's hand labels)")
+      ->capture_default_str();
+  collect->add_option("--suction-model", f->suction_model, "Suction network to choose picks (not available yet)");
+  collect->add_flag("--online", f->online, "Update the suction network online (not available yet)");
+  collect->add_flag("--json", f->json, "Print the summary as JSON");
+  collect->callback([f] { CollectCommand(*f); });
+
+  CLI::App* data = app.add_subcommand("data", "Datasets: validate and summarise");
+  data->require_subcommand(1);
+  CLI::App* check = data->add_subcommand("check", "Validate every file; print counts and label quality");
+  check->add_option("DIR", f->data_dir, "Dataset folder")->required();
+  check->add_flag("--json", f->json, "Print JSON");
+  check->callback([f] { CheckCommand(*f); });
+}
+
+}  // namespace form2fit::apps

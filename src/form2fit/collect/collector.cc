@@ -1,0 +1,311 @@
+#include "form2fit/collect/collector.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/error.h"
+#include "form2fit/data/dataset.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/sim/ground_truth.h"
+#include "form2fit/sim/policies.h"
+#include "form2fit/sim/scene.h"
+#include "form2fit/sim/success_judge.h"
+#include "form2fit/sim/suction_tool.h"
+
+namespace form2fit::collect {
+namespace {
+
+namespace g = geometry;
+/// Cells around a failed attempt that exploration avoids for the rest of the step.
+constexpr int kFailedRadius = 3;
+/// Half-width (cells) of the window a candidate must be flat over: the 4 mm cup covers +-2 cells.
+constexpr int kFlatWindow = 2;
+/// Tries for a free place spot before shrinking the clearance disc.
+constexpr int kPlaceTries = 300;
+
+/// Height of the plate's top in the kit half: the most common height (1 mm bins) above the table.
+double PlateTop(const cv::Mat& kit_height, double min_height) {
+  std::vector<int> bins(400, 0);
+  for (int r = 0; r < kit_height.rows; ++r)
+    for (int c = 0; c < kit_height.cols; ++c) {
+      const float h = kit_height.at<float>(r, c);
+      if (h > min_height) ++bins[std::min(399, int(h * 1000))];
+    }
+  return (std::max_element(bins.begin(), bins.end()) - bins.begin() + 0.5) / 1000.0;
+}
+
+/// An exploration suction point (full-grid cell) from heightmap cues only, or nullopt.
+std::optional<Eigen::Vector2i> ExplorePoint(const perception::Heightmap& hm, const g::Workspace& ws,
+                                            const std::vector<Eigen::Vector2d>& failed, const CollectorOptions& opt, Rng& rng) {
+  const cv::Mat kit = hm.height.colRange(0, ws.half_cols());
+  const double plate = PlateTop(kit, opt.min_object_height);
+  const cv::Mat window = cv::getStructuringElement(cv::MORPH_RECT, {2 * kFlatWindow + 1, 2 * kFlatWindow + 1});
+  cv::Mat hi, lo;
+  cv::dilate(kit, hi, window);
+  cv::erode(kit, lo, window);
+  std::vector<Eigen::Vector2i> candidates;
+  for (int r = 0; r < kit.rows; ++r)
+    for (int c = 0; c < kit.cols; ++c) {
+      const float h = kit.at<float>(r, c);
+      if (h <= opt.min_object_height || std::fabs(h - plate) <= opt.plate_tolerance) continue;
+      if (hi.at<float>(r, c) - lo.at<float>(r, c) > opt.flatness) continue;
+      bool near_failure = false;
+      for (const auto& f : failed) near_failure |= (f - Eigen::Vector2d(r + 0.5, c + 0.5)).cwiseAbs().maxCoeff() <= kFailedRadius;
+      if (!near_failure) candidates.emplace_back(r, c);
+    }
+  if (candidates.empty()) return std::nullopt;
+  return candidates[UniformInt(rng, 0, int(candidates.size()) - 1)];
+}
+
+/// A free place point (full-grid cell) in the object half: no seen object within `radius` metres.
+Eigen::Vector2i SamplePlace(const perception::Heightmap& hm, const g::Workspace& ws, double radius, double min_height, Rng& rng) {
+  const int half = ws.half_cols();
+  for (double rad = radius;; rad *= 0.8) {
+    const int rc = int(std::ceil(rad / ws.pixel_size()));
+    if (2 * rc >= ws.cols() - half || 2 * rc >= ws.rows()) continue;
+    for (int t = 0; t < kPlaceTries; ++t) {
+      const int r = UniformInt(rng, rc, ws.rows() - 1 - rc), c = UniformInt(rng, half + rc, ws.cols() - 1 - rc);
+      bool free = true;
+      for (int dr = -rc; dr <= rc && free; ++dr)
+        for (int dc = -rc; dc <= rc && free; ++dc)
+          if (dr * dr + dc * dc <= rc * rc && hm.height.at<float>(r + dr, c + dc) > min_height) free = false;
+      if (free) return {r, c};
+    }
+    if (rc <= 2) return {UniformInt(rng, 2, ws.rows() - 3), UniformInt(rng, half + 2, ws.cols() - 3)};
+  }
+}
+
+Eigen::Vector3d CellPoint(const perception::Heightmap& hm, const g::Workspace& ws, const Eigen::Vector2i& rc) {
+  const g::Point2 xy = ws.CellCenter(rc.x(), rc.y());
+  return Eigen::Vector3d(xy.x(), xy.y(), hm.height.at<float>(rc.x(), rc.y()));
+}
+
+Json PosesJson(const sim::World& world) {
+  Json j = Json::array();
+  for (int i = 0; i < world.num_objects(); ++i) {
+    const g::RigidTransform X = world.ObjectPose(i);
+    j.push_back({{"object", i},
+                 {"position_mm", {X.translation().x() * 1e3, X.translation().y() * 1e3, X.translation().z() * 1e3}},
+                 {"yaw_deg", g::YawOf(X) * 180 / M_PI}});
+  }
+  return j;
+}
+
+struct Shared {
+  std::mutex mutex;
+  data::DatasetWriter* writer = nullptr;
+  CollectionStats total;
+  int done = 0;
+  int written = 0;  // steps written in this run
+};
+
+void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, Shared& shared,
+                 const std::function<void(int, int, const CollectionStats&)>& progress) {
+  const g::Workspace ws;
+  Rng rng = MakeRng(opt.seed, uint64_t(s));
+  sim::SceneOptions scene_opt;
+  scene_opt.random_kit_pose = false;
+  scene_opt.objects_seated = true;
+  scene_opt.train_slots_only = true;
+  sim::World world(sim::SampleScene({kit}, ws, scene_opt, rng));
+  world.Settle();
+  sim::SimCamera camera(world, opt.camera, opt.seed * 7919 + uint64_t(s));
+  sim::SuctionTool tool(world);
+  int completed = 0;
+  {
+    std::lock_guard<std::mutex> lock(shared.mutex);
+    completed = shared.writer->CompletedSteps(s);
+  }
+  // A clearance disc for places: the largest object's reach from any cup point (its diameter).
+  double reach = 0;
+  for (const auto& o : kit.objects) {
+    const g::Rect2 b = g::BoundingBox(o.footprint);
+    reach = std::max(reach, std::hypot(b.width(), b.height()));
+  }
+  const int n = world.num_objects();
+  CollectionStats st;
+  struct Done {
+    Eigen::Vector3d p_W, q_W;
+    double theta;
+  };
+  std::vector<Done> done;
+  perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
+  cv::Mat truth = sim::ObjectLabelMap(world, ws);
+  for (int k = 0; k < n; ++k) {
+    std::vector<Eigen::Vector2d> failed;
+    bool success = false;
+    for (int attempt = 0; attempt < opt.max_attempts_per_step && !success; ++attempt) {
+      const bool bootstrap = s * n + k < opt.bootstrap_labels;
+      std::optional<Eigen::Vector2i> p_cell;
+      if (bootstrap) {
+        // The stand-in for a person's label: a sealing point on some object still in the kit.
+        for (int i = 0; i < n && !p_cell; ++i) {
+          if (world.ObjectPose(i).translation().x() > 0) continue;  // already in the object half
+          if (const auto s_O = sim::OracleSuctionPoint(world, i)) {
+            const Eigen::Vector2d rc = ws.CellOf((world.ObjectPose(i) * *s_O).head<2>());
+            p_cell = Eigen::Vector2i(int(rc.x()), int(rc.y()));
+          }
+        }
+      } else {
+        p_cell = ExplorePoint(hm, ws, failed, opt, rng);
+      }
+      if (!p_cell) break;
+      const Eigen::Vector2i q_cell = SamplePlace(hm, ws, reach, opt.min_object_height, rng);
+      robot::PickPlaceAction a;
+      a.p_W = CellPoint(hm, ws, *p_cell);
+      a.q_W = CellPoint(hm, ws, q_cell);
+      a.theta = Uniform(rng, -M_PI, M_PI);
+      const robot::PickPlaceResult r = tool.Execute(a);
+      ++st.suction_attempts;
+      st.bootstrap_attempts += bootstrap;
+      const Eigen::Vector2d p_rc(p_cell->x() + 0.5, p_cell->y() + 0.5);
+      if (!r.suction_sealed) {
+        failed.push_back(p_rc);
+        continue;
+      }
+      success = true;
+      ++st.suction_successes;
+      st.bootstrap_successes += bootstrap;
+      data::StepRecord rec;
+      rec.step.before = hm;
+      rec.step.p_rc = p_rc;
+      rec.step.q_rc = Eigen::Vector2d(q_cell.x() + 0.5, q_cell.y() + 0.5);
+      rec.step.theta = a.theta;
+      rec.step.failed_rc = failed;
+      rec.p_W = a.p_W;
+      rec.q_W = a.q_W;
+      rec.truth.labels_before = truth;
+      rec.truth.object = tool.last_object();
+      hm = perception::ComputeHeightmap(camera.Capture(), ws);
+      truth = sim::ObjectLabelMap(world, ws);
+      rec.step.after = hm;
+      rec.truth.labels_after = truth;
+      rec.truth.poses = PosesJson(world);
+      if (k >= completed) {
+        std::lock_guard<std::mutex> lock(shared.mutex);
+        if (opt.abort_after_steps >= 0 && shared.written >= opt.abort_after_steps) throw std::runtime_error("collection aborted (test hook)");
+        shared.writer->WriteStep(s, k, rec);
+        ++shared.written;
+      }
+      done.push_back({a.p_W, a.q_W, a.theta});
+      ++st.steps;
+    }
+    if (!success) {
+      ++st.gave_up;
+      break;
+    }
+  }
+  // Rewind: each object back from its place point to its pick point, turned back, in reverse.
+  for (int k = int(done.size()) - 1; k >= 0; --k) {
+    robot::PickPlaceAction a;
+    const Eigen::Vector2d q_rc = ws.CellOf(done[k].q_W.head<2>());
+    a.p_W = CellPoint(hm, ws, Eigen::Vector2i(int(q_rc.x()), int(q_rc.y())));
+    a.q_W = done[k].p_W;
+    a.theta = -done[k].theta;
+    const robot::PickPlaceResult r = tool.Execute(a);
+    ++st.rewind_steps;
+    if (r.suction_sealed) {
+      const auto verdicts = sim::JudgeAll(world);
+      st.rewind_successes += tool.last_object() >= 0 && verdicts[tool.last_object()].success;
+    }
+    hm = perception::ComputeHeightmap(camera.Capture(), ws);
+  }
+  const auto verdicts = sim::JudgeAll(world);
+  data::RewindRecord rewind;
+  rewind.steps = st.rewind_steps;
+  rewind.corrections = int(std::count_if(verdicts.begin(), verdicts.end(), [](const auto& v) { return !v.success; }));
+  rewind.reset_by_rewind = rewind.corrections == 0;
+  st.resets_by_rewind = rewind.reset_by_rewind;
+  st.corrections = rewind.corrections;
+  st.sequences = 1;
+  std::lock_guard<std::mutex> lock(shared.mutex);
+  shared.writer->FinishSequence(s, st.steps, st.suction_attempts, st.suction_successes, rewind,
+                                {{"seed", opt.seed}, {"rng_index", s}, {"rewind_successes", st.rewind_successes},
+                                 {"bootstrap_attempts", st.bootstrap_attempts}, {"bootstrap_successes", st.bootstrap_successes},
+                                 {"gave_up", st.gave_up}});
+  CollectionStats& t = shared.total;
+  t.sequences += st.sequences;
+  t.steps += st.steps;
+  t.suction_attempts += st.suction_attempts;
+  t.suction_successes += st.suction_successes;
+  t.bootstrap_attempts += st.bootstrap_attempts;
+  t.bootstrap_successes += st.bootstrap_successes;
+  t.rewind_steps += st.rewind_steps;
+  t.rewind_successes += st.rewind_successes;
+  t.resets_by_rewind += st.resets_by_rewind;
+  t.corrections += st.corrections;
+  t.gave_up += st.gave_up;
+  ++shared.done;
+  if (progress) progress(shared.done, opt.sequences, t);
+}
+
+}  // namespace
+
+Json CollectionStats::ToJson() const {
+  return {{"sequences", sequences},
+          {"steps", steps},
+          {"suction_attempts", suction_attempts},
+          {"suction_successes", suction_successes},
+          {"suction_success_rate", suction_attempts ? double(suction_successes) / suction_attempts : 0.0},
+          {"bootstrap_attempts", bootstrap_attempts},
+          {"bootstrap_successes", bootstrap_successes},
+          {"rewind_steps", rewind_steps},
+          {"rewind_successes", rewind_successes},
+          {"resets_by_rewind", resets_by_rewind},
+          {"corrections", corrections},
+          {"gave_up", gave_up},
+          {"seconds", seconds}};
+}
+
+CollectionStats Collect(const sim::KitModel& kit, const std::filesystem::path& out, const CollectorOptions& opt,
+                        const std::function<void(int, int, const CollectionStats&)>& progress) {
+  if (opt.sequences < 1) throw InputError(fmt::format("--sequences: must be >= 1, got {}", opt.sequences));
+  if (opt.workers < 1 || opt.workers > 64) throw InputError(fmt::format("--workers: must be in [1, 64], got {}", opt.workers));
+  if (opt.bootstrap_labels < 0) throw InputError(fmt::format("--bootstrap-labels: must be >= 0, got {}", opt.bootstrap_labels));
+  const auto t0 = std::chrono::steady_clock::now();
+  const g::Workspace ws;
+  data::DatasetInfo info;
+  info.kit = kit.name;
+  info.kit_file = kit.path.string();
+  info.seed = opt.seed;
+  info.sequences = opt.sequences;
+  info.workspace = ws.config();
+  info.camera = {{"intrinsics", perception::ToJson(opt.camera.intrinsics)}, {"X_WC", perception::ToJson(opt.camera.X_WC)}};
+  const g::Pose2 X_WK = sim::FixedKitPoses({kit}, ws).front();
+  info.kit_pose = {X_WK.x * 1e3, X_WK.y * 1e3, X_WK.yaw * 180 / M_PI};
+  data::DatasetWriter writer(out, info, opt.resume);
+  Shared shared;
+  shared.writer = &writer;
+  std::vector<int> todo;
+  for (int s = 0; s < opt.sequences; ++s) {
+    if (writer.SequenceComplete(s)) {
+      ++shared.done;
+      continue;
+    }
+    todo.push_back(s);
+  }
+  std::vector<std::thread> threads;
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  for (int w = 0; w < opt.workers; ++w)
+    threads.emplace_back([&, w] {
+      try {
+        for (size_t i = size_t(w); i < todo.size(); i += size_t(opt.workers)) RunSequence(kit, todo[i], opt, shared, progress);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+    });
+  for (auto& t : threads) t.join();
+  if (failure) std::rethrow_exception(failure);
+  shared.total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return shared.total;
+}
+
+}  // namespace form2fit::collect

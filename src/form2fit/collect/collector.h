@@ -1,0 +1,60 @@
+#pragma once
+/// Self-supervised disassembly (paper, Sec. "Automatic Data Collection Via Disassembly"): the kit
+/// is affixed at one pose with its objects seated; the robot takes them out one by one by trial
+/// and error with the suction tool, placing each at a random free spot in the object half, then
+/// rewinds its actions in reverse to reset the kit. Every successful disassembly step is written
+/// to the dataset (data/dataset.h), from which labels follow by time reversal.
+///
+/// Without a suction network, suction points come from exploration over the kit half using only
+/// heightmap cues (cells above the table whose height differs from the plate's top, flat around
+/// the point, away from this step's failed attempts); `bootstrap_labels` replaces the first N
+/// choices by ground-truth points, the stand-in for the paper's 50 hand-labelled examples.
+///
+/// Sequences are independent: sequence s uses MakeRng(seed, s) and a fresh, seated cell, so any
+/// split over workers writes the same data. A failed rewind is "corrected" by that fresh start and
+/// counted.
+
+#include <filesystem>
+#include <functional>
+
+#include "form2fit/common/json.h"
+#include "form2fit/sim/kit_model.h"
+#include "form2fit/sim/sim_camera.h"
+
+namespace form2fit::collect {
+
+struct CollectorOptions {
+  int sequences = 10;
+  uint64_t seed = 0;
+  int workers = 1;
+  bool resume = false;
+  int bootstrap_labels = 0;       ///< ground-truth suction choices (in total per worker's first sequences).
+  int max_attempts_per_step = 60;  ///< trial-and-error budget before a step gives up.
+  double min_object_height = 0.005;  ///< metres above the table for a cell to be worth a try.
+  double plate_tolerance = 0.003;    ///< metres: cells this close to the plate's top are plate.
+  double flatness = 0.002;           ///< metres: height range allowed around a candidate point.
+  sim::SimCameraOptions camera;
+  /// For kill-and-resume tests: abort (throw std::runtime_error) once this many steps were written
+  /// in this run, as a killed process would stop; -1 never.
+  int abort_after_steps = -1;
+};
+
+/// Counts over the run (also in the manifest and `data check`).
+struct CollectionStats {
+  int sequences = 0, steps = 0;
+  int suction_attempts = 0, suction_successes = 0;
+  int bootstrap_attempts = 0, bootstrap_successes = 0;
+  int rewind_steps = 0, rewind_successes = 0;  ///< rewind pick-and-places; those that seated their object.
+  int resets_by_rewind = 0, corrections = 0;
+  int gave_up = 0;  ///< steps abandoned after max_attempts_per_step.
+  double seconds = 0;
+  Json ToJson() const;
+};
+
+/// Collects `options.sequences` sequences of `kit` into `out`. `progress(done, total, stats)` is
+/// called after each finished sequence (from the calling thread or a worker, serialised).
+/// @throws InputError on a bad kit, an existing dataset without resume, or a resume mismatch.
+CollectionStats Collect(const sim::KitModel& kit, const std::filesystem::path& out, const CollectorOptions& options,
+                        const std::function<void(int, int, const CollectionStats&)>& progress = {});
+
+}  // namespace form2fit::collect

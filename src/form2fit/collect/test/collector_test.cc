@@ -1,0 +1,104 @@
+#include "form2fit/collect/collector.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/data/dataset.h"
+
+namespace form2fit::collect {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("form2fit_collect_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::string Bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// Every file of two datasets, byte for byte (manifests may differ only where they record time).
+void ExpectSameDataset(const fs::path& a, const fs::path& b) {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::recursive_directory_iterator(a))
+    if (e.is_regular_file()) files.push_back(fs::relative(e.path(), a));
+  ASSERT_FALSE(files.empty());
+  size_t count_b = 0;
+  for (const auto& e : fs::recursive_directory_iterator(b)) count_b += e.is_regular_file();
+  EXPECT_EQ(files.size(), count_b);
+  for (const auto& f : files) {
+    if (f.filename() == "manifest.json" || f.filename() == "sequence.json") continue;  // compared through the reader below
+    EXPECT_EQ(Bytes(a / f), Bytes(b / f)) << f;
+  }
+  const data::DatasetReader ra(a), rb(b);
+  EXPECT_EQ(ra.Steps(), rb.Steps());
+}
+
+CollectorOptions Small(int sequences) {
+  CollectorOptions opt;
+  opt.sequences = sequences;
+  opt.seed = 5;
+  return opt;
+}
+
+TEST(Collector, DisassemblesRewindsAndWritesEveryStep) {
+  const fs::path dir = FreshDir("basic");
+  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("fruits"));
+  const CollectionStats st = Collect(kit, dir, Small(2));
+  EXPECT_EQ(st.sequences, 2);
+  EXPECT_EQ(st.steps, 8) << "four fruits out, twice";
+  EXPECT_GE(st.suction_attempts, st.steps);
+  EXPECT_EQ(st.suction_successes, st.steps);
+  EXPECT_EQ(st.rewind_steps, 8);
+  const Json check = data::CheckDataset(dir);
+  EXPECT_TRUE(check["problems"].empty()) << check.dump(1);
+  EXPECT_EQ(check["steps"].get<int>(), 8);
+}
+
+TEST(Collector, TwoWorkersWriteTheSameDataAsOne) {
+  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("tape-runner"));
+  const fs::path one = FreshDir("w1"), two = FreshDir("w2");
+  Collect(kit, one, Small(4));
+  CollectorOptions opt = Small(4);
+  opt.workers = 2;
+  Collect(kit, two, opt);
+  ExpectSameDataset(one, two);
+}
+
+TEST(Collector, ResumeAfterAKillGivesTheUninterruptedDataset) {
+  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("fruits"));
+  const fs::path whole = FreshDir("whole"), killed = FreshDir("killed");
+  Collect(kit, whole, Small(2));
+  CollectorOptions opt = Small(2);
+  opt.abort_after_steps = 5;  // dies in the middle of the second sequence
+  EXPECT_THROW(Collect(kit, killed, opt), std::runtime_error);
+  opt.abort_after_steps = -1;
+  opt.resume = true;
+  const CollectionStats resumed = Collect(kit, killed, opt);
+  EXPECT_EQ(resumed.sequences, 1) << "the finished first sequence is not redone";
+  ExpectSameDataset(whole, killed);
+}
+
+TEST(Collector, ExistingDatasetWithoutResumeIsAnError) {
+  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("tape-runner"));
+  const fs::path dir = FreshDir("exists");
+  Collect(kit, dir, Small(1));
+  try {
+    Collect(kit, dir, Small(1));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("already holds a dataset"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace form2fit::collect
