@@ -79,6 +79,19 @@ grep -v '"seconds"' "$tmp/run1.json" >"$tmp/a"; grep -v '"seconds"' "$tmp/out" >
 cmp -s "$tmp/a" "$tmp/b" || { echo "FAIL: scene run is not repeatable for a seed"; failures=$((failures + 1)); }
 fails_with "zero trials" "--trials: must be >= 1" $bin scene run --kit tape-runner --trials 0
 
+# Collection and the dataset check.
+check "collect" $bin collect --kit tape-runner --sequences 2 --seed 3 --out "$tmp/ds" --json
+for key in '"sequences": 2' '"steps": 2' '"resets_by_rewind"'; do contains "collect --json" "$tmp/out" "$key"; done
+check "data check" $bin data check "$tmp/ds" --json
+contains "data check" "$tmp/out" '"valid": true'
+fails_with "collect into an existing dataset" "already holds a dataset" $bin collect --kit tape-runner --sequences 2 --out "$tmp/ds"
+check "collect --resume adds sequences" $bin collect --kit tape-runner --sequences 3 --seed 3 --out "$tmp/ds" --resume --json
+contains "collect --resume" "$tmp/out" '"sequences": 1'
+fails_with "data check of a missing folder" "$tmp/none: no such dataset folder" $bin data check "$tmp/none"
+rm "$tmp/ds/seq_000000/step_00/after_depth.png"
+fails_with "data check of a damaged dataset" "problem(s) found" $bin data check "$tmp/ds"
+for cmd in collect "data check"; do check "--help of '$cmd'" $bin $cmd --help; done
+
 # The demo (the README's main command), on one kit to keep the test short.
 check "demo" $bin demo --kit tape-runner --trials 1 --out "$tmp/demo"
 contains "demo" "$tmp/out" "tape-runner"

@@ -58,13 +58,14 @@ void CollectCommand(const CollectFlags& f) {
 }
 
 void CheckCommand(const CollectFlags& f) {
+  if (!std::filesystem::is_directory(f.data_dir)) throw InputError(fmt::format("{}: no such dataset folder", f.data_dir));
   const Json report = data::CheckDataset(f.data_dir);
   if (f.json) {
     std::cout << report.dump(2) << "\n";
   } else {
     for (auto it = report.begin(); it != report.end(); ++it)
       if (it.key() != "problems") fmt::print("{:<28} {}\n", it.key(), it.value().dump());
-    for (const auto& p : report["problems"]) fmt::print(stderr, "problem: {}\n", p.get<std::string>());
+    for (const auto& p : report["problems"]) fmt::print("problem: {}\n", p.get<std::string>());
   }
   if (!report["problems"].empty()) throw InputError(fmt::format("{}: {} problem(s) found", f.data_dir, report["problems"].size()));
 }
