@@ -1,3 +1,4 @@
+#include <chrono>
 #include <iostream>
 #include <memory>
 
@@ -38,8 +39,11 @@ void CollectCommand(const CollectFlags& f) {
   opt.resume = f.resume;
   opt.bootstrap_labels = f.bootstrap_labels;
   Progress progress("sequences", f.sequences);
+  const auto start = std::chrono::steady_clock::now();
   const collect::CollectionStats st = collect::Collect(kits[0], f.out, opt, [&](int done, int, const collect::CollectionStats& t) {
-    progress.Update(done, fmt::format("{} steps, suction {:.2f}", t.steps, t.suction_attempts ? double(t.suction_successes) / t.suction_attempts : 0.0));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    progress.Update(done, fmt::format("{} steps, {:.1f} steps/s, suction {:.2f}", t.steps, s > 0 ? (t.steps + t.rewind_steps) / s : 0.0,
+                                      t.suction_attempts ? double(t.suction_successes) / t.suction_attempts : 0.0));
   });
   progress.Finish();
   Json j = st.ToJson();

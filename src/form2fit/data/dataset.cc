@@ -772,13 +772,8 @@ StepSample AugmentKitHalf(const StepSample& sample, const geometry::Workspace& w
   const double theta = sample.labels.theta - angle;
   out.record.step.theta = theta;
   out.labels.theta = theta;
-  out.labels.correspondences.clear();
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < half; ++c) {
-      if (!out.labels.hole_mask.at<uint8_t>(r, c)) continue;
-      const Eigen::Vector2d o = MapKitToObject(Eigen::Vector2d(r + 0.5, c + 0.5), p, sample.record.step.q_rc, theta);
-      out.labels.correspondences.push_back({Eigen::Vector2i(r, c), Eigen::Vector2d(o.x(), o.y() - half)});
-    }
+  out.labels.correspondences =
+      Correspondences(out.labels.hole_mask, out.labels.object_mask, p, sample.record.step.q_rc, theta, half);
   return out;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
 
@@ -13,6 +14,25 @@ Eigen::Vector2d MapKitToObject(const Eigen::Vector2d& kit_rc, const Eigen::Vecto
   const Eigen::Vector2d d(kit_rc.y() - p_rc.y(), kit_rc.x() - p_rc.x());
   const Eigen::Vector2d r = Eigen::Rotation2Dd(theta) * d;
   return Eigen::Vector2d(q_rc.x() + r.y(), q_rc.y() + r.x());
+}
+
+std::vector<Correspondence> Correspondences(const cv::Mat& hole_mask, const cv::Mat& object_mask, const Eigen::Vector2d& p_rc,
+                                            const Eigen::Vector2d& q_rc, double theta, int half) {
+  // Start from the hole's interior: under the heightmap's highest-point rule a rim cell the object
+  // only partly covered reads as object, and would map just off it.
+  cv::Mat interior;
+  cv::erode(hole_mask, interior, cv::getStructuringElement(cv::MORPH_CROSS, {3, 3}));
+  std::vector<Correspondence> out;
+  for (int r = 0; r < interior.rows; ++r)
+    for (int c = 0; c < interior.cols; ++c) {
+      if (!interior.at<uint8_t>(r, c)) continue;
+      // Continuous coordinates as Workspace::CellOf: cell (r, c) spans [r, r + 1) x [c, c + 1).
+      const Eigen::Vector2d o = MapKitToObject(Eigen::Vector2d(r + 0.5, c + 0.5), p_rc, q_rc, theta);
+      const int orow = int(std::floor(o.x())), ocol = int(std::floor(o.y())) - half;
+      if (orow < 0 || orow >= object_mask.rows || ocol < 0 || ocol >= object_mask.cols || !object_mask.at<uint8_t>(orow, ocol)) continue;
+      out.push_back({Eigen::Vector2i(r, c), Eigen::Vector2d(o.x(), o.y() - half)});
+    }
+  return out;
 }
 
 StepLabels TimeReversalLabels(const DisassemblyStep& step, const geometry::Workspace& ws, const perception::ChangeMaskOptions& options) {
@@ -39,17 +59,7 @@ StepLabels TimeReversalLabels(const DisassemblyStep& step, const geometry::Works
   labels.hole_mask = removed.colRange(0, half).clone();
   labels.object_mask = added.colRange(half, ws.cols()).clone();
 
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < half; ++c) {
-      if (!labels.hole_mask.at<uint8_t>(r, c)) continue;
-      // Continuous coordinates as Workspace::CellOf: cell (r, c) spans [r, r + 1) x [c, c + 1).
-      const Eigen::Vector2d o = MapKitToObject(Eigen::Vector2d(r + 0.5, c + 0.5), step.p_rc, step.q_rc, step.theta);
-      // Keep pairs whose object end is on the (image-difference) object mask: the hole mask's rim
-      // cells, only partly covered by the object, would otherwise map just off it.
-      const int orow = int(std::floor(o.x())), ocol = int(std::floor(o.y())) - half;
-      if (orow < 0 || orow >= rows || ocol < 0 || ocol >= labels.object_mask.cols || !labels.object_mask.at<uint8_t>(orow, ocol)) continue;
-      labels.correspondences.push_back({Eigen::Vector2i(r, c), Eigen::Vector2d(o.x(), o.y() - half)});
-    }
+  labels.correspondences = Correspondences(labels.hole_mask, labels.object_mask, step.p_rc, step.q_rc, step.theta, half);
   return labels;
 }
 

@@ -50,12 +50,19 @@ struct StepLabels {
   PointLabel place;                     ///< on after's kit half: p, the place just emptied.
   cv::Mat hole_mask;                    ///< kit half (rows x half_cols) CV_8UC1, 255 = hole.
   cv::Mat object_mask;                  ///< object half, 255 = the placed object.
-  std::vector<Correspondence> correspondences;  ///< one per hole pixel that maps onto object_mask.
+  std::vector<Correspondence> correspondences;  ///< one per interior hole pixel (the mask less its
+                                                ///< 4-connected rim) that maps onto object_mask.
   double theta = 0;                     ///< the rotation (kit to object), radians.
 };
 
 /// Where the object point at full-grid (row, col) `kit_rc` went: q + R(theta) (kit - p).
 Eigen::Vector2d MapKitToObject(const Eigen::Vector2d& kit_rc, const Eigen::Vector2d& p_rc, const Eigen::Vector2d& q_rc, double theta);
+
+/// Pixel correspondences of a step: each interior hole cell (the kit-half mask less its 4-connected
+/// rim, which the object only partly covered) mapped by MapKitToObject, kept if it lands on the
+/// object-half mask. `half_cols` converts between full and object-half columns.
+std::vector<Correspondence> Correspondences(const cv::Mat& hole_mask, const cv::Mat& object_mask, const Eigen::Vector2d& p_rc,
+                                            const Eigen::Vector2d& q_rc, double theta, int half_cols);
 
 /// The labels of one step. @throws InputError if p is not in the kit half, q not in the object
 /// half, or the heightmaps do not match the workspace grid.

@@ -69,17 +69,18 @@ TEST(TimeReversal, HandMadeTwoStepSequenceGivesTheExactLabels) {
   EXPECT_EQ(cv::countNonZero(l1.hole_mask != expected_hole), 0);
   EXPECT_EQ(cv::countNonZero(l1.object_mask != expected_object), 0);
 
-  // One correspondence per hole cell, each landing on the placed object, and the map is the
-  // rotation: A's corner cell (100, 50) (centre 100.5, 50.5) goes to q + R(90)(-3.5, -5.5).
-  ASSERT_EQ(l1.correspondences.size(), 96u);
+  // One correspondence per interior hole cell (the 12 x 8 block less its rim: 10 x 6), each
+  // landing on the placed object, and the map is the rotation: the interior corner cell (101, 51)
+  // (centre 101.5, 51.5) goes to q + R(90)(-2.5, -4.5).
+  ASSERT_EQ(l1.correspondences.size(), 60u);
   for (const auto& c : l1.correspondences)
     EXPECT_TRUE(expected_object.at<uint8_t>(int(std::floor(c.object_rc.x())), int(std::floor(c.object_rc.y())))) << c.hole_rc.transpose();
   const auto corner = std::find_if(l1.correspondences.begin(), l1.correspondences.end(),
-                                   [](const Correspondence& c) { return c.hole_rc == Eigen::Vector2i(100, 50); });
+                                   [](const Correspondence& c) { return c.hole_rc == Eigen::Vector2i(101, 51); });
   ASSERT_NE(corner, l1.correspondences.end());
-  // (dc, dr) = (50.5 - 54, 100.5 - 106) = (-3.5, -5.5) -> (5.5, -3.5): col 305.5, row 196.5.
-  EXPECT_NEAR(corner->object_rc.x(), 196.5, 1e-12);
-  EXPECT_NEAR(corner->object_rc.y(), 305.5 - half, 1e-12);
+  // (dc, dr) = (51.5 - 54, 101.5 - 106) = (-2.5, -4.5) -> (4.5, -2.5): col 304.5, row 197.5.
+  EXPECT_NEAR(corner->object_rc.x(), 197.5, 1e-12);
+  EXPECT_NEAR(corner->object_rc.y(), 304.5 - half, 1e-12);
 
   // Step 2: B picked at (133, 93), not turned, placed at (300, 400); step 1's hole and object stay.
   DisassemblyStep s2;
@@ -94,6 +95,7 @@ TEST(TimeReversal, HandMadeTwoStepSequenceGivesTheExactLabels) {
   EXPECT_EQ(cv::countNonZero(l2.hole_mask(cv::Range(130, 136), cv::Range(90, 96))), 36);
   EXPECT_EQ(cv::countNonZero(l2.object_mask(cv::Range(297, 303), cv::Range(397 - half, 403 - half))), 36);
   EXPECT_EQ(cv::countNonZero(l2.object_mask), 36) << "step 1's object did not move and is not in step 2's mask";
+  EXPECT_EQ(l2.correspondences.size(), 16u);  // the 6 x 6 block's 4 x 4 interior
   for (const auto& c : l2.correspondences) {
     EXPECT_NEAR(c.object_rc.x(), c.hole_rc.x() + 0.5 + (300 - 133), 1e-12);
     EXPECT_NEAR(c.object_rc.y(), c.hole_rc.y() + 0.5 + (400 - 93) - half, 1e-12);
