@@ -7,12 +7,21 @@
 
 #include <gtest/gtest.h>
 
+#include "form2fit/data/test/test_heightmaps.h"
+
 #include "form2fit/common/error.h"
 #include "form2fit/perception/image_io.h"
 #include "form2fit/perception/test/test_util.h"
 
 namespace form2fit::data {
 namespace {
+
+using testing::Clone;
+using testing::Empty;
+using testing::Fill;
+using testing::kFloor;
+using testing::kObject;
+using testing::kPlate;
 
 namespace fs = std::filesystem;
 using perception::Heightmap;
@@ -22,24 +31,9 @@ using perception::testing::TempDir;
 
 /// Heights are whole millimetres in these hand-made maps, so the uint16 mm PNG holds them exactly;
 /// a float read back differs from the float written by at most rounding of the mm -> m scale.
-constexpr float kFloor = 0.010f, kPlate = 0.025f, kObject = 0.020f;
 constexpr double kHeightTolerance = 1e-6;  // metres; far below the 1 mm quantum
 constexpr double kMmRoundTrip = 1e-12;     // metres; p_W and q_W pass through "* 1000, / 1000"
 constexpr uint8_t kPlateGray = 90, kObjectGray = 200;
-
-Heightmap Empty(const geometry::Workspace& ws) {
-  Heightmap hm;
-  hm.height = cv::Mat::zeros(ws.rows(), ws.cols(), CV_32FC1);
-  hm.gray = cv::Mat::zeros(ws.rows(), ws.cols(), CV_8UC1);
-  return hm;
-}
-
-Heightmap Clone(const Heightmap& hm) { return Heightmap{hm.gray.clone(), hm.height.clone()}; }
-
-void Fill(Heightmap& hm, int r0, int r1, int c0, int c1, float h, uint8_t gray) {
-  hm.height(cv::Range(r0, r1), cv::Range(c0, c1)).setTo(h);
-  hm.gray(cv::Range(r0, r1), cv::Range(c0, c1)).setTo(gray);
-}
 
 void Label(cv::Mat& labels, int r0, int r1, int c0, int c1, int object) { labels(cv::Range(r0, r1), cv::Range(c0, c1)).setTo(object); }
 

@@ -2,26 +2,22 @@
 
 #include <gtest/gtest.h>
 
+#include "form2fit/data/test/test_heightmaps.h"
+
 #include "form2fit/common/error.h"
 
 namespace form2fit::data {
 namespace {
 
+using testing::Clone;
+using testing::Empty;
+using testing::Fill;
+using testing::kFloor;
+using testing::kObject;
+using testing::kPlate;
+
 using perception::Heightmap;
 
-/// Heights are exact in these hand-made maps.
-constexpr float kFloor = 0.010f, kPlate = 0.025f, kObject = 0.020f;
-
-Heightmap Empty(const geometry::Workspace& ws) {
-  Heightmap hm;
-  hm.height = cv::Mat::zeros(ws.rows(), ws.cols(), CV_32FC1);
-  hm.gray = cv::Mat::zeros(ws.rows(), ws.cols(), CV_8UC1);
-  return hm;
-}
-
-Heightmap Clone(const Heightmap& hm) { return Heightmap{hm.gray.clone(), hm.height.clone()}; }
-
-void Fill(Heightmap& hm, int r0, int r1, int c0, int c1, float h) { hm.height(cv::Range(r0, r1), cv::Range(c0, c1)).setTo(h); }
 
 // A kit plate at rows 80-160, cols 30-130 with two cavities (floors at 10 mm) holding object A
 // (12 x 8 cells) and object B (6 x 6 cells), both 20 mm tall.
