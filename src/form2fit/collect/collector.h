@@ -28,7 +28,7 @@ struct CollectorOptions {
   uint64_t seed = 0;
   int workers = 1;
   bool resume = false;
-  int bootstrap_labels = 0;       ///< ground-truth suction choices (in total per worker's first sequences).
+  int bootstrap_labels = 0;       ///< the first N steps of the run (in sequence order, s * objects + k < N) pick at ground-truth points.
   int max_attempts_per_step = 60;  ///< trial-and-error budget before a step gives up.
   double min_object_height = 0.005;  ///< metres above the table for a cell to be worth a try.
   double plate_tolerance = 0.003;    ///< metres: cells this close to the plate's top are plate.
