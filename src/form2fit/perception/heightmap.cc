@@ -204,18 +204,7 @@ void WriteHeightmap(const std::filesystem::path& dir, const std::string& prefix,
     throw InputError(
         fmt::format("{}: height must be 32-bit float single-channel and {}x{} like gray, got {}x{}",
                     depth_path.string(), hm.gray.cols, hm.gray.rows, hm.height.cols, hm.height.rows));
-  cv::Mat height_mm(hm.height.size(), CV_16UC1);
-  for (int r = 0; r < hm.height.rows; ++r) {
-    const float* in = hm.height.ptr<float>(r);
-    uint16_t* out = height_mm.ptr<uint16_t>(r);
-    for (int c = 0; c < hm.height.cols; ++c) {
-      const double mm = std::round(static_cast<double>(in[c]) / kMetresPerMillimetre);
-      if (!(mm >= 0 && mm <= kMaxPngMillimetres))
-        throw InputError(fmt::format("{}: height at (row {}, col {}) is {} m, outside [0, 65.535] m",
-                                     depth_path.string(), r, c, in[c]));
-      out[c] = static_cast<uint16_t>(mm);
-    }
-  }
+  const cv::Mat height_mm = MetresToMillimetres(hm.height, depth_path, "height", false);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", dir.string(), ec.message()));

@@ -1,5 +1,7 @@
 #include "form2fit/perception/image_io.h"
 
+#include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <iterator>
 #include <vector>
@@ -35,6 +37,22 @@ cv::Mat ReadImageFile(const std::filesystem::path& path) {
   if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
   return image;
+}
+
+cv::Mat MetresToMillimetres(const cv::Mat& metres, const std::filesystem::path& path, const std::string& what, bool camera_image) {
+  cv::Mat mm16(metres.size(), CV_16UC1);
+  for (int r = 0; r < metres.rows; ++r) {
+    const float* in = metres.ptr<float>(r);
+    uint16_t* out = mm16.ptr<uint16_t>(r);
+    for (int c = 0; c < metres.cols; ++c) {
+      const double mm = std::round(static_cast<double>(in[c]) / kMetresPerMillimetre);
+      if (!(mm >= 0 && mm <= kMaxPngMillimetres))
+        throw InputError(fmt::format("{}: {} at {} is {} m; a uint16 millimetre PNG holds 0 to 65.535 m", path.string(), what,
+                                     camera_image ? fmt::format("u={}, v={}", c, r) : fmt::format("row {}, col {}", r, c), in[c]));
+      out[c] = static_cast<uint16_t>(mm);
+    }
+  }
+  return mm16;
 }
 
 void WritePngFile(const std::filesystem::path& path, const cv::Mat& image) {

@@ -21,6 +21,11 @@ cv::Mat ReadImageFile(const std::filesystem::path& path);
 /// Encodes `image` as PNG and writes it atomically. @throws InputError "PATH: cannot encode PNG (TYPE)".
 void WritePngFile(const std::filesystem::path& path, const cv::Mat& image);
 
+/// Metres (CV_32FC1, >= 0) to whole millimetres (CV_16UC1), rounded. Errors name the file, `what`
+/// and the place, as image pixels "u=C, v=R" when `camera_image`, else "row R, col C":
+/// "PATH: depth at u=3, v=2 is 70 m; a uint16 millimetre PNG holds 0 to 65.535 m".
+cv::Mat MetresToMillimetres(const cv::Mat& metres, const std::filesystem::path& path, const std::string& what, bool camera_image);
+
 /// "16-bit 1-channel" and the like, for messages.
 std::string DescribeType(int type);
 

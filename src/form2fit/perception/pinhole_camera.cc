@@ -150,21 +150,8 @@ geometry::RigidTransform RigidTransformFromJson(const JsonField& json) {
 void WriteRgbdFrame(const std::filesystem::path& dir, const RgbdFrame& frame) {
   frame.Validate(dir.string());
   const std::filesystem::path depth_path = dir / "depth.png";
-  cv::Mat depth_mm(frame.depth.size(), CV_16UC1);
-  for (int v = 0; v < frame.depth.rows; ++v) {
-    const float* in = frame.depth.ptr<float>(v);
-    uint16_t* out = depth_mm.ptr<uint16_t>(v);
-    for (int u = 0; u < frame.depth.cols; ++u) {
-      // Readings below 0.5 mm round to 0 and so become invalid; no sensor reads that close.
-      const double mm = std::round(static_cast<double>(in[u]) / kMetresPerMillimetre);
-      if (mm > kMaxPngMillimetres)
-        throw InputError(
-            fmt::format("{}: depth at u={}, v={} is {} m, above the 65.535 m a uint16 "
-                        "millimetre PNG can hold",
-                        depth_path.string(), u, v, in[u]));
-      out[u] = static_cast<uint16_t>(mm);
-    }
-  }
+  // Readings below 0.5 mm round to 0 and so become invalid; no sensor reads that close.
+  const cv::Mat depth_mm = MetresToMillimetres(frame.depth, depth_path, "depth", true);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", dir.string(), ec.message()));
