@@ -26,6 +26,7 @@ pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Torch REQUIRED)  # Debian's libtorch-dev, or a CUDA libtorch given by -DTorch_DIR
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
@@ -51,7 +52,8 @@ form2fit_module(perception DEPS form2fit_geometry ${OpenCV_LIBS})
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot mujoco::mujoco)
-form2fit_module(collect DEPS form2fit_sim form2fit_data Threads::Threads)
+form2fit_module(nn DEPS form2fit_data ${TORCH_LIBRARIES})
+form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
 
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
 add_executable(form2fit ${app_srcs})
@@ -74,6 +76,7 @@ form2fit_tests(geometry unit)
 form2fit_tests(perception unit)
 form2fit_tests(robot unit)
 form2fit_tests(data unit)
+form2fit_tests(nn nn)
 form2fit_tests(sim sim)
 form2fit_tests(collect sim)
 

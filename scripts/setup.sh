@@ -7,6 +7,8 @@ cd "$(dirname "$0")/.."
 packages=(
   build-essential cmake pkg-config ccache
   libmujoco-dev libqhull-dev  # physics of the simulated cell (its CMake config needs qhull headers)
+  libtorch-dev             # the networks (libtorch 1.13, CPU)
+  libopenblas0-pthread     # BLAS under libtorch: without it, the reference BLAS (25x slower)
   libopencv-dev            # images, PNG, warps
   libeigen3-dev            # transforms, linear algebra
   libpolyclipping-dev      # polygon offsetting and booleans (Clipper)

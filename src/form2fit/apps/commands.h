@@ -10,5 +10,6 @@ void AddSceneCommands(CLI::App& app);  ///< scene render | run
 void AddDemoCommand(CLI::App& app);    ///< demo
 void AddHeightmapCommand(CLI::App& app);  ///< heightmap (from captured files)
 void AddCollectCommands(CLI::App& app);   ///< collect, data check
+void AddTrainCommands(CLI::App& app);     ///< train, model check
 
 }  // namespace form2fit::apps

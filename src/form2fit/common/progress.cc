@@ -8,14 +8,14 @@
 
 namespace form2fit {
 
-Progress::Progress(std::string what, int total, bool enabled)
-    : what_(std::move(what)), total_(total > 0 ? total : 1), enabled_(enabled), tty_(isatty(fileno(stderr))),
+Progress::Progress(std::string what, int total, bool enabled, int already_done)
+    : what_(std::move(what)), total_(total > 0 ? total : 1), already_done_(already_done), enabled_(enabled), tty_(isatty(fileno(stderr))),
       start_(std::chrono::steady_clock::now()) {}
 
 void Progress::Update(int done, const std::string& note) {
   if (!enabled_) return;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = elapsed > 0 ? done / elapsed : 0;
+  const double rate = elapsed > 0 ? (done - already_done_) / elapsed : 0;
   const double eta = rate > 0 ? (total_ - done) / rate : 0;
   const std::string tail = fmt::format("{}/{} {}  {:.2f} {}/s  ETA {:.0f}s{}{}", done, total_, what_, rate, what_, eta,
                                        note.empty() ? "" : "  ", note);

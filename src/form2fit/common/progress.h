@@ -11,7 +11,9 @@ class Progress {
  public:
   /// @param what   unit name, e.g. "trials".
   /// @param total  number of units (> 0).
-  Progress(std::string what, int total, bool enabled = true);
+  /// @param already_done  units finished before this run (a resumed job): counted in the bar,
+  ///        not in the rate.
+  Progress(std::string what, int total, bool enabled = true, int already_done = 0);
   /// Reports `done` units finished, with an optional note ("success 0.95").
   void Update(int done, const std::string& note = "");
   /// Ends the bar's line on a terminal.
@@ -19,7 +21,7 @@ class Progress {
 
  private:
   std::string what_;
-  int total_;
+  int total_, already_done_;
   bool enabled_, tty_;
   std::chrono::steady_clock::time_point start_;
   int last_percent_line_ = -1;

@@ -1,0 +1,115 @@
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "form2fit/apps/commands.h"
+#include "form2fit/common/error.h"
+#include "form2fit/common/strings.h"
+#include "form2fit/nn/options.h"
+#include "form2fit/nn/trainer.h"
+
+namespace form2fit::apps {
+namespace {
+
+struct TrainFlags {
+  std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
+  int steps = 0, batch = 0, threads = 0, valid_every = 0;
+  unsigned long long seed = 1;
+  double learning_rate = 0;
+  bool resume = false, json = false;
+  // model check
+  std::string model, split = "valid";
+  int max_samples = 200;
+};
+
+std::vector<std::filesystem::path> DataDirs(const std::string& list) {
+  std::vector<std::filesystem::path> dirs;
+  for (const auto& d : SplitCommaList(list)) dirs.emplace_back(d);
+  if (dirs.empty()) throw InputError("--data: no dataset given");
+  return dirs;
+}
+
+void PrintMetrics(const Json& per_net) {
+  for (const auto& [net, m] : per_net.items()) {
+    std::string line = fmt::format("  {:<9}", net);
+    const Json& v = m.contains("valid") ? m["valid"] : m;
+    for (const auto& [k, x] : v.items())
+      if (x.is_number_float()) line += fmt::format(" {} {:.3f}", k, x.get<double>());
+      else if (x.is_null()) line += fmt::format(" {} -", k);
+    if (m.contains("seconds")) line += fmt::format("  ({:.0f} s, {:.1f} img/s)", m["seconds"].get<double>(), m["images_per_s"].get<double>());
+    fmt::print("{}\n", line);
+  }
+}
+
+void TrainCommand(const TrainFlags& f) {
+  nn::TrainConfig cfg;
+  cfg.data = DataDirs(f.data);
+  cfg.out = f.out;
+  cfg.network = nn::ProfileNetworkOptions(f.profile);
+  cfg.train = nn::ProfileTrainOptions(f.profile);
+  cfg.train.nets = SplitCommaList(f.nets);
+  if (f.steps > 0) cfg.train.steps = f.steps;
+  if (f.batch > 0) cfg.train.batch = f.batch;
+  if (f.learning_rate > 0) cfg.train.learning_rate = f.learning_rate;
+  if (f.valid_every > 0) cfg.train.valid_every = f.valid_every;
+  cfg.train.seed = f.seed;
+  cfg.train.device = f.device;
+  cfg.train.threads = f.threads;
+  cfg.resume = f.resume;
+  const Json model = nn::Train(cfg);
+  if (f.json) {
+    std::cout << model.dump(2) << "\n";
+    return;
+  }
+  fmt::print("wrote {} ({} profile, {:.0f} s); validation on the held-out split:\n", f.out, f.profile,
+             model["training"]["seconds"].get<double>());
+  PrintMetrics(model["training"]["per_net"]);
+  fmt::print("  log: {}/train_log.csv\n", f.out);
+}
+
+void ModelCheckCommand(const TrainFlags& f) {
+  const Json report = nn::EvaluateModel(f.model, DataDirs(f.data), f.split, f.max_samples);
+  if (f.json) {
+    std::cout << report.dump(2) << "\n";
+    return;
+  }
+  fmt::print("{} on the {} split of {}:\n", f.model, f.split, f.data);
+  Json nets = Json::object();
+  for (const auto& n : {"suction", "place", "matching"})
+    if (report.contains(n)) nets[n] = report[n];
+  PrintMetrics(nets);
+}
+
+}  // namespace
+
+void AddTrainCommands(CLI::App& app) {
+  auto f = std::make_shared<TrainFlags>();
+  CLI::App* train = app.add_subcommand("train", "Train the suction, place and matching networks on disassembly datasets");
+  train->add_option("--data", f->data, "Dataset folder(s), comma-separated (one or more kits)")->required();
+  train->add_option("--out", f->out, "Model directory to write")->required();
+  train->add_option("--profile", f->profile, "Network sizes: cpu (2-core machines) or paper (GPU)")->capture_default_str();
+  train->add_option("--steps", f->steps, "Optimiser steps per network (default: the profile's)");
+  train->add_option("--nets", f->nets, "Networks to train, comma-separated")->capture_default_str();
+  train->add_option("--batch", f->batch, "Images (suction, place) or pairs (matching) per step (default: the profile's)");
+  train->add_option("--lr", f->learning_rate, "Adam learning rate (default 1e-3)");
+  train->add_option("--valid-every", f->valid_every, "Validate every N steps (default: 10 times per network)");
+  train->add_option("--seed", f->seed, "Random seed (initialisation, sampling, augmentation)")->capture_default_str();
+  train->add_option("--device", f->device, "cpu, or cuda with a CUDA libtorch")->capture_default_str();
+  train->add_option("--threads", f->threads, "libtorch threads (default: all cores)");
+  train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
+  train->add_flag("--json", f->json, "Print model.json");
+  train->callback([f] { TrainCommand(*f); });
+
+  CLI::App* model = app.add_subcommand("model", "Trained models");
+  model->require_subcommand(1);
+  CLI::App* check = model->add_subcommand("check", "Validation metrics of a model on a dataset split");
+  check->add_option("MODEL", f->model, "Model directory")->required();
+  check->add_option("--data", f->data, "Dataset folder(s), comma-separated")->required();
+  check->add_option("--split", f->split, "train, valid or test")->capture_default_str();
+  check->add_option("--max-samples", f->max_samples, "At most this many images or pairs per network")->capture_default_str();
+  check->add_flag("--json", f->json, "Print JSON");
+  check->callback([f] { ModelCheckCommand(*f); });
+}
+
+}  // namespace form2fit::apps

@@ -1,0 +1,39 @@
+#pragma once
+/// The training losses (paper, Sec. "Suction and Place Modules" and "Matching Module"). libtorch.
+
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "form2fit/nn/options.h"
+
+namespace form2fit::nn {
+
+/// Labelled pixels of a batch of maps: flat indices (b * H * W + r * W + c) and 0/1 targets.
+struct PixelLabels {
+  std::vector<int64_t> index;
+  std::vector<float> target;
+  void Add(int64_t flat, bool positive) {
+    index.push_back(flat);
+    target.push_back(positive ? 1.f : 0.f);
+  }
+};
+
+/// Binary cross-entropy on the labelled pixels of `logits` ([B, 1, H, W]), averaged over them.
+/// @throws InputError if there are none or an index is out of range.
+torch::Tensor PixelBceLoss(const torch::Tensor& logits, const PixelLabels& labels);
+
+struct ContrastiveTerms {
+  torch::Tensor total, match, non_match;
+  int64_t violating = 0;  ///< non-matches closer than the margin.
+};
+
+/// The pixel-wise contrastive loss: matches (rows of `a_match` and `b_match`, [N, d]) pull
+/// together by squared L2 distance, non-matches ([M, d] each) are pushed at least `margin` apart by
+/// the squared hinge max(0, margin - ||a - b||)^2. The match term is the mean over matches; the
+/// non-match term the mean over all non-matches, or with hard_negatives over the violating ones
+/// only (zero when none violates); total = match + non_match_weight * non_match.
+ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
+                                 const torch::Tensor& b_non, const LossOptions& options);
+
+}  // namespace form2fit::nn

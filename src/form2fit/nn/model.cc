@@ -1,0 +1,120 @@
+#include "form2fit/nn/model.h"
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/nn/inputs.h"
+#include "form2fit/nn/networks.h"
+
+namespace form2fit::nn {
+
+namespace fs = std::filesystem;
+
+ModelInfo ReadModelInfo(const fs::path& dir) {
+  const fs::path path = dir / "model.json";
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(fmt::format("{}: no such file (is {} a model directory?)", path.string(), dir.string()));
+  ModelInfo info;
+  info.json = ReadJsonFile(path);
+  const JsonField root(info.json, path.string(), "");
+  root.ExpectObject();
+  if (root.At("format").String() != "form2fit-model") root.At("format").Fail("is not \"form2fit-model\"");
+  if (root.At("version").Integer() != kModelVersion) root.At("version").Fail(fmt::format("is not {}", kModelVersion));
+  info.network = NetworkOptionsFromJson(root.At("network"));
+  info.normalisation = NormalisationFromJson(root.At("normalisation"));
+  const JsonField nets = root.At("nets");
+  nets.ExpectArray();
+  for (size_t i = 0; i < nets.size(); ++i) {
+    const std::string n = nets.At(i).String();
+    if (n != "suction" && n != "place" && n != "matching") nets.At(i).Fail("is not suction, place or matching");
+    info.nets.push_back(n);
+  }
+  return info;
+}
+
+struct Model::Impl {
+  ModelInfo info;
+  torch::Device device = torch::kCPU;
+  std::map<std::string, Fcn> nets;
+
+  torch::Tensor Forward(const std::string& name, const torch::Tensor& raw) {
+    const auto it = nets.find(name);
+    if (it == nets.end()) throw InputError(fmt::format("model: has no {} network (trained: {})", name, fmt::join(info.nets, ", ")));
+    torch::NoGradGuard no_grad;
+    return it->second(Normalise(raw.to(device), info.normalisation, info.network.channels_last)).to(torch::kCPU).contiguous();
+  }
+};
+
+Model::Model(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Model::Model(Model&&) noexcept = default;
+Model& Model::operator=(Model&&) noexcept = default;
+Model::~Model() = default;
+
+Model Model::Load(const fs::path& dir, const std::string& device) {
+  auto impl = std::make_unique<Impl>();
+  impl->info = ReadModelInfo(dir);
+  if (device == "cuda") {
+    if (!torch::cuda::is_available()) throw InputError("--device: cuda: this libtorch has no CUDA support or no GPU is visible");
+    impl->device = torch::kCUDA;
+  } else if (device != "cpu") {
+    throw InputError(fmt::format("--device: unknown device \"{}\" (cpu or cuda)", device));
+  }
+  for (const std::string& name : impl->info.nets) {
+    Fcn net = MakeNetwork(name, impl->info.network);
+    LoadNetwork(net, dir / (name + ".pt"));
+    net->to(impl->device);
+    ApplyMemoryFormat(net);
+    net->eval();
+    impl->nets.emplace(name, net);
+  }
+  return Model(std::move(impl));
+}
+
+const ModelInfo& Model::info() const { return impl_->info; }
+bool Model::Has(const std::string& net) const { return impl_->nets.count(net) > 0; }
+
+namespace {
+
+cv::Mat LogitsToMat(const torch::Tensor& logits) {
+  const int h = static_cast<int>(logits.size(2)), w = static_cast<int>(logits.size(3));
+  cv::Mat out(h, w, CV_32FC1);
+  std::memcpy(out.ptr<float>(), logits.data_ptr<float>(), sizeof(float) * h * w);
+  return out;
+}
+
+DescriptorMap ToDescriptorMap(const torch::Tensor& desc_one) {  // [d, H, W]
+  const torch::Tensor hwd = desc_one.permute({1, 2, 0}).contiguous();
+  DescriptorMap m;
+  m.rows = static_cast<int>(hwd.size(0));
+  m.cols = static_cast<int>(hwd.size(1));
+  m.dim = static_cast<int>(hwd.size(2));
+  m.data.assign(hwd.data_ptr<float>(), hwd.data_ptr<float>() + hwd.numel());
+  return m;
+}
+
+}  // namespace
+
+cv::Mat Model::SuctionLogits(const perception::Heightmap& half) const {
+  return LogitsToMat(impl_->Forward("suction", InputTensor({NetworkInput(half, impl_->info.network.downsample)})));
+}
+
+cv::Mat Model::PlaceLogits(const perception::Heightmap& kit_half) const {
+  return LogitsToMat(impl_->Forward("place", InputTensor({NetworkInput(kit_half, impl_->info.network.downsample)})));
+}
+
+DescriptorMap Model::ObjectDescriptors(const perception::Heightmap& object_half) const {
+  return ToDescriptorMap(impl_->Forward("matching", InputTensor({NetworkInput(object_half, impl_->info.network.downsample)}))[0]);
+}
+
+std::vector<DescriptorMap> Model::KitDescriptors(const perception::Heightmap& kit_half) const {
+  const int R = impl_->info.network.rotations;
+  std::vector<double> angles(R);
+  for (int k = 0; k < R; ++k) angles[k] = RotationAngle(k, R);
+  const cv::Mat input = NetworkInput(kit_half, impl_->info.network.downsample);
+  const torch::Tensor desc = impl_->Forward("matching", RotateImages(InputTensor(std::vector<cv::Mat>(R, input)), angles));
+  std::vector<DescriptorMap> out;
+  for (int k = 0; k < R; ++k) out.push_back(ToDescriptorMap(desc[k]));
+  return out;
+}
+
+}  // namespace form2fit::nn

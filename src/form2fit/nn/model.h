@@ -1,0 +1,71 @@
+#pragma once
+/// A trained model directory and inference with it, without libtorch in the interface (the
+/// planner, the collector and the CLI include this).
+///
+/// MODEL/model.json    format "form2fit-model", version, network options, normalisation, the
+///                     networks present, and the training summary (data, steps, validation
+///                     metrics, time, commit; docs/NETWORKS.md)
+/// MODEL/suction.pt, place.pt, matching.pt       weights (libtorch archives)
+/// MODEL/train_log.csv                           losses and validation metrics during training
+/// MODEL/checkpoint/                             the resumable state of an unfinished training
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/json.h"
+#include "form2fit/nn/options.h"
+#include "form2fit/perception/heightmap.h"
+
+namespace form2fit::nn {
+
+inline constexpr int kModelVersion = 1;
+
+struct ModelInfo {
+  NetworkOptions network;
+  Normalisation normalisation;
+  std::vector<std::string> nets;  ///< trained networks present in the directory.
+  Json json;                      ///< the whole model.json.
+};
+
+/// Reads and checks MODEL/model.json. @throws InputError "MODEL/model.json: FIELD: ...".
+ModelInfo ReadModelInfo(const std::filesystem::path& dir);
+
+/// Per-pixel descriptors of one image: rows x cols x dim floats, row-major, dim fastest.
+struct DescriptorMap {
+  int rows = 0, cols = 0, dim = 0;
+  std::vector<float> data;
+  const float* at(int r, int c) const { return data.data() + (static_cast<size_t>(r) * cols + c) * dim; }
+};
+
+class Model {
+ public:
+  /// Loads every network listed in model.json. @throws InputError naming the file on a missing,
+  /// corrupt or mismatched file, or "--device: ..." when CUDA is asked for and not available.
+  static Model Load(const std::filesystem::path& dir, const std::string& device = "cpu");
+  Model(Model&&) noexcept;
+  Model& operator=(Model&&) noexcept;
+  ~Model();
+
+  const ModelInfo& info() const;
+  bool Has(const std::string& net) const;
+  /// Suction logits (CV_32FC1, network resolution) of a half heightmap (kit or object half).
+  /// @throws InputError if the network is absent or the heightmap does not fit (inputs.h).
+  cv::Mat SuctionLogits(const perception::Heightmap& half) const;
+  /// Place logits of a kit half.
+  cv::Mat PlaceLogits(const perception::Heightmap& kit_half) const;
+  /// Descriptors of an object half, and of a kit half turned by each of the options' rotations
+  /// (index k turned by RotationAngle(k), about the half's centre, as networks.h RotateImages).
+  DescriptorMap ObjectDescriptors(const perception::Heightmap& object_half) const;
+  std::vector<DescriptorMap> KitDescriptors(const perception::Heightmap& kit_half) const;
+
+ private:
+  struct Impl;
+  explicit Model(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace form2fit::nn

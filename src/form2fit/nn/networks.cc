@@ -1,0 +1,173 @@
+#include "form2fit/nn/networks.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::nn {
+
+namespace {
+
+torch::nn::Conv2d Conv3x3(int in, int out, int dilation) {
+  return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).padding(dilation).dilation(dilation).bias(false));
+}
+
+torch::Tensor UpsampleTo(const torch::Tensor& x, int64_t h, int64_t w) {
+  namespace F = torch::nn::functional;
+  return F::interpolate(x, F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(false));
+}
+
+}  // namespace
+
+ResidualBlockImpl::ResidualBlockImpl(int in_channels, int out_channels, int dilation) {
+  conv1 = register_module("conv1", Conv3x3(in_channels, out_channels, dilation));
+  bn1 = register_module("bn1", torch::nn::BatchNorm2d(out_channels));
+  conv2 = register_module("conv2", Conv3x3(out_channels, out_channels, dilation));
+  bn2 = register_module("bn2", torch::nn::BatchNorm2d(out_channels));
+  if (in_channels != out_channels) {
+    project = register_module("project", torch::nn::Conv2d(torch::nn::Conv2dOptions(in_channels, out_channels, 1).bias(false)));
+    project_bn = register_module("project_bn", torch::nn::BatchNorm2d(out_channels));
+  }
+}
+
+torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
+  torch::Tensor y = torch::relu(bn1(conv1(x)));
+  y = bn2(conv2(y));
+  const torch::Tensor shortcut = project ? project_bn(project(x)) : x;
+  return torch::relu(y + shortcut);
+}
+
+FcnImpl::FcnImpl(int in_channels, int out_channels, const NetworkOptions& o) : channels_last(o.channels_last) {
+  const int c = o.base_channels, d = o.dilation;
+  stem = register_module("stem", Conv3x3(in_channels, c, 1));
+  stem_bn = register_module("stem_bn", torch::nn::BatchNorm2d(c));
+  down1 = register_module("down1", ResidualBlock(c, 2 * c, 1));
+  mid1 = register_module("mid1", ResidualBlock(2 * c, 4 * c, d));
+  mid2 = register_module("mid2", ResidualBlock(4 * c, 8 * c, d));
+  mid3 = register_module("mid3", ResidualBlock(8 * c, 4 * c, d));
+  mid4 = register_module("mid4", ResidualBlock(4 * c, 2 * c, 1));
+  up1 = register_module("up1", ResidualBlock(2 * c, c, 1));
+  head = register_module("head", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, out_channels, 1)));
+}
+
+torch::Tensor FcnImpl::forward(const torch::Tensor& x) {
+  const int64_t h0 = x.size(2), w0 = x.size(3);
+  torch::Tensor y = torch::relu(stem_bn(stem(x)));
+  y = torch::max_pool2d(y, 2, 2, 0, 1, /*ceil_mode=*/true);
+  const int64_t h1 = y.size(2), w1 = y.size(3);
+  y = down1(y);
+  y = torch::max_pool2d(y, 2, 2, 0, 1, /*ceil_mode=*/true);
+  y = mid4(mid3(mid2(mid1(y))));
+  y = up1(UpsampleTo(y, h1, w1));
+  y = head(UpsampleTo(y, h0, w0));
+  return y;
+}
+
+Fcn MakeMapNetwork(const NetworkOptions& options) {
+  Fcn net(kInputChannels, 1, options);
+  ApplyMemoryFormat(net);
+  return net;
+}
+
+Fcn MakeMatchingNetwork(const NetworkOptions& options) {
+  Fcn net(kInputChannels, options.descriptor_dim, options);
+  ApplyMemoryFormat(net);
+  return net;
+}
+
+void ApplyMemoryFormat(Fcn& net) {
+  if (!net->channels_last) return;
+  torch::NoGradGuard no_grad;
+  for (auto& p : net->parameters())
+    if (p.dim() == 4) p.set_data(p.data().contiguous(at::MemoryFormat::ChannelsLast));
+}
+
+int64_t ParameterCount(torch::nn::Module& module) {
+  int64_t n = 0;
+  for (const auto& p : module.parameters()) n += p.numel();
+  return n;
+}
+
+torch::Tensor InputTensor(const std::vector<cv::Mat>& inputs) {
+  if (inputs.empty()) throw InputError("InputTensor: no images");
+  const int rows = inputs[0].rows, cols = inputs[0].cols;
+  torch::Tensor t = torch::empty({static_cast<int64_t>(inputs.size()), rows, cols, kInputChannels}, torch::kFloat32);
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const cv::Mat& m = inputs[i];
+    if (m.type() != CV_32FC2 || m.rows != rows || m.cols != cols)
+      throw InputError(fmt::format("InputTensor: image {} is {}x{} type {}, expected {}x{} CV_32FC2", i, m.rows, m.cols, m.type(), rows, cols));
+    const cv::Mat c = m.isContinuous() ? m : m.clone();
+    std::memcpy(t[i].data_ptr<float>(), c.ptr<float>(), sizeof(float) * rows * cols * kInputChannels);
+  }
+  return t.permute({0, 3, 1, 2});  // NHWC storage seen as NCHW: already channels-last
+}
+
+torch::Tensor Normalise(const torch::Tensor& raw, const Normalisation& n, bool channels_last) {
+  const torch::Tensor mean = torch::tensor({static_cast<float>(n.gray_mean), static_cast<float>(n.height_mean)}).view({1, 2, 1, 1});
+  const torch::Tensor inv = torch::tensor({static_cast<float>(1 / n.gray_std), static_cast<float>(1 / n.height_std)}).view({1, 2, 1, 1});
+  torch::Tensor y = (raw - mean.to(raw.device())) * inv.to(raw.device());
+  return y.contiguous(channels_last ? at::MemoryFormat::ChannelsLast : at::MemoryFormat::Contiguous);
+}
+
+torch::Tensor RotateImages(const torch::Tensor& raw, const std::vector<double>& angles) {
+  const int64_t b = raw.size(0), h = raw.size(2), w = raw.size(3);
+  if (static_cast<int64_t>(angles.size()) != b) throw InputError(fmt::format("RotateImages: {} angles for {} images", angles.size(), b));
+  // Output pixel u samples the input at c + R(-a)(u - c). In grid_sample's normalised
+  // coordinates (x_n = x / (W/2) - 1 with align_corners = false, x continuous) that is the
+  // matrix below.
+  torch::Tensor theta = torch::zeros({b, 2, 3}, torch::kFloat32);
+  auto acc = theta.accessor<float, 3>();
+  for (int64_t i = 0; i < b; ++i) {
+    const double ca = std::cos(angles[i]), sa = std::sin(angles[i]);
+    acc[i][0][0] = ca;
+    acc[i][0][1] = sa * h / w;
+    acc[i][1][0] = -sa * w / h;
+    acc[i][1][1] = ca;
+  }
+  namespace F = torch::nn::functional;
+  const torch::Tensor grid = F::affine_grid(theta.to(raw.device()), {b, raw.size(1), h, w}, /*align_corners=*/false);
+  return F::grid_sample(raw.contiguous(), grid,
+                        F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kZeros).align_corners(false));
+}
+
+Fcn MakeNetwork(const std::string& name, const NetworkOptions& options) {
+  if (name == "suction" || name == "place") return MakeMapNetwork(options);
+  if (name == "matching") return MakeMatchingNetwork(options);
+  throw InputError(fmt::format("--nets: unknown network \"{}\" (suction, place, matching)", name));
+}
+
+void SaveNetwork(Fcn& net, const std::filesystem::path& path) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  try {
+    torch::save(net, tmp.string());
+  } catch (const c10::Error& e) {
+    throw InputError(fmt::format("{}: cannot write network weights: {}", tmp.string(), e.what_without_backtrace()));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot rename into place: {}", path.string(), ec.message()));
+}
+
+void LoadNetwork(Fcn& net, const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(fmt::format("{}: cannot read network weights: no such file", path.string()));
+  try {
+    torch::load(net, path.string());
+  } catch (const c10::Error& e) {
+    std::string what = e.what_without_backtrace();
+    if (const auto nl = what.find('\n'); nl != std::string::npos) what.resize(nl);
+    throw InputError(fmt::format("{}: cannot read network weights: {}", path.string(), what));
+  }
+  ApplyMemoryFormat(net);
+}
+
+Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, int cols) {
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const double cx = cols / 2.0, cy = rows / 2.0;
+  const double dx = rc.y() - cx, dy = rc.x() - cy;
+  return Eigen::Vector2d(cy + sa * dx + ca * dy, cx + ca * dx - sa * dy);
+}
+
+}  // namespace form2fit::nn

@@ -1,0 +1,84 @@
+#pragma once
+/// The networks of Form2Fit (paper, Sec. "Method Overview" to "Matching Module") in libtorch: one
+/// fully convolutional residual backbone, used with one output channel for the suction and place
+/// maps and with d channels as the Siamese matching network (its two streams share these weights),
+/// plus the conversions between heightmap inputs and tensors and the rotation of the kit stream.
+/// This header includes libtorch; only nn/*.cc and its tests include it (compile time).
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <torch/torch.h>
+
+#include "form2fit/nn/options.h"
+
+namespace form2fit::nn {
+
+/// Two 3x3 conv + BN (ReLU between and after the sum), with a 1x1 conv + BN projection shortcut
+/// when the widths differ.
+struct ResidualBlockImpl : torch::nn::Module {
+  ResidualBlockImpl(int in_channels, int out_channels, int dilation);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::nn::Conv2d conv1{nullptr}, conv2{nullptr}, project{nullptr};
+  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, project_bn{nullptr};
+};
+TORCH_MODULE(ResidualBlock);
+
+/// The backbone of the original implementation: conv3x3 + BN + ReLU to c, max-pool /2, residual
+/// block to 2c, max-pool /2, residual blocks 4c-8c-4c-2c (the middle three dilated), bilinear x2,
+/// residual block to c, bilinear x2, 1x1 conv to the outputs. Any input size (the upsamplings go
+/// back to the sizes before each pooling), so the output has one value per input pixel.
+struct FcnImpl : torch::nn::Module {
+  FcnImpl(int in_channels, int out_channels, const NetworkOptions& options);
+  /// x: [B, in, H, W] normalised input -> [B, out, H, W].
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::nn::Conv2d stem{nullptr}, head{nullptr};
+  torch::nn::BatchNorm2d stem_bn{nullptr};
+  ResidualBlock down1{nullptr}, mid1{nullptr}, mid2{nullptr}, mid3{nullptr}, mid4{nullptr}, up1{nullptr};
+  bool channels_last = true;
+};
+TORCH_MODULE(Fcn);
+
+/// Number of input channels: gray and height.
+inline constexpr int kInputChannels = 2;
+
+/// A suction or place network (one logit per pixel).
+Fcn MakeMapNetwork(const NetworkOptions& options);
+/// The Siamese matching network (descriptor_dim channels per pixel).
+Fcn MakeMatchingNetwork(const NetworkOptions& options);
+/// Puts every 4-D parameter and buffer into channels-last layout when the options ask for it
+/// (after construction, loading or moving to a device).
+void ApplyMemoryFormat(Fcn& net);
+int64_t ParameterCount(torch::nn::Module& module);
+
+/// Network inputs (CV_32FC2: gray in [0, 1], height in metres; see inputs.h) as a raw
+/// [B, 2, H, W] float tensor, not yet normalised. @throws InputError on mixed sizes or types.
+torch::Tensor InputTensor(const std::vector<cv::Mat>& inputs);
+/// (x - mean) / std per channel, in the layout the options ask for.
+torch::Tensor Normalise(const torch::Tensor& raw, const Normalisation& n, bool channels_last);
+
+/// The kit stream's rotation: image `b` of the raw batch turned by angles[b] (radians,
+/// counter-clockwise in (x = col, y = row), as the suction tool's theta) about the image centre
+/// (rows / 2, cols / 2) in continuous (row, col); bilinear, zero (the table) outside. Rotate raw
+/// inputs, before Normalise, so that the fill is the table's height.
+torch::Tensor RotateImages(const torch::Tensor& raw, const std::vector<double>& angles);
+/// Where RotateImages moves the continuous point `rc` of an image of `rows` x `cols`.
+Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, int cols);
+
+}  // namespace form2fit::nn
+
+namespace form2fit::nn {
+
+/// The three networks by name: "suction", "place" (map networks), "matching".
+Fcn MakeNetwork(const std::string& name, const NetworkOptions& options);
+/// Writes the weights to PATH.tmp and renames it to PATH.
+void SaveNetwork(Fcn& net, const std::filesystem::path& path);
+/// Reads weights saved by SaveNetwork into `net` (whose options must match).
+/// @throws InputError "PATH: cannot read network weights: ..." on a missing, corrupt or
+/// mismatched file.
+void LoadNetwork(Fcn& net, const std::filesystem::path& path);
+
+}  // namespace form2fit::nn

@@ -1,0 +1,139 @@
+#include "form2fit/nn/options.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::nn {
+
+NetworkOptions ProfileNetworkOptions(const std::string& profile) {
+  NetworkOptions o;
+  o.profile = profile;
+  if (profile == "paper") {
+    o.downsample = 1;
+    o.base_channels = 64;
+    o.descriptor_dim = 64;
+    o.dilation = 2;
+  } else if (profile == "cpu") {
+    // docs/NETWORKS.md: 4 mm pixels and a quarter of the channels, about 1/64 of the paper's
+    // cost per image.
+    o.downsample = 2;
+    o.base_channels = 16;
+    o.descriptor_dim = 16;
+    o.dilation = 1;
+  } else {
+    throw InputError(fmt::format("--profile: unknown profile \"{}\" (cpu or paper)", profile));
+  }
+  return o;
+}
+
+TrainOptions ProfileTrainOptions(const std::string& profile) {
+  ProfileNetworkOptions(profile);  // validates the name
+  TrainOptions t;
+  t.profile = profile;
+  if (profile == "paper") {
+    t.steps = 20000;
+    t.batch = 4;
+    t.loss.rotations_per_sample = 20;
+  } else {
+    t.steps = 600;
+    t.batch = 4;
+    t.loss.rotations_per_sample = 4;
+  }
+  return t;
+}
+
+Json ToJson(const NetworkOptions& o) {
+  return {{"profile", o.profile},         {"downsample", o.downsample}, {"base_channels", o.base_channels},
+          {"descriptor_dim", o.descriptor_dim}, {"dilation", o.dilation},     {"rotations", o.rotations},
+          {"channels_last", o.channels_last}};
+}
+
+Json ToJson(const LossOptions& o) {
+  return {{"positive_radius", o.positive_radius},
+          {"negatives_per_positive", o.negatives_per_positive},
+          {"min_negatives", o.min_negatives},
+          {"margin", o.margin},
+          {"matches", o.matches},
+          {"non_matches", o.non_matches},
+          {"non_match_weight", o.non_match_weight},
+          {"hard_negatives", o.hard_negatives},
+          {"rotations_per_sample", o.rotations_per_sample}};
+}
+
+Json ToJson(const TrainOptions& o) {
+  return {{"profile", o.profile},
+          {"nets", o.nets},
+          {"steps", o.steps},
+          {"batch", o.batch},
+          {"learning_rate", o.learning_rate},
+          {"weight_decay", o.weight_decay},
+          {"valid_every", o.valid_every},
+          {"valid_samples", o.valid_samples},
+          {"checkpoint_every", o.checkpoint_every},
+          {"augment_max_angle_deg", o.augment_max_angle_deg},
+          {"augment_max_shift_mm", o.augment_max_shift_mm},
+          {"seed", o.seed},
+          {"device", o.device},
+          {"threads", o.threads},
+          {"loss", ToJson(o.loss)}};
+}
+
+Json ToJson(const Normalisation& n) {
+  return {{"gray_mean", n.gray_mean}, {"gray_std", n.gray_std}, {"height_mean_m", n.height_mean}, {"height_std_m", n.height_std}};
+}
+
+NetworkOptions NetworkOptionsFromJson(const JsonField& f) {
+  f.ExpectObject();
+  NetworkOptions o;
+  o.profile = f.At("profile").String();
+  o.downsample = f.At("downsample").Integer();
+  if (o.downsample < 1 || o.downsample > 8) f.At("downsample").Fail("must be 1 to 8");
+  o.base_channels = f.At("base_channels").Integer();
+  if (o.base_channels < 1 || o.base_channels > 1024) f.At("base_channels").Fail("must be 1 to 1024");
+  o.descriptor_dim = f.At("descriptor_dim").Integer();
+  if (o.descriptor_dim < 1 || o.descriptor_dim > 1024) f.At("descriptor_dim").Fail("must be 1 to 1024");
+  o.dilation = f.At("dilation").Integer();
+  if (o.dilation < 1 || o.dilation > 8) f.At("dilation").Fail("must be 1 to 8");
+  o.rotations = f.At("rotations").Integer();
+  if (o.rotations < 1 || o.rotations > 360) f.At("rotations").Fail("must be 1 to 360");
+  o.channels_last = f.At("channels_last").Bool();
+  return o;
+}
+
+LossOptions LossOptionsFromJson(const JsonField& f) {
+  f.ExpectObject();
+  LossOptions o;
+  o.positive_radius = f.At("positive_radius").NumberIn(0, 100);
+  o.negatives_per_positive = f.At("negatives_per_positive").Integer();
+  o.min_negatives = f.At("min_negatives").Integer();
+  o.margin = f.At("margin").NumberIn(0, 1e6);
+  o.matches = f.At("matches").Integer();
+  o.non_matches = f.At("non_matches").Integer();
+  o.non_match_weight = f.At("non_match_weight").NumberIn(0, 1e6);
+  o.hard_negatives = f.At("hard_negatives").Bool();
+  o.rotations_per_sample = f.At("rotations_per_sample").Integer();
+  return o;
+}
+
+Normalisation NormalisationFromJson(const JsonField& f) {
+  f.ExpectObject();
+  Normalisation n;
+  n.gray_mean = f.At("gray_mean").Number();
+  n.gray_std = f.At("gray_std").NumberIn(1e-9, 1e9);
+  n.height_mean = f.At("height_mean_m").Number();
+  n.height_std = f.At("height_std_m").NumberIn(1e-12, 1e9);
+  return n;
+}
+
+double RotationAngle(int index, int rotations) { return 2 * M_PI * index / rotations; }
+
+int NearestRotation(double theta, int rotations) {
+  const double step = 2 * M_PI / rotations;
+  const long k = std::lround(theta / step);
+  return static_cast<int>(((k % rotations) + rotations) % rotations);
+}
+
+}  // namespace form2fit::nn

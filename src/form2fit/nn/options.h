@@ -1,0 +1,81 @@
+#pragma once
+/// Sizes and settings of the three networks, their losses and their training, with the two
+/// profiles of DESIGN.md: `paper` (the original sizes, for a GPU) and `cpu` (measured choices for a
+/// 2-core machine, docs/NETWORKS.md). Everything here is plain data with JSON round trips, so a
+/// model directory records exactly what it was built with. No libtorch in this header.
+
+#include <string>
+#include <vector>
+
+#include "form2fit/common/json.h"
+
+namespace form2fit::nn {
+
+/// Shape of the fully convolutional backbone shared by all three networks.
+struct NetworkOptions {
+  std::string profile = "paper";
+  int downsample = 1;       ///< heightmap cells per network pixel (1: the 2 mm grid; 2: 4 mm).
+  int base_channels = 64;   ///< width of the first stage; the stages are 1,2,4,8,4,2,1 times it.
+  int descriptor_dim = 64;  ///< matching descriptor length d.
+  int dilation = 1;         ///< dilation of the three middle residual blocks (the paper adds it).
+  int rotations = 20;       ///< kit rotations of the matching stream (multiples of 360/rotations).
+  bool channels_last = true;  ///< NHWC layout: oneDNN's fast convolutions on CPU (docs/NETWORKS.md).
+};
+
+/// The per-pixel losses.
+struct LossOptions {
+  double positive_radius = 1.0;   ///< suction/place positives: network pixels within this of a label.
+  int negatives_per_positive = 4; ///< suction/place negatives sampled per positive.
+  int min_negatives = 64;         ///< ... and at least this many per image (full-kit place images).
+  double margin = 2.0;            ///< contrastive margin M on the descriptor L2 distance.
+  int matches = 256;              ///< matches sampled per matching pair.
+  int non_matches = 1024;         ///< non-matches sampled per pair, split over the kinds below.
+  double non_match_weight = 1.0;  ///< weight of the non-match term.
+  bool hard_negatives = true;     ///< average the non-match term over violating pairs only.
+  int rotations_per_sample = 20;  ///< kit rotations forwarded per training pair (true one included).
+};
+
+/// The training run.
+struct TrainOptions {
+  std::string profile = "cpu";
+  std::vector<std::string> nets = {"suction", "place", "matching"};
+  int steps = 0;                  ///< optimiser steps per network (0: the profile's default).
+  int batch = 4;                  ///< images per suction/place step; pairs per matching step.
+  double learning_rate = 1e-3;
+  double weight_decay = 1e-5;
+  int valid_every = 0;            ///< validate every N steps (0: 10 times per network).
+  int valid_samples = 60;         ///< at most this many held-out images or pairs per validation.
+  int checkpoint_every = 50;      ///< steps between atomic checkpoints.
+  double augment_max_angle_deg = 180;  ///< kit-half rotation drawn uniformly in +-this.
+  double augment_max_shift_mm = 20;    ///< ... and shift in +-this along rows and columns.
+  unsigned long long seed = 1;
+  std::string device = "cpu";
+  int threads = 0;                ///< libtorch threads (0: all cores).
+  LossOptions loss;
+};
+
+/// Per-channel input statistics (gray in [0, 1], height in metres), from the training images.
+struct Normalisation {
+  double gray_mean = 0, gray_std = 1, height_mean = 0, height_std = 1;
+};
+
+/// The network options of a profile. @throws InputError "--profile: ..." for an unknown name.
+NetworkOptions ProfileNetworkOptions(const std::string& profile);
+/// Training defaults of a profile (steps, batch, loss sampling).
+TrainOptions ProfileTrainOptions(const std::string& profile);
+
+Json ToJson(const NetworkOptions& o);
+Json ToJson(const LossOptions& o);
+Json ToJson(const TrainOptions& o);
+Json ToJson(const Normalisation& n);
+/// Readers: every field required and checked, errors as "FILE: FIELD: ...".
+NetworkOptions NetworkOptionsFromJson(const JsonField& f);
+LossOptions LossOptionsFromJson(const JsonField& f);
+Normalisation NormalisationFromJson(const JsonField& f);
+
+/// The angle of kit rotation `index` (radians, counter-clockwise in (col, row)), and the index
+/// nearest to a turn `theta` (any real angle), modulo `rotations`.
+double RotationAngle(int index, int rotations);
+int NearestRotation(double theta, int rotations);
+
+}  // namespace form2fit::nn

@@ -1,0 +1,616 @@
+#include "form2fit/nn/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/common/progress.h"
+#include "form2fit/common/random.h"
+#include "form2fit/common/version.h"
+#include "form2fit/nn/inputs.h"
+#include "form2fit/nn/losses.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/nn/networks.h"
+#include "form2fit/nn/training_data.h"
+
+namespace form2fit::nn {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kCheckpointFormat = "form2fit-checkpoint";
+const std::vector<std::string> kNetOrder = {"suction", "place", "matching"};
+/// Validation metrics in the CSV log, in column order (empty where a network has none).
+const std::vector<std::string> kMetricColumns = {"top1",           "top1_kit",          "top1_object",
+                                                 "top1_strict",    "rotation_exact",    "rotation_within_one",
+                                                 "rotation_exact_consensus", "rotation_within_one_consensus",
+                                                 "match_error_mm_median"};
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+torch::Device DeviceOf(const std::string& name) {
+  if (name == "cpu") return torch::kCPU;
+  if (name == "cuda") {
+    if (!torch::cuda::is_available())
+      throw InputError("--device: cuda: this libtorch has no CUDA support or no GPU is visible (build against a CUDA libtorch with -DTorch_DIR)");
+    return torch::kCUDA;
+  }
+  throw InputError(fmt::format("--device: unknown device \"{}\" (cpu or cuda)", name));
+}
+
+int NetIndex(const std::string& net) {
+  const auto it = std::find(kNetOrder.begin(), kNetOrder.end(), net);
+  if (it == kNetOrder.end()) throw InputError(fmt::format("--nets: unknown network \"{}\" (suction, place, matching)", net));
+  return static_cast<int>(it - kNetOrder.begin());
+}
+
+int64_t Flat(int64_t image, int r, int c, int h, int w) { return (image * h + r) * w + c; }
+
+bool PixelOf(const Eigen::Vector2d& rc_net, int h, int w, int& r, int& c) {
+  r = static_cast<int>(std::floor(rc_net.x()));
+  c = static_cast<int>(std::floor(rc_net.y()));
+  return r >= 0 && r < h && c >= 0 && c < w;
+}
+
+/// Labels of one suction or place image (docs/NETWORKS.md): pixels within positive_radius of a
+/// positive point are positive; explicit negatives and random pixels outside `exclude` (the
+/// valid region for suction, this step's hole for place) are negative.
+void AddMapLabels(const MapSample& s, int64_t image, int h, int w, int ds, const LossOptions& o, const cv::Mat& exclude, Rng& rng,
+                  PixelLabels& labels) {
+  cv::Mat positive = cv::Mat::zeros(h, w, CV_8UC1);
+  int n_pos = 0;
+  const double radius = o.positive_radius;
+  for (const auto& p : s.positives) {
+    const Eigen::Vector2d u = ToNetworkRc(p, ds);
+    int pr, pc;
+    if (PixelOf(u, h, w, pr, pc) && !positive.at<uint8_t>(pr, pc)) {
+      positive.at<uint8_t>(pr, pc) = 1;
+      labels.Add(Flat(image, pr, pc, h, w), true);
+      ++n_pos;
+    }
+    const int span = static_cast<int>(std::ceil(radius));
+    for (int r = std::max(0, pr - span); r <= std::min(h - 1, pr + span); ++r)
+      for (int c = std::max(0, pc - span); c <= std::min(w - 1, pc + span); ++c) {
+        if (positive.at<uint8_t>(r, c)) continue;
+        if (std::hypot(r + 0.5 - u.x(), c + 0.5 - u.y()) > radius) continue;
+        positive.at<uint8_t>(r, c) = 1;
+        labels.Add(Flat(image, r, c, h, w), true);
+        ++n_pos;
+      }
+  }
+  for (const auto& n : s.negatives) {
+    int r, c;
+    if (PixelOf(ToNetworkRc(n, ds), h, w, r, c) && !positive.at<uint8_t>(r, c)) labels.Add(Flat(image, r, c, h, w), false);
+  }
+  const int want = std::max(o.min_negatives, o.negatives_per_positive * n_pos);
+  int got = 0;
+  for (int attempt = 0; attempt < want * 20 && got < want; ++attempt) {
+    const int r = UniformInt(rng, 0, h - 1), c = UniformInt(rng, 0, w - 1);
+    if (positive.at<uint8_t>(r, c) || (!exclude.empty() && exclude.at<uint8_t>(r, c))) continue;
+    labels.Add(Flat(image, r, c, h, w), false);
+    ++got;
+  }
+}
+
+/// Raw inputs -> normalised batch on the device.
+torch::Tensor Prepare(const torch::Tensor& raw, const Normalisation& norm, const NetworkOptions& net, const torch::Device& device) {
+  return Normalise(raw.to(device), norm, net.channels_last);
+}
+
+/// [N, d, H, W] descriptors -> [N * H * W, d] rows addressed by Flat().
+torch::Tensor DescriptorRows(const torch::Tensor& desc) {
+  return desc.permute({0, 2, 3, 1}).reshape({-1, desc.size(1)});
+}
+
+torch::Tensor Gather(const torch::Tensor& rows, const std::vector<int64_t>& index) {
+  const torch::Tensor i = torch::tensor(index, torch::kInt64).to(rows.device());
+  return rows.index_select(0, i);
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+Json Ratio(int hits, int n) { return n > 0 ? Json(static_cast<double>(hits) / n) : Json(nullptr); }
+
+// ---------------------------------------------------------------------------------------------
+// Validation
+
+Json ValidateMaps(Fcn& net, const std::vector<const MapSample*>& samples, bool place, const Normalisation& norm,
+                  const NetworkOptions& o, const torch::Device& device) {
+  torch::NoGradGuard no_grad;
+  net->eval();
+  int hits = 0, n = 0, hits_kit = 0, n_kit = 0, hits_obj = 0, n_obj = 0, hits_strict = 0, n_strict = 0;
+  for (const MapSample* s : samples) {
+    if (cv::countNonZero(s->valid) == 0) continue;  // the full kit: nothing valid to hit
+    const torch::Tensor logits = net(Prepare(InputTensor({s->input}), norm, o, device)).to(torch::kCPU).contiguous();
+    const int w = static_cast<int>(logits.size(3));
+    const int64_t best = logits.reshape({-1}).argmax().item<int64_t>();
+    const int r = static_cast<int>(best / w), c = static_cast<int>(best % w);
+    const bool hit = s->valid.at<uint8_t>(r, c) != 0;
+    hits += hit;
+    ++n;
+    if (s->kit_half) {
+      hits_kit += hit;
+      ++n_kit;
+    } else {
+      hits_obj += hit;
+      ++n_obj;
+    }
+    if (!s->strict.empty() && cv::countNonZero(s->strict) > 0) {
+      hits_strict += s->strict.at<uint8_t>(r, c) != 0;
+      ++n_strict;
+    }
+  }
+  net->train();
+  Json m = {{"images", n}, {"top1", Ratio(hits, n)}};
+  if (place) {
+    m["top1_strict"] = Ratio(hits_strict, n_strict);
+  } else {
+    m["top1_kit"] = Ratio(hits_kit, n_kit);
+    m["top1_object"] = Ratio(hits_obj, n_obj);
+  }
+  return m;
+}
+
+int CircularDistance(int a, int b, int n) {
+  const int d = std::abs(a - b) % n;
+  return std::min(d, n - d);
+}
+
+Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, const Normalisation& norm, const NetworkOptions& o,
+                      const geometry::Workspace& ws, const torch::Device& device, uint64_t seed) {
+  torch::NoGradGuard no_grad;
+  net->eval();
+  const int R = o.rotations, ds = o.downsample;
+  std::vector<double> angles(R);
+  for (int k = 0; k < R; ++k) angles[k] = RotationAngle(k, R);
+  int exact = 0, within = 0, pixels = 0, exact_c = 0, within_c = 0, pairs = 0;
+  std::vector<double> errors_mm;
+  Rng rng = MakeRng(seed, 0);
+  for (const MatchSample* s : samples) {
+    const int h = s->kit.rows, w = s->kit.cols;
+    const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, s->kit));
+    const torch::Tensor x = torch::cat({InputTensor({s->object}), RotateImages(raw_kit, angles)});
+    const torch::Tensor rows = DescriptorRows(net(Prepare(x, norm, o, device))).to(torch::kCPU).contiguous();
+    const int truth = NearestRotation(s->theta, R);
+    // Up to 100 correspondences spread over the pair.
+    const size_t n = s->correspondences.size();
+    const size_t stride = std::max<size_t>(1, n / 100);
+    std::vector<double> total(R, 0.0);
+    std::vector<int> counted(R, 0);
+    std::vector<std::pair<int64_t, int64_t>> error_queries;  // object row, true kit pixel (flat in image 1 + truth)
+    for (size_t i = 0; i < n; i += stride) {
+      const auto& [kit_rc, object_rc] = s->correspondences[i];
+      int orow, ocol;
+      if (!PixelOf(ToNetworkRc(object_rc, ds), h, w, orow, ocol)) continue;
+      const torch::Tensor a = rows[Flat(0, orow, ocol, h, w)];
+      std::vector<double> d(R, std::numeric_limits<double>::infinity());
+      for (int k = 0; k < R; ++k) {
+        int kr, kc;
+        if (!PixelOf(RotatePoint(ToNetworkRc(kit_rc, ds), angles[k], h, w), h, w, kr, kc)) continue;
+        d[k] = (a - rows[Flat(1 + k, kr, kc, h, w)]).pow(2).sum().sqrt().item<double>();
+        total[k] += d[k];
+        ++counted[k];
+        if (k == truth) error_queries.emplace_back(Flat(0, orow, ocol, h, w), Flat(1 + k, kr, kc, h, w));
+      }
+      const int best = static_cast<int>(std::min_element(d.begin(), d.end()) - d.begin());
+      if (!std::isfinite(d[best])) continue;
+      exact += best == truth;
+      within += CircularDistance(best, truth, R) <= 1;
+      ++pixels;
+    }
+    // Consensus over the pair: the rotation with the lowest mean distance.
+    int best_c = -1;
+    double best_mean = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < R; ++k)
+      if (counted[k] > 0 && total[k] / counted[k] < best_mean) best_mean = total[k] / counted[k], best_c = k;
+    if (best_c >= 0) {
+      exact_c += best_c == truth;
+      within_c += CircularDistance(best_c, truth, R) <= 1;
+      ++pairs;
+    }
+    // Nearest-descriptor match over the whole kit image at the true rotation, for 20 pixels.
+    std::shuffle(error_queries.begin(), error_queries.end(), rng);
+    if (error_queries.size() > 20) error_queries.resize(20);
+    if (!error_queries.empty()) {
+      const torch::Tensor kit_rows = rows.slice(0, Flat(1 + truth, 0, 0, h, w), Flat(2 + truth, 0, 0, h, w));
+      for (const auto& [qrow, true_flat] : error_queries) {
+        const int64_t nearest = (kit_rows - rows[qrow]).pow(2).sum(1).argmin().item<int64_t>();
+        const int64_t t = true_flat - Flat(1 + truth, 0, 0, h, w);
+        const double dr = static_cast<double>(nearest / w - t / w), dc = static_cast<double>(nearest % w - t % w);
+        errors_mm.push_back(std::hypot(dr, dc) * ds * ws.pixel_size() * 1000);
+      }
+    }
+  }
+  net->train();
+  const double median = Median(errors_mm);
+  return {{"pairs", pairs},
+          {"pixel_pairs", pixels},
+          {"rotation_exact", Ratio(exact, pixels)},
+          {"rotation_within_one", Ratio(within, pixels)},
+          {"rotation_exact_consensus", Ratio(exact_c, pairs)},
+          {"rotation_within_one_consensus", Ratio(within_c, pairs)},
+          {"match_error_mm_median", std::isfinite(median) ? Json(median) : Json(nullptr)}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Training steps
+
+struct StepResult {
+  double loss = 0;
+  int images = 0;
+};
+
+StepResult MapStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<const MapSample*>& train, bool place, const TrainConfig& cfg,
+                   const Normalisation& norm, const geometry::Workspace& ws, const torch::Device& device, Rng& rng) {
+  const NetworkOptions& o = cfg.network;
+  std::vector<cv::Mat> inputs;
+  std::vector<MapSample> batch;
+  for (int b = 0; b < cfg.train.batch; ++b) {
+    const MapSample& s = *train[UniformInt(rng, 0, static_cast<int>(train.size()) - 1)];
+    batch.push_back(RandomAugment(s, ws, o.downsample, cfg.train, rng));
+    inputs.push_back(batch.back().input);
+  }
+  const int h = inputs[0].rows, w = inputs[0].cols;
+  PixelLabels labels;
+  for (size_t b = 0; b < batch.size(); ++b)
+    AddMapLabels(batch[b], static_cast<int64_t>(b), h, w, o.downsample, cfg.train.loss, place ? batch[b].strict : batch[b].valid, rng, labels);
+  const torch::Tensor logits = net(Prepare(InputTensor(inputs), norm, o, device));
+  const torch::Tensor loss = PixelBceLoss(logits, labels);
+  opt.zero_grad();
+  loss.backward();
+  opt.step();
+  return {loss.item<double>(), static_cast<int>(batch.size())};
+}
+
+StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<const MatchSample*>& train, const TrainConfig& cfg,
+                     const Normalisation& norm, const geometry::Workspace& ws, const torch::Device& device, Rng& rng) {
+  const NetworkOptions& o = cfg.network;
+  const LossOptions& lo = cfg.train.loss;
+  const int R = o.rotations, K = std::clamp(lo.rotations_per_sample, 1, R), B = cfg.train.batch;
+  std::vector<MatchSample> batch;
+  std::vector<cv::Mat> objects, kits;
+  std::vector<double> angles;
+  std::vector<std::vector<int>> subsets;
+  for (int b = 0; b < B; ++b) {
+    batch.push_back(RandomAugment(*train[UniformInt(rng, 0, static_cast<int>(train.size()) - 1)], ws, o.downsample, cfg.train, rng));
+    const int truth = NearestRotation(batch.back().theta, R);
+    std::vector<int> others;
+    for (int k = 0; k < R; ++k)
+      if (k != truth) others.push_back(k);
+    std::shuffle(others.begin(), others.end(), rng);
+    std::vector<int> subset = {truth};
+    subset.insert(subset.end(), others.begin(), others.begin() + (K - 1));
+    subsets.push_back(subset);
+    objects.push_back(batch.back().object);
+    for (int k : subset) {
+      kits.push_back(batch.back().kit);
+      angles.push_back(RotationAngle(k, R));
+    }
+  }
+  const int h = objects[0].rows, w = objects[0].cols;
+  const torch::Tensor x = torch::cat({InputTensor(objects), RotateImages(InputTensor(kits), angles)});
+  const torch::Tensor rows = DescriptorRows(net(Prepare(x, norm, o, device)));
+
+  std::vector<int64_t> ma, mb, na, nb;
+  const int matches_per = std::max(1, lo.matches), non_per = std::max(0, lo.non_matches);
+  for (int b = 0; b < B; ++b) {
+    const MatchSample& s = batch[b];
+    if (s.correspondences.empty()) continue;
+    auto kit_image = [&](int slot) { return static_cast<int64_t>(B + b * K + slot); };
+    auto kit_pixel = [&](const Eigen::Vector2d& kit_rc, int slot, int& r, int& c) {
+      return PixelOf(RotatePoint(ToNetworkRc(kit_rc, o.downsample), RotationAngle(subsets[b][slot], R), h, w), h, w, r, c);
+    };
+    const int n = static_cast<int>(s.correspondences.size());
+    // Matches at the true rotation (slot 0).
+    for (int i = 0; i < matches_per; ++i) {
+      const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
+      int orr, oc, kr, kc;
+      if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(kit_rc, 0, kr, kc)) continue;
+      ma.push_back(Flat(b, orr, oc, h, w));
+      mb.push_back(Flat(kit_image(0), kr, kc, h, w));
+    }
+    // Non-matches, in three equal kinds: the true partner at a wrong rotation; a non-partner
+    // kit pixel at the true rotation; any kit pixel at any forwarded rotation.
+    for (int i = 0; i < non_per; ++i) {
+      const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
+      int orr, oc, kr, kc;
+      if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc)) continue;
+      const int kind = i % 3;
+      int slot = 0;
+      if (kind == 0) {
+        if (K < 2) continue;
+        slot = UniformInt(rng, 1, K - 1);
+        if (!kit_pixel(kit_rc, slot, kr, kc)) continue;
+      } else {
+        slot = kind == 1 ? 0 : UniformInt(rng, 0, K - 1);
+        int tr = -1000, tc = -1000;
+        kit_pixel(kit_rc, slot, tr, tc);
+        kr = UniformInt(rng, 0, h - 1);
+        kc = UniformInt(rng, 0, w - 1);
+        if (slot == 0 && std::hypot(kr - tr, kc - tc) < 2) continue;  // too close to the true partner
+      }
+      na.push_back(Flat(b, orr, oc, h, w));
+      nb.push_back(Flat(kit_image(slot), kr, kc, h, w));
+    }
+  }
+  const torch::Tensor empty = torch::zeros({0, rows.size(1)}, rows.options());
+  auto take = [&](const std::vector<int64_t>& idx) { return idx.empty() ? empty : Gather(rows, idx); };
+  const ContrastiveTerms t = ContrastiveLoss(take(ma), take(mb), take(na), take(nb), lo);
+  opt.zero_grad();
+  t.total.backward();
+  opt.step();
+  return {t.total.item<double>(), B * (K + 1)};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Checkpoints
+
+struct State {
+  Json json;  // the whole state.json
+};
+
+fs::path CheckpointDir(const fs::path& out) { return out / "checkpoint"; }
+
+void WriteCsvLog(const fs::path& out, const Json& log) {
+  std::ostringstream csv;
+  csv << "net,step,train_loss,seconds";
+  for (const auto& m : kMetricColumns) csv << "," << m;
+  csv << "\n";
+  for (const Json& row : log) {
+    csv << row.at("net").get<std::string>() << "," << row.at("step").get<int>() << "," << fmt::format("{:.6g}", row.at("train_loss").get<double>())
+        << "," << fmt::format("{:.1f}", row.at("seconds").get<double>());
+    const Json& v = row.at("valid");
+    for (const auto& m : kMetricColumns) {
+      csv << ",";
+      if (v.contains(m) && v[m].is_number()) csv << fmt::format("{:.6g}", v[m].get<double>());
+    }
+    csv << "\n";
+  }
+  WriteFileAtomic(out / "train_log.csv", csv.str());
+}
+
+Json DataSummary(const TrainingSet& set) {
+  Json data = Json::array();
+  for (size_t i = 0; i < set.sources.size(); ++i) {
+    int train = 0, valid = 0;
+    for (const auto& m : set.matching)
+      if (m.source == static_cast<int>(i)) (m.split == data::Split::kTrain ? train : valid) += m.split != data::Split::kTest;
+    data.push_back({{"dir", set.sources[i]}, {"kit", set.kits[i]}, {"train_steps", train}, {"valid_steps", valid}});
+  }
+  return data;
+}
+
+}  // namespace
+
+Json Train(const TrainConfig& cfg) {
+  const auto wall_start = Clock::now();
+  const torch::Device device = DeviceOf(cfg.train.device);
+  torch::set_num_threads(cfg.train.threads > 0 ? cfg.train.threads : std::max(1u, std::thread::hardware_concurrency()));
+  if (cfg.train.nets.empty()) throw InputError("--nets: no network to train");
+  for (const auto& n : cfg.train.nets) NetIndex(n);
+  if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
+  if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
+  const NetworkOptions& o = cfg.network;
+
+  std::error_code ec;
+  const fs::path state_path = CheckpointDir(cfg.out) / "state.json";
+  if (!cfg.resume && (fs::exists(cfg.out / "model.json", ec) || fs::exists(state_path, ec)))
+    throw InputError(fmt::format("{}: already holds a model or a checkpoint; use --resume or another --out", cfg.out.string()));
+  fs::create_directories(CheckpointDir(cfg.out), ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", cfg.out.string(), ec.message()));
+
+  const TrainingSet set = LoadTrainingSet(cfg.data, o.downsample, 2000, cfg.progress);
+  const geometry::Workspace ws(set.workspace);
+  std::vector<std::string> data_dirs;
+  for (const auto& d : cfg.data) data_dirs.push_back(d.string());
+
+  Json state;
+  if (cfg.resume && fs::exists(state_path, ec)) {
+    state = ReadJsonFile(state_path);
+    const JsonField f(state, state_path.string(), "");
+    if (f.At("format").String() != kCheckpointFormat) f.At("format").Fail(fmt::format("is not \"{}\"", kCheckpointFormat));
+    if (state.at("network") != ToJson(o)) f.At("network").Fail("differs from this run's network options (profile and sizes)");
+    Json saved_train = state.at("train"), now_train = ToJson(cfg.train);
+    if (saved_train != now_train) f.At("train").Fail("differs from this run's training options");
+    if (state.at("data") != Json(data_dirs)) f.At("data").Fail("differs from this run's --data");
+  } else {
+    state = {{"format", kCheckpointFormat}, {"network", ToJson(o)},  {"train", ToJson(cfg.train)}, {"data", data_dirs},
+             {"normalisation", ToJson(ComputeNormalisation(set))}, {"finished", Json::object()}, {"log", Json::array()},
+             {"current", nullptr}, {"step", 0}, {"weights", nullptr}, {"optimizer", nullptr}, {"seconds", 0.0}};
+  }
+  const Normalisation norm = NormalisationFromJson(JsonField(state.at("normalisation"), state_path.string(), "normalisation"));
+
+  std::vector<const MapSample*> suction_train, suction_valid, place_train, place_valid;
+  std::vector<const MatchSample*> match_train, match_valid;
+  for (const auto& s : set.suction) (s.split == data::Split::kTrain ? suction_train : suction_valid).push_back(&s);
+  for (const auto& s : set.place) (s.split == data::Split::kTrain ? place_train : place_valid).push_back(&s);
+  for (const auto& s : set.matching) (s.split == data::Split::kTrain ? match_train : match_valid).push_back(&s);
+  auto cap = [&](auto& v) {
+    v.erase(std::remove_if(v.begin(), v.end(), [](const auto* s) { return s->split != data::Split::kValid; }), v.end());
+    if (static_cast<int>(v.size()) > cfg.train.valid_samples) {
+      // Spread over the split rather than the first sequences only.
+      std::remove_reference_t<decltype(v)> spread;
+      for (int i = 0; i < cfg.train.valid_samples; ++i) spread.push_back(v[i * v.size() / cfg.train.valid_samples]);
+      v = spread;
+    }
+  };
+  cap(suction_valid);
+  cap(place_valid);
+  cap(match_valid);
+  if (suction_train.empty() || match_train.empty()) throw InputError("--data: no training-split steps (sequence ids with id % 10 < 8)");
+
+  int aborted_after = 0;
+  for (const std::string& name : kNetOrder) {
+    if (std::find(cfg.train.nets.begin(), cfg.train.nets.end(), name) == cfg.train.nets.end()) continue;
+    if (state["finished"].contains(name)) continue;
+    const int net_index = NetIndex(name);
+    torch::manual_seed(cfg.train.seed * 31 + net_index);
+    Fcn net = MakeNetwork(name, o);
+    net->to(device);
+    ApplyMemoryFormat(net);
+    torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.train.learning_rate).weight_decay(cfg.train.weight_decay));
+    int start = 0;
+    double seconds_before = 0;
+    if (state["current"] == name) {
+      start = state["step"].get<int>();
+      seconds_before = state["seconds"].get<double>();
+      LoadNetwork(net, CheckpointDir(cfg.out) / state["weights"].get<std::string>());
+      const fs::path opt_path = CheckpointDir(cfg.out) / state["optimizer"].get<std::string>();
+      try {
+        torch::load(opt, opt_path.string());
+      } catch (const c10::Error& e) {
+        throw InputError(fmt::format("{}: cannot read the optimiser state: {}", opt_path.string(), e.what_without_backtrace()));
+      }
+    }
+    const int steps = cfg.train.steps;
+    const int valid_every = cfg.train.valid_every > 0 ? cfg.train.valid_every : std::max(1, steps / 10);
+    const auto net_start = Clock::now();
+    auto elapsed = [&] { return seconds_before + Seconds(net_start); };
+    auto validate = [&]() -> Json {
+      if (name == "matching") return ValidateMatching(net, match_valid, norm, o, ws, device, cfg.train.seed);
+      return ValidateMaps(net, name == "place" ? place_valid : suction_valid, name == "place", norm, o, device);
+    };
+    auto checkpoint = [&](int done) {
+      const std::string weights = fmt::format("{}_step{:06d}.pt", name, done), optim = fmt::format("{}_step{:06d}_optimizer.pt", name, done);
+      SaveNetwork(net, CheckpointDir(cfg.out) / weights);
+      const fs::path opt_tmp = CheckpointDir(cfg.out) / (optim + ".tmp");
+      torch::save(opt, opt_tmp.string());
+      fs::rename(opt_tmp, CheckpointDir(cfg.out) / optim);
+      const Json old_w = state["weights"], old_o = state["optimizer"];
+      state["current"] = name;
+      state["step"] = done;
+      state["weights"] = weights;
+      state["optimizer"] = optim;
+      state["seconds"] = elapsed();
+      WriteJsonFile(state_path, state);
+      std::error_code rm;
+      for (const Json& old : {old_w, old_o})
+        if (old.is_string() && old.get<std::string>() != weights && old.get<std::string>() != optim)
+          fs::remove(CheckpointDir(cfg.out) / old.get<std::string>(), rm);
+    };
+
+    Progress bar(fmt::format("{} steps", name), steps, cfg.progress, start);
+    double loss_sum = 0;
+    int loss_n = 0, images = 0;
+    Json last_valid;
+    for (int step = start; step < steps; ++step) {
+      if (cfg.abort_after_steps >= 0 && aborted_after >= cfg.abort_after_steps) throw TrainingAborted("training aborted (test hook)");
+      Rng rng = MakeRng(cfg.train.seed, static_cast<uint64_t>(net_index) * 100000000ULL + static_cast<uint64_t>(step));
+      const StepResult r = name == "matching" ? MatchStep(net, opt, match_train, cfg, norm, ws, device, rng)
+                                              : MapStep(net, opt, name == "place" ? place_train : suction_train, name == "place", cfg, norm, ws,
+                                                        device, rng);
+      ++aborted_after;
+      loss_sum += r.loss;
+      ++loss_n;
+      images += r.images;
+      const int done = step + 1;
+      const double rate = images / std::max(1e-9, Seconds(net_start));
+      bar.Update(done, fmt::format("loss {:.4f}  {:.1f} img/s", r.loss, rate));
+      if (done % valid_every == 0 || done == steps) {
+        last_valid = validate();
+        state["log"].push_back({{"net", name}, {"step", done}, {"train_loss", loss_sum / loss_n}, {"seconds", elapsed()}, {"valid", last_valid}});
+        loss_sum = 0;
+        loss_n = 0;
+        WriteCsvLog(cfg.out, state["log"]);
+      }
+      if (done % cfg.train.checkpoint_every == 0 && done != steps) checkpoint(done);
+    }
+    bar.Finish();
+    if (last_valid.is_null()) last_valid = validate();
+    SaveNetwork(net, cfg.out / (name + ".pt"));
+    const double secs = elapsed();
+    state["finished"][name] = {{"steps", steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
+                               {"parameters", ParameterCount(*net)}, {"valid", last_valid}};
+    state["current"] = nullptr;
+    state["step"] = 0;
+    state["seconds"] = 0.0;
+    const Json old_w = state["weights"], old_o = state["optimizer"];
+    state["weights"] = nullptr;
+    state["optimizer"] = nullptr;
+    WriteJsonFile(state_path, state);
+    std::error_code rm;
+    for (const Json& old : {old_w, old_o})
+      if (old.is_string()) fs::remove(CheckpointDir(cfg.out) / old.get<std::string>(), rm);
+    if (cfg.progress) {
+      std::string metrics;
+      for (const auto& [k, v] : last_valid.items())
+        if (v.is_number_float()) metrics += fmt::format(" {} {:.3f}", k, v.get<double>());
+      fmt::print(stderr, "train: {} done in {:.0f} s; validation:{}\n", name, secs, metrics.empty() ? " none (no validation split)" : metrics);
+    }
+  }
+
+  double total_seconds = 0;
+  std::vector<std::string> nets;
+  for (const std::string& name : kNetOrder)
+    if (state["finished"].contains(name)) {
+      nets.push_back(name);
+      total_seconds += state["finished"][name]["seconds"].get<double>();
+    }
+  Json model = {{"format", "form2fit-model"},
+                {"version", kModelVersion},
+                {"network", ToJson(o)},
+                {"normalisation", state["normalisation"]},
+                {"nets", nets},
+                {"training",
+                 {{"data", DataSummary(set)},
+                  {"options", ToJson(cfg.train)},
+                  {"per_net", state["finished"]},
+                  {"seconds", total_seconds},
+                  {"threads", torch::get_num_threads()},
+                  {"device", cfg.train.device},
+                  {"commit", SourceCommit()}}}};
+  WriteJsonFile(cfg.out / "model.json", model);
+  WriteCsvLog(cfg.out, state["log"]);
+  fs::remove_all(CheckpointDir(cfg.out), ec);
+  (void)wall_start;
+  return model;
+}
+
+Json EvaluateModel(const fs::path& model_dir, const std::vector<fs::path>& data, const std::string& split_name, int max_samples) {
+  const ModelInfo info = ReadModelInfo(model_dir);
+  const NetworkOptions& o = info.network;
+  data::Split split;
+  if (split_name == "valid") split = data::Split::kValid;
+  else if (split_name == "test") split = data::Split::kTest;
+  else if (split_name == "train") split = data::Split::kTrain;
+  else throw InputError(fmt::format("--split: unknown split \"{}\" (train, valid or test)", split_name));
+  const TrainingSet set = LoadTrainingSet(data, o.downsample, 2000, false);
+  const geometry::Workspace ws(set.workspace);
+  auto pick = [&](const auto& all) {
+    std::vector<const std::remove_reference_t<decltype(all[0])>*> v;
+    for (const auto& s : all)
+      if (s.split == split) v.push_back(&s);
+    if (static_cast<int>(v.size()) > max_samples) {
+      decltype(v) spread;
+      for (int i = 0; i < max_samples; ++i) spread.push_back(v[i * v.size() / max_samples]);
+      v = spread;
+    }
+    return v;
+  };
+  Json out = {{"model", model_dir.string()}, {"split", split_name}, {"commit", SourceCommit()}};
+  const torch::Device device = torch::kCPU;
+  for (const std::string& name : info.nets) {
+    Fcn net = MakeNetwork(name, o);
+    LoadNetwork(net, model_dir / (name + ".pt"));
+    if (name == "matching") out[name] = ValidateMatching(net, pick(set.matching), info.normalisation, o, ws, device, 1);
+    else out[name] = ValidateMaps(net, pick(name == "place" ? set.place : set.suction), name == "place", info.normalisation, o, device);
+  }
+  return out;
+}
+
+}  // namespace form2fit::nn

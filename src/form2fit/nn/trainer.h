@@ -1,0 +1,41 @@
+#pragma once
+/// Training of the three networks from disassembly datasets (`form2fit train`): the paper's
+/// augmentation, the losses of losses.h, validation on the held-out split, atomic checkpoints and
+/// resume, a CSV log, and a model directory (model.h) at the end. No libtorch in this header.
+
+#include <filesystem>
+#include <vector>
+
+#include "form2fit/common/json.h"
+#include "form2fit/nn/options.h"
+
+namespace form2fit::nn {
+
+struct TrainConfig {
+  std::vector<std::filesystem::path> data;  ///< dataset directories (one or more kits).
+  std::filesystem::path out;                ///< the model directory.
+  TrainOptions train;
+  NetworkOptions network;
+  bool resume = false;     ///< continue the checkpoint in `out`.
+  bool progress = true;    ///< progress bar / lines on stderr.
+  int abort_after_steps = -1;  ///< tests: stop like a killed run after this many optimiser steps.
+};
+
+/// Thrown by Train when abort_after_steps is reached (the stand-in for a kill in tests).
+struct TrainingAborted : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Trains the networks of `config.train.nets` in turn (suction, place, matching) and writes the
+/// model directory; returns its model.json. Steps are seeded by (seed, network, step), so a
+/// resumed run continues exactly where the checkpoint left it.
+/// @throws InputError on bad data, options, an existing model without --resume, or a checkpoint
+/// that does not match the options.
+Json Train(const TrainConfig& config);
+
+/// Validation metrics of a model directory on a dataset's split ("valid" or "test"): what Train
+/// reports at its end, recomputed (docs/NETWORKS.md).
+Json EvaluateModel(const std::filesystem::path& model, const std::vector<std::filesystem::path>& data, const std::string& split,
+                   int max_samples);
+
+}  // namespace form2fit::nn

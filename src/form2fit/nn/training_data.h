@@ -1,0 +1,89 @@
+#pragma once
+/// Training and validation samples for the three networks, made from disassembly datasets
+/// (data/dataset.h) by time reversal over whole sequences, and the paper's augmentation of the
+/// kit half. No libtorch in this header.
+///
+/// Per step k of a sequence (labels from images and actions only):
+/// - suction, kit half before the pick: positives at the pick points p_j of every object still in
+///   the kit (j >= k; they were picked there later), negatives at this step's failed attempts;
+///   valid region (a hit for the top-1 metric, never sampled as a negative) = the hole masks of
+///   steps j >= k, i.e. where those objects lie.
+/// - suction, object half after the place: positives at q_j (j <= k), valid = object masks j <= k.
+/// - place, kit half after the pick: positive at p_k (the next place when assembling, which is
+///   what teaches ordering on layered kits), valid = the holes emptied so far (j <= k), strict =
+///   this step's hole. The full kit (before step 0) is a place image with no positive.
+/// - matching: kit half after the pick and object half after the place, with the hole-to-object
+///   pixel correspondences and the turn theta.
+/// Points are continuous (row, col) on the heightmap half's grid; images are at network resolution.
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/random.h"
+#include "form2fit/data/dataset.h"
+#include "form2fit/geometry/workspace.h"
+#include "form2fit/nn/options.h"
+
+namespace form2fit::nn {
+
+/// An image for the suction or place network with its labels.
+struct MapSample {
+  int source = 0, sequence = 0, step = 0;
+  data::Split split = data::Split::kTrain;
+  bool kit_half = true;                        ///< augmentable (the paper augments the kit half).
+  cv::Mat input;                               ///< CV_32FC2 network input (inputs.h).
+  std::vector<Eigen::Vector2d> positives;      ///< half-grid (row, col).
+  std::vector<Eigen::Vector2d> negatives;      ///< explicit negatives (failed suction attempts).
+  cv::Mat valid;                               ///< CV_8UC1 network resolution; all zero: none valid.
+  cv::Mat strict;                              ///< place only: this step's hole (else empty).
+};
+
+/// A kit/object pair for the matching network.
+struct MatchSample {
+  int source = 0, sequence = 0, step = 0;
+  data::Split split = data::Split::kTrain;
+  cv::Mat kit, object;                         ///< network inputs: kit half after the pick, object half after the place.
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> correspondences;  ///< (kit-half rc, object-half rc).
+  double theta = 0;                            ///< turn from kit to object, radians.
+};
+
+struct TrainingSet {
+  geometry::WorkspaceConfig workspace;
+  int downsample = 1;
+  std::vector<std::string> sources;            ///< dataset directories.
+  std::vector<std::string> kits;               ///< their kits.
+  std::vector<MapSample> suction, place;
+  std::vector<MatchSample> matching;
+};
+
+/// Reads every complete step of the datasets (all splits). Correspondences are subsampled to at
+/// most `max_correspondences` per step (deterministic). @throws InputError naming the file on a
+/// missing or corrupt dataset, or when the datasets' grids differ.
+TrainingSet LoadTrainingSet(const std::vector<std::filesystem::path>& dirs, int downsample, int max_correspondences = 2000,
+                            bool progress = false);
+
+/// Mean and standard deviation of gray and height over the training split's images.
+Normalisation ComputeNormalisation(const TrainingSet& set);
+
+/// The augmentation of AugmentKitHalf (data/dataset.h) at network resolution: the kit half turned
+/// by `angle` and shifted by `shift_rc` cells (heightmap grid). Inputs are resampled bilinearly,
+/// masks nearest; positives and negatives that leave the half are dropped. Object-half samples
+/// are returned unchanged.
+MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, int downsample, double angle, const Eigen::Vector2d& shift_rc);
+/// The kit image and the kit ends of the correspondences turned and shifted; theta becomes theta -
+/// angle; correspondences whose kit end leaves the half are dropped.
+MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& ws, int downsample, double angle,
+                               const Eigen::Vector2d& shift_rc);
+
+/// A random augmentation within the options' ranges that keeps every positive (map samples) or
+/// every correspondence (match samples) inside the kit half; after 20 rejected draws, no
+/// augmentation.
+MapSample RandomAugment(const MapSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng);
+MatchSample RandomAugment(const MatchSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng);
+
+}  // namespace form2fit::nn
