@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "form2fit/common/error.h"
 
@@ -153,6 +154,11 @@ void SaveNetwork(Fcn& net, const std::filesystem::path& path) {
 void LoadNetwork(Fcn& net, const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw InputError(fmt::format("{}: cannot read network weights: no such file", path.string()));
+  // libtorch replaces each tensor by the stored one without comparing shapes: check them, so
+  // that weights of another profile never load silently.
+  std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
+  for (const auto& p : net->named_parameters()) shapes.emplace_back(p.key(), p.value().sizes().vec());
+  for (const auto& b : net->named_buffers()) shapes.emplace_back(b.key(), b.value().sizes().vec());
   try {
     torch::load(net, path.string());
   } catch (const c10::Error& e) {
@@ -160,6 +166,15 @@ void LoadNetwork(Fcn& net, const std::filesystem::path& path) {
     if (const auto nl = what.find('\n'); nl != std::string::npos) what.resize(nl);
     throw InputError(fmt::format("{}: cannot read network weights: {}", path.string(), what));
   }
+  size_t i = 0;
+  auto check = [&](const std::string& name, const torch::Tensor& t) {
+    if (t.sizes().vec() != shapes[i].second)
+      throw InputError(fmt::format("{}: cannot read network weights: {} is [{}], this network's is [{}] (another profile or size?)",
+                                   path.string(), name, fmt::join(t.sizes().vec(), ", "), fmt::join(shapes[i].second, ", ")));
+    ++i;
+  };
+  for (const auto& p : net->named_parameters()) check(p.key(), p.value());
+  for (const auto& b : net->named_buffers()) check(b.key(), b.value());
   ApplyMemoryFormat(net);
 }
 

@@ -1,0 +1,147 @@
+#include "form2fit/nn/networks.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/error.h"
+#include "form2fit/nn/inputs.h"
+#include "form2fit/perception/test/test_util.h"
+
+namespace form2fit::nn {
+namespace {
+
+using perception::testing::MessageOf;
+
+cv::Mat Constant(int rows, int cols, float gray, float height) { return cv::Mat(rows, cols, CV_32FC2, cv::Scalar(gray, height)); }
+
+TEST(Networks, MapAndDescriptorOutputsHaveTheInputResolutionAtBothProfiles) {
+  torch::NoGradGuard no_grad;
+  for (const std::string profile : {"cpu", "paper"}) {
+    const NetworkOptions o = ProfileNetworkOptions(profile);
+    // A kit half of the default 360 x 232 grid at the profile's resolution.
+    const int rows = 360 / o.downsample, cols = 232 / o.downsample;
+    Fcn map = MakeMapNetwork(o);
+    map->eval();
+    const torch::Tensor x = Normalise(InputTensor({Constant(rows, cols, 0.5f, 0.01f)}), Normalisation{}, o.channels_last);
+    EXPECT_EQ(map(x).sizes(), (std::vector<int64_t>{1, 1, rows, cols})) << profile;
+    Fcn match = MakeMatchingNetwork(o);
+    match->eval();
+    EXPECT_EQ(match(x).sizes(), (std::vector<int64_t>{1, o.descriptor_dim, rows, cols})) << profile;
+  }
+}
+
+TEST(Networks, OddSizesComeBackAtTheirOwnResolution) {
+  torch::NoGradGuard no_grad;
+  NetworkOptions o = ProfileNetworkOptions("cpu");
+  o.base_channels = 4;
+  Fcn net = MakeMapNetwork(o);
+  net->eval();
+  const torch::Tensor x = InputTensor({Constant(45, 29, 0, 0), Constant(45, 29, 1, 0.02f)});
+  EXPECT_EQ(net(Normalise(x, Normalisation{}, true)).sizes(), (std::vector<int64_t>{2, 1, 45, 29}));
+}
+
+TEST(Networks, PaperBackboneHasTheOriginalSize) {
+  Fcn net = MakeMapNetwork(ProfileNetworkOptions("paper"));
+  // The original implementation's backbone: about 7.3 M parameters.
+  const int64_t n = ParameterCount(*net);
+  EXPECT_GT(n, 7.0e6);
+  EXPECT_LT(n, 7.6e6);
+}
+
+TEST(Rotation, ABrightPixelLandsWhereRotatePointSays) {
+  const int rows = 40, cols = 30;
+  for (const double angle : {M_PI / 2, -M_PI / 2, M_PI, 3 * 2 * M_PI / 20, 0.7}) {
+    cv::Mat img = Constant(rows, cols, 0, 0);
+    const Eigen::Vector2d rc(12.5, 20.5);  // centre of cell (12, 20)
+    img.at<cv::Vec2f>(12, 20) = cv::Vec2f(1, 0);
+    const torch::Tensor out = RotateImages(InputTensor({img}), {angle});
+    const torch::Tensor gray = out[0][0].contiguous();
+    const int64_t best = gray.reshape({-1}).argmax().item<int64_t>();
+    const Eigen::Vector2d expect = RotatePoint(rc, angle, rows, cols);
+    EXPECT_NEAR(best / cols + 0.5, expect.x(), 0.75) << angle;
+    EXPECT_NEAR(best % cols + 0.5, expect.y(), 0.75) << angle;
+  }
+}
+
+TEST(Rotation, QuarterTurnIsCounterClockwiseInColRow) {
+  // (x, y) = (col, row): a point right of the centre goes to below it (+y) after +90 degrees.
+  const Eigen::Vector2d moved = RotatePoint({10, 15}, M_PI / 2, 20, 20);  // centre (10, 10)
+  EXPECT_NEAR(moved.x(), 15, 1e-9);
+  EXPECT_NEAR(moved.y(), 10, 1e-9);
+}
+
+/// An asymmetric L drawn by filling the cells whose centre lies in the shape after turning it by
+/// `angle` about the image centre (the labels' convention: counter-clockwise in (col, row)).
+cv::Mat DrawL(int size, double angle) {
+  cv::Mat img = Constant(size, size, 0, 0);
+  const double c = size / 2.0;
+  for (int r = 0; r < size; ++r)
+    for (int col = 0; col < size; ++col) {
+      // Inverse map: the point of the unturned shape that lands here.
+      const double dx = col + 0.5 - c, dy = r + 0.5 - c;
+      const double x = std::cos(angle) * dx + std::sin(angle) * dy, y = -std::sin(angle) * dx + std::cos(angle) * dy;
+      const bool bar = x >= -9 && x < -3 && y >= -10 && y < 10, foot = x >= -3 && x < 9 && y >= 4 && y < 10;
+      if (bar || foot) img.at<cv::Vec2f>(r, col) = cv::Vec2f(x < -6 ? 0.9f : 0.6f, 0.02f);
+    }
+  return img;
+}
+
+TEST(Rotation, TurningTheKitByKStepsMovesTheBestMatchToIndexK) {
+  // Any fixed network maps equal inputs to equal descriptors, so the kit rotation whose image
+  // equals the object view must give the lowest descriptor distance: this checks the sign and
+  // centre of RotateImages against the convention the labels use.
+  torch::NoGradGuard no_grad;
+  NetworkOptions o = ProfileNetworkOptions("cpu");
+  o.base_channels = 4;
+  o.descriptor_dim = 8;
+  torch::manual_seed(5);
+  Fcn net = MakeMatchingNetwork(o);
+  net->eval();
+  const int size = 48, R = 20;
+  const cv::Mat kit = DrawL(size, 0.0);
+  std::vector<double> angles(R);
+  for (int k = 0; k < R; ++k) angles[k] = RotationAngle(k, R);
+  const torch::Tensor kit_desc = net(Normalise(RotateImages(InputTensor(std::vector<cv::Mat>(R, kit)), angles), Normalisation{}, true));
+  for (const int k : {0, 3, 7, 13, 19}) {
+    const cv::Mat object = DrawL(size, RotationAngle(k, R));
+    const torch::Tensor obj_desc = net(Normalise(InputTensor({object}), Normalisation{}, true));
+    const torch::Tensor dist = (kit_desc - obj_desc).pow(2).sum({1, 2, 3});  // [R]
+    EXPECT_EQ(dist.argmin().item<int64_t>(), k);
+  }
+}
+
+TEST(Inputs, NetworkInputAveragesBlocksAndRejectsBadHeightmaps) {
+  perception::Heightmap hm;
+  hm.gray = cv::Mat(4, 6, CV_8UC1, cv::Scalar(255));
+  hm.height = cv::Mat(4, 6, CV_32FC1, cv::Scalar(0.0f));
+  hm.height(cv::Rect(0, 0, 1, 1)).setTo(0.04f);
+  const cv::Mat in = NetworkInput(hm, 2);
+  ASSERT_EQ(in.size(), cv::Size(3, 2));
+  EXPECT_FLOAT_EQ(in.at<cv::Vec2f>(0, 0)[0], 1.0f);
+  EXPECT_FLOAT_EQ(in.at<cv::Vec2f>(0, 0)[1], 0.01f);
+  EXPECT_FLOAT_EQ(in.at<cv::Vec2f>(1, 2)[1], 0.0f);
+  EXPECT_NE(MessageOf([&] { NetworkInput(hm, 4); }).find("cannot be downsampled by 4"), std::string::npos);
+  hm.height.at<float>(2, 3) = std::nanf("");
+  EXPECT_EQ(MessageOf([&] { NetworkInput(hm, 2); }), "network input: the heightmap holds a NaN or infinite height");
+}
+
+TEST(Inputs, InputTensorRejectsMixedSizes) {
+  EXPECT_NE(MessageOf([&] { InputTensor({Constant(4, 4, 0, 0), Constant(4, 6, 0, 0)}); }).find("image 1 is 4x6"), std::string::npos);
+}
+
+TEST(Options, UnknownProfileNamesTheFlag) {
+  EXPECT_EQ(MessageOf([] { ProfileNetworkOptions("gpu"); }), "--profile: unknown profile \"gpu\" (cpu or paper)");
+}
+
+TEST(Options, NearestRotationWrapsAndRounds) {
+  EXPECT_EQ(NearestRotation(0.0, 20), 0);
+  EXPECT_EQ(NearestRotation(M_PI / 10 * 0.6, 20), 1);
+  EXPECT_EQ(NearestRotation(-M_PI / 10, 20), 19);
+  EXPECT_EQ(NearestRotation(2 * M_PI - 0.01, 20), 0);
+  EXPECT_EQ(NearestRotation(M_PI, 20), 10);
+}
+
+}  // namespace
+}  // namespace form2fit::nn

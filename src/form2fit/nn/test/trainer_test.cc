@@ -1,0 +1,241 @@
+#include "form2fit/nn/trainer.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/data/time_reversal.h"
+#include "form2fit/nn/inputs.h"
+#include "form2fit/nn/losses.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/nn/networks.h"
+#include "form2fit/nn/test/synthetic_dataset.h"
+#include "form2fit/nn/training_data.h"
+#include "form2fit/perception/test/test_util.h"
+
+namespace form2fit::nn {
+namespace {
+
+namespace fs = std::filesystem;
+using perception::testing::MessageOf;
+using perception::testing::TempDir;
+using testing::kPick;
+
+NetworkOptions Tiny() {
+  NetworkOptions o = ProfileNetworkOptions("cpu");
+  o.base_channels = 4;
+  o.descriptor_dim = 8;
+  return o;
+}
+
+TrainConfig TinyConfig(const fs::path& data, const fs::path& out) {
+  TrainConfig c;
+  c.data = {data};
+  c.out = out;
+  c.network = Tiny();
+  c.train = ProfileTrainOptions("cpu");
+  c.train.steps = 6;
+  c.train.batch = 2;
+  c.train.checkpoint_every = 2;
+  c.train.valid_every = 3;
+  c.train.threads = 1;
+  c.train.loss.matches = 32;
+  c.train.loss.non_matches = 64;
+  c.progress = false;
+  return c;
+}
+
+class SyntheticData : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir("nn_data");
+    testing::WriteSyntheticDataset(dir_->path() / "ds", 10);
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  static fs::path data() { return dir_->path() / "ds"; }
+  static TempDir* dir_;
+};
+TempDir* SyntheticData::dir_ = nullptr;
+
+TEST_F(SyntheticData, TrainingSetHoldsTheTimeReversedLabelsOfEveryStep) {
+  const TrainingSet set = LoadTrainingSet({data()}, 2);
+  ASSERT_EQ(set.suction.size(), 20u);   // kit before + object after per step
+  ASSERT_EQ(set.place.size(), 20u);     // the full kit + the kit after, per one-step sequence
+  ASSERT_EQ(set.matching.size(), 10u);
+  const MapSample& kit = set.suction[0];
+  EXPECT_TRUE(kit.kit_half);
+  ASSERT_EQ(kit.positives.size(), 1u);
+  EXPECT_EQ(kit.positives[0], kPick);
+  ASSERT_EQ(kit.negatives.size(), 1u);  // the failed attempt
+  EXPECT_EQ(kit.input.size(), cv::Size(32, 32));
+  EXPECT_TRUE(kit.valid.at<uint8_t>(static_cast<int>(kPick.x() / 2), static_cast<int>(kPick.y() / 2)));
+  EXPECT_FALSE(kit.valid.at<uint8_t>(7, 7));  // the failed attempt lies off the object
+  EXPECT_EQ(cv::countNonZero(set.place[0].valid), 0);  // full kit: nowhere to place
+  EXPECT_TRUE(set.place[1].strict.at<uint8_t>(static_cast<int>(kPick.x() / 2), static_cast<int>(kPick.y() / 2)));
+  const MatchSample& m = set.matching[0];
+  ASSERT_GT(m.correspondences.size(), 20u);
+  int on_object = 0;
+  for (const auto& [kit_rc, object_rc] : m.correspondences) {
+    EXPECT_TRUE(testing::InL(kit_rc.x(), kit_rc.y()));
+    const Eigen::Vector2d u = ToNetworkRc(object_rc, 2);
+    on_object += m.object.at<cv::Vec2f>(static_cast<int>(u.x()), static_cast<int>(u.y()))[1] > 0.005f;
+  }
+  EXPECT_GT(on_object, 0.9 * m.correspondences.size());
+}
+
+TEST_F(SyntheticData, AugmentationMovesTheKitImageAndTheLabelsTogether) {
+  const TrainingSet set = LoadTrainingSet({data()}, 2);
+  const geometry::Workspace ws(testing::SmallWorkspace());
+  const MatchSample& m = set.matching[0];
+  const MatchSample a = AugmentMatchSample(m, ws, 2, M_PI / 2, Eigen::Vector2d(4, -2));
+  EXPECT_NEAR(a.theta, m.theta - M_PI / 2, 1e-12);
+  ASSERT_EQ(a.correspondences.size(), m.correspondences.size());
+  // Every kit end lands in the empty hole of the turned image: the floor, lower than the plate.
+  int on_floor = 0;
+  for (const auto& [kit_rc, object_rc] : a.correspondences) {
+    const Eigen::Vector2d u = ToNetworkRc(kit_rc, 2);
+    on_floor += a.kit.at<cv::Vec2f>(static_cast<int>(u.x()), static_cast<int>(u.y()))[1] < 0.02f;
+  }
+  EXPECT_GT(on_floor, 0.9 * a.correspondences.size());
+  const MapSample& place = set.place[1];
+  const MapSample p = AugmentMapSample(place, ws, 2, M_PI / 2, Eigen::Vector2d(4, -2));
+  ASSERT_EQ(p.positives.size(), 1u);
+  const Eigen::Vector2d u = ToNetworkRc(p.positives[0], 2);
+  EXPECT_TRUE(p.strict.at<uint8_t>(static_cast<int>(u.x()), static_cast<int>(u.y())));
+}
+
+TEST(Training, OneSmallBatchIsOverfit) {
+  torch::manual_seed(1);
+  Fcn net = MakeMapNetwork(Tiny());
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-2));
+  cv::Mat img(32, 32, CV_32FC2, cv::Scalar(0.2, 0.0));
+  img(cv::Rect(10, 12, 8, 6)).setTo(cv::Scalar(0.8, 0.02));
+  const torch::Tensor x = Normalise(InputTensor({img}), Normalisation{0.3, 0.2, 0.005, 0.01}, true);
+  PixelLabels labels;
+  for (int r = 13; r < 17; ++r) labels.Add(r * 32 + 13, true);
+  for (int i = 0; i < 32; ++i) labels.Add(i * 32 + (i * 7) % 9, false);
+  double first = 0, last = 0;
+  for (int step = 0; step < 80; ++step) {
+    const torch::Tensor loss = PixelBceLoss(net(x), labels);
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    if (step == 0) first = loss.item<double>();
+    last = loss.item<double>();
+  }
+  EXPECT_LT(last, first / 20) << first << " -> " << last;
+}
+
+TEST(Training, SavedAndLoadedNetworksGiveTheSameOutputs) {
+  TempDir dir("nn_save");
+  torch::manual_seed(2);
+  Fcn a = MakeMatchingNetwork(Tiny());
+  a->eval();
+  SaveNetwork(a, dir.path() / "m.pt");
+  torch::manual_seed(3);
+  Fcn b = MakeMatchingNetwork(Tiny());
+  b->eval();
+  const torch::Tensor x = Normalise(torch::rand({1, 2, 32, 32}), Normalisation{}, true);
+  torch::NoGradGuard no_grad;
+  EXPECT_FALSE(torch::allclose(a(x), b(x)));
+  LoadNetwork(b, dir.path() / "m.pt");
+  b->eval();
+  EXPECT_TRUE(torch::equal(a(x), b(x)));
+}
+
+/// Outputs of every network of a model on a fixed input, for comparing runs.
+torch::Tensor Fingerprint(const fs::path& model_dir) {
+  const Model m = Model::Load(model_dir);
+  perception::Heightmap half = data::testing::Empty(geometry::Workspace(testing::SmallWorkspace())).Columns(0, 64);
+  data::testing::Fill(half, 20, 40, 20, 40, 0.02f, 150);
+  const cv::Mat s = m.SuctionLogits(half), p = m.PlaceLogits(half);
+  const DescriptorMap d = m.ObjectDescriptors(half);
+  std::vector<float> all(s.begin<float>(), s.end<float>());
+  all.insert(all.end(), p.begin<float>(), p.end<float>());
+  all.insert(all.end(), d.data.begin(), d.data.end());
+  return torch::tensor(all);
+}
+
+TEST_F(SyntheticData, TrainWritesAModelThatLoadsAndResumeAfterAKillGivesTheSameModel) {
+  TempDir dir("nn_train");
+  const Json model = Train(TinyConfig(data(), dir.path() / "whole"));
+  for (const auto* f : {"model.json", "suction.pt", "place.pt", "matching.pt", "train_log.csv"})
+    EXPECT_TRUE(fs::exists(dir.path() / "whole" / f)) << f;
+  EXPECT_FALSE(fs::exists(dir.path() / "whole" / "checkpoint"));
+  EXPECT_EQ(model["nets"], Json({"suction", "place", "matching"}));
+  EXPECT_TRUE(model["training"]["per_net"]["suction"]["valid"]["top1"].is_number());
+  EXPECT_TRUE(model["training"]["per_net"]["matching"]["valid"]["rotation_within_one"].is_number());
+  EXPECT_EQ(model["training"]["data"][0]["train_steps"], 8);
+  {
+    std::ifstream csv(dir.path() / "whole" / "train_log.csv");
+    std::string header, line;
+    std::getline(csv, header);
+    EXPECT_EQ(header.rfind("net,step,train_loss,seconds,top1", 0), 0u);
+    int rows = 0;
+    while (std::getline(csv, line)) ++rows;
+    EXPECT_EQ(rows, 6);  // steps 3 and 6 of each network
+  }
+  const Model loaded = Model::Load(dir.path() / "whole");
+  perception::Heightmap half = data::testing::Empty(geometry::Workspace(testing::SmallWorkspace())).Columns(0, 64);
+  EXPECT_EQ(loaded.SuctionLogits(half).size(), cv::Size(32, 32));
+  EXPECT_EQ(loaded.KitDescriptors(half).size(), 20u);
+
+  // Killed after 9 optimiser steps: suction finished, place checkpointed at step 2 of 6.
+  TrainConfig killed = TinyConfig(data(), dir.path() / "killed");
+  killed.abort_after_steps = 9;
+  EXPECT_THROW(Train(killed), TrainingAborted);
+  EXPECT_TRUE(fs::exists(dir.path() / "killed" / "suction.pt"));
+  EXPECT_TRUE(fs::exists(dir.path() / "killed" / "checkpoint" / "place_step000002.pt"));
+  EXPECT_FALSE(fs::exists(dir.path() / "killed" / "model.json"));
+  EXPECT_NE(MessageOf([&] { Train(TinyConfig(data(), dir.path() / "killed")); }).find("use --resume"), std::string::npos);
+  TrainConfig resumed = TinyConfig(data(), dir.path() / "killed");
+  resumed.resume = true;
+  Train(resumed);
+  EXPECT_TRUE(torch::allclose(Fingerprint(dir.path() / "whole"), Fingerprint(dir.path() / "killed"), 1e-4, 1e-5));
+}
+
+TEST_F(SyntheticData, ResumeWithOtherOptionsNamesTheCheckpointField) {
+  TempDir dir("nn_resume_opts");
+  TrainConfig killed = TinyConfig(data(), dir.path() / "m");
+  killed.abort_after_steps = 3;
+  EXPECT_THROW(Train(killed), TrainingAborted);
+  TrainConfig other = TinyConfig(data(), dir.path() / "m");
+  other.resume = true;
+  other.network.base_channels = 8;
+  EXPECT_EQ(MessageOf([&] { Train(other); }),
+            (dir.path() / "m" / "checkpoint" / "state.json").string() + ": network: differs from this run's network options (profile and sizes)");
+}
+
+TEST(ModelFiles, MissingOrMalformedFilesAreNamed) {
+  TempDir dir("nn_model_files");
+  EXPECT_EQ(MessageOf([&] { Model::Load(dir.path()); }),
+            (dir.path() / "model.json").string() + ": no such file (is " + dir.path().string() + " a model directory?)");
+  Json j = {{"format", "form2fit-model"}, {"version", kModelVersion}, {"network", ToJson(Tiny())},
+            {"normalisation", ToJson(Normalisation{})}, {"nets", {"suction"}}};
+  j["network"]["downsample"] = 0;
+  WriteJsonFile(dir.path() / "model.json", j);
+  EXPECT_EQ(MessageOf([&] { Model::Load(dir.path()); }), (dir.path() / "model.json").string() + ": network.downsample: must be 1 to 8");
+  j["network"]["downsample"] = 2;
+  WriteJsonFile(dir.path() / "model.json", j);
+  EXPECT_EQ(MessageOf([&] { Model::Load(dir.path()); }), (dir.path() / "suction.pt").string() + ": cannot read network weights: no such file");
+  std::ofstream(dir.path() / "suction.pt") << "not a torch archive";
+  EXPECT_EQ(MessageOf([&] { Model::Load(dir.path()); }).rfind((dir.path() / "suction.pt").string() + ": cannot read network weights: ", 0), 0u);
+  // Weights of another size do not load silently.
+  NetworkOptions wide = Tiny();
+  wide.base_channels = 8;
+  Fcn other = MakeMapNetwork(wide);
+  SaveNetwork(other, dir.path() / "suction.pt");
+  EXPECT_EQ(MessageOf([&] { Model::Load(dir.path()); }).rfind((dir.path() / "suction.pt").string() + ": cannot read network weights: ", 0), 0u);
+}
+
+TEST(ModelFiles, CudaWithoutAGpuIsAClearError) {
+  if (torch::cuda::is_available()) GTEST_SKIP() << "a GPU is visible";
+  TrainConfig c;
+  c.train.device = "cuda";
+  EXPECT_NE(MessageOf([&] { Train(c); }).find("--device: cuda:"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace form2fit::nn
