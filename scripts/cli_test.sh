@@ -92,6 +92,23 @@ rm "$tmp/ds/seq_000000/step_00/after_depth.png"
 fails_with "data check of a damaged dataset" "problem(s) found" $bin data check "$tmp/ds"
 for cmd in collect "data check"; do check "--help of '$cmd'" $bin $cmd --help; done
 
+# Training (a few steps of a tiny run; the learning itself is measured in docs/RESULTS.md).
+check "collect for training" $bin collect --kit black-floss --sequences 10 --seed 5 --out "$tmp/floss"
+check "train" $bin train --data "$tmp/floss" --out "$tmp/model" --steps 2 --threads 2 --json
+for key in '"format": "form2fit-model"' '"suction"' '"rotation_within_one"' '"commit"'; do contains "train --json" "$tmp/out" "$key"; done
+for f in model.json suction.pt place.pt matching.pt train_log.csv; do
+  [ -s "$tmp/model/$f" ] || { echo "FAIL: train did not write $f"; failures=$((failures + 1)); }
+done
+check "model check" $bin model check "$tmp/model" --data "$tmp/floss" --json
+contains "model check" "$tmp/out" '"matching"'
+fails_with "train into an existing model" "use --resume or another --out" $bin train --data "$tmp/floss" --out "$tmp/model" --steps 2
+fails_with "train on a missing dataset" "$tmp/none/manifest.json" $bin train --data "$tmp/none" --out "$tmp/m2" --steps 2
+fails_with "train with an unknown profile" "--profile: unknown profile" $bin train --data "$tmp/floss" --out "$tmp/m3" --profile big
+fails_with "train with an unknown network" "--nets: unknown network" $bin train --data "$tmp/floss" --out "$tmp/m4" --nets grasp
+printf '{"format": "form2fit-model"}' >"$tmp/model/model.json"
+fails_with "model check of a broken model" "model.json: version: missing" $bin model check "$tmp/model" --data "$tmp/floss"
+for cmd in train "model check"; do check "--help of '$cmd'" $bin $cmd --help; done
+
 # The demo (the README's main command), on one kit to keep the test short.
 check "demo" $bin demo --kit tape-runner --trials 1 --out "$tmp/demo"
 contains "demo" "$tmp/out" "tape-runner"

@@ -324,8 +324,9 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       ma.push_back(Flat(b, orr, oc, h, w));
       mb.push_back(Flat(kit_image(0), kr, kc, h, w));
     }
-    // Non-matches, in three equal kinds: the true partner at a wrong rotation; a non-partner
-    // kit pixel at the true rotation; any kit pixel at any forwarded rotation.
+    // Non-matches, in three equal kinds: the true partner at a wrong rotation; another hole
+    // pixel (a non-partner) at the true rotation, which teaches where in the hole a pixel
+    // belongs; any kit pixel at any forwarded rotation.
     for (int i = 0; i < non_per; ++i) {
       const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
       int orr, oc, kr, kc;
@@ -336,13 +337,17 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         if (K < 2) continue;
         slot = UniformInt(rng, 1, K - 1);
         if (!kit_pixel(kit_rc, slot, kr, kc)) continue;
+      } else if (kind == 1) {
+        int tr, tc;
+        if (!kit_pixel(kit_rc, 0, tr, tc) || !kit_pixel(s.correspondences[UniformInt(rng, 0, n - 1)].first, 0, kr, kc)) continue;
+        if (std::hypot(kr - tr, kc - tc) < 2) continue;  // too close to the true partner
       } else {
-        slot = kind == 1 ? 0 : UniformInt(rng, 0, K - 1);
+        slot = UniformInt(rng, 0, K - 1);
         int tr = -1000, tc = -1000;
         kit_pixel(kit_rc, slot, tr, tc);
         kr = UniformInt(rng, 0, h - 1);
         kc = UniformInt(rng, 0, w - 1);
-        if (slot == 0 && std::hypot(kr - tr, kc - tc) < 2) continue;  // too close to the true partner
+        if (slot == 0 && std::hypot(kr - tr, kc - tc) < 2) continue;
       }
       na.push_back(Flat(b, orr, oc, h, w));
       nb.push_back(Flat(kit_image(slot), kr, kc, h, w));
