@@ -1,6 +1,7 @@
 #include <chrono>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -9,6 +10,7 @@
 #include "form2fit/common/error.h"
 #include "form2fit/common/progress.h"
 #include "form2fit/data/dataset.h"
+#include "form2fit/nn/model.h"
 
 namespace form2fit::apps {
 namespace {
@@ -28,8 +30,6 @@ struct CollectFlags {
 };
 
 void CollectCommand(const CollectFlags& f) {
-  if (!f.suction_model.empty() || f.online)
-    throw InputError("--suction-model/--online: the suction network arrives with the networks issue; collect runs on exploration for now");
   const auto kits = sim::LoadKits(f.kit);
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': collection runs on one kit at a time", f.kit));
   collect::CollectorOptions opt;
@@ -38,6 +38,17 @@ void CollectCommand(const CollectFlags& f) {
   opt.workers = f.workers;
   opt.resume = f.resume;
   opt.bootstrap_labels = f.bootstrap_labels;
+  std::optional<nn::Model> model;
+  if (f.online && f.suction_model.empty()) throw InputError("--online: needs a suction network (--suction-model MODEL)");
+  if (!f.suction_model.empty()) {
+    // A resumed online run continues from the network as it was after its last finished sequence.
+    const std::filesystem::path online_dir = std::filesystem::path(f.out) / "online_model";
+    const bool from_online = f.online && f.resume && std::filesystem::exists(online_dir / "model.json");
+    if (from_online) fmt::print(stderr, "collect: resuming the online-updated network in {}\n", online_dir.string());
+    model.emplace(nn::Model::Load(from_online ? online_dir : std::filesystem::path(f.suction_model)));
+    opt.suction_model = &*model;
+    opt.online = f.online;
+  }
   Progress progress("sequences", f.sequences);
   const auto start = std::chrono::steady_clock::now();
   const collect::CollectionStats st = collect::Collect(kits[0], f.out, opt, [&](int done, int, const collect::CollectionStats& t) {
@@ -48,6 +59,7 @@ void CollectCommand(const CollectFlags& f) {
   progress.Finish();
   Json j = st.ToJson();
   j["out"] = f.out;
+  j["suction_source"] = f.suction_model.empty() ? "exploration" : "model";
   j["steps_per_second"] = st.seconds > 0 ? (st.steps + st.rewind_steps) / st.seconds : 0.0;
   if (f.json) {
     std::cout << j.dump(2) << "\n";
@@ -55,8 +67,9 @@ void CollectCommand(const CollectFlags& f) {
   }
   fmt::print("wrote {}: {} sequences, {} disassembly steps ({} rewind steps) in {:.1f} s ({:.1f} steps/s)\n", f.out, st.sequences, st.steps,
              st.rewind_steps, st.seconds, j["steps_per_second"].get<double>());
-  fmt::print("  suction: {} of {} attempts sealed ({:.2f}); bootstrap {} of {}\n", st.suction_successes, st.suction_attempts,
-             j["suction_success_rate"].get<double>(), st.bootstrap_successes, st.bootstrap_attempts);
+  fmt::print("  suction ({}): {} of {} attempts sealed ({:.2f}); bootstrap {} of {}{}\n", f.suction_model.empty() ? "exploration" : "network",
+             st.suction_successes, st.suction_attempts, j["suction_success_rate"].get<double>(), st.bootstrap_successes, st.bootstrap_attempts,
+             f.online ? fmt::format("; {} online updates, network saved in {}/online_model", st.online_updates, f.out) : "");
   fmt::print("  rewind: {} of {} steps re-seated their object; kit reset by rewinding alone in {} of {} sequences, {} corrections\n",
              st.rewind_successes, st.rewind_steps, st.resets_by_rewind, st.sequences, st.corrections);
 }
@@ -87,8 +100,8 @@ void AddCollectCommands(CLI::App& app) {
   collect->add_flag("--resume", f->resume, "Continue a killed run in --out");
   collect->add_option("--bootstrap-labels", f->bootstrap_labels, "First N suction choices from ground truth (the paper's hand labels)")
       ->capture_default_str();
-  collect->add_option("--suction-model", f->suction_model, "Suction network to choose picks (not available yet)");
-  collect->add_flag("--online", f->online, "Update the suction network online (not available yet)");
+  collect->add_option("--suction-model", f->suction_model, "Model directory whose suction network chooses the picks");
+  collect->add_flag("--online", f->online, "Update the suction network from every attempt (needs --workers 1)");
   collect->add_flag("--json", f->json, "Print the summary as JSON");
   collect->callback([f] { CollectCommand(*f); });
 

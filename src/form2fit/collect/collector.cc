@@ -63,6 +63,28 @@ std::optional<Eigen::Vector2i> ExplorePoint(const perception::Heightmap& hm, con
   return candidates[UniformInt(rng, 0, int(candidates.size()) - 1)];
 }
 
+/// The suction network's choice (full-grid cell): the highest logit on the kit half at least
+/// kFailedRadius cells from this step's failed attempts, or nullopt if none is left.
+std::optional<Eigen::Vector2i> ModelPoint(const perception::Heightmap& hm, const g::Workspace& ws, const std::vector<Eigen::Vector2d>& failed,
+                                          const nn::Model& model) {
+  const cv::Mat logits = model.SuctionLogits(perception::KitHalf(hm, ws));
+  const int ds = model.info().network.downsample;
+  float best = -std::numeric_limits<float>::infinity();
+  std::optional<Eigen::Vector2i> out;
+  for (int r = 0; r < logits.rows; ++r)
+    for (int c = 0; c < logits.cols; ++c) {
+      const float v = logits.at<float>(r, c);
+      if (v <= best) continue;
+      const Eigen::Vector2i cell(r * ds + ds / 2, c * ds + ds / 2);
+      bool near_failure = false;
+      for (const auto& f : failed) near_failure |= (f - Eigen::Vector2d(cell.x() + 0.5, cell.y() + 0.5)).cwiseAbs().maxCoeff() <= kFailedRadius;
+      if (near_failure) continue;
+      best = v;
+      out = cell;
+    }
+  return out;
+}
+
 /// A free place point (full-grid cell) in the object half: no seen object within `radius` metres.
 Eigen::Vector2i SamplePlace(const perception::Heightmap& hm, const g::Workspace& ws, double radius, double min_height, Rng& rng) {
   const int half = ws.half_cols();
@@ -103,6 +125,7 @@ struct Shared {
   CollectionStats total;
   int done = 0;
   int written = 0;  // steps written in this run
+  std::filesystem::path out;
 };
 
 void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, Shared& shared,
@@ -152,6 +175,9 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
             p_cell = Eigen::Vector2i(int(rc.x()), int(rc.y()));
           }
         }
+      } else if (opt.suction_model) {
+        std::lock_guard<std::mutex> lock(shared.mutex);
+        p_cell = ModelPoint(hm, ws, failed, *opt.suction_model);
       } else {
         p_cell = ExplorePoint(hm, ws, failed, opt, rng);
       }
@@ -165,6 +191,13 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
       ++st.suction_attempts;
       st.bootstrap_attempts += bootstrap;
       const Eigen::Vector2d p_rc(p_cell->x() + 0.5, p_cell->y() + 0.5);
+      if (opt.online) {
+        std::lock_guard<std::mutex> lock(shared.mutex);
+        const std::vector<Eigen::Vector2d> hit = {p_rc}, none;
+        opt.suction_model->UpdateSuction(perception::KitHalf(hm, ws), r.suction_sealed ? hit : none, r.suction_sealed ? none : hit,
+                                         opt.online_learning_rate, opt.min_object_height, opt.seed * 1000003ULL + uint64_t(s));
+        ++st.online_updates;
+      }
       if (!r.suction_sealed) {
         failed.push_back(p_rc);
         continue;
@@ -228,7 +261,9 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
   shared.writer->FinishSequence(s, st.steps, st.suction_attempts, st.suction_successes, rewind,
                                 {{"seed", opt.seed}, {"rng_index", s}, {"rewind_successes", st.rewind_successes},
                                  {"bootstrap_attempts", st.bootstrap_attempts}, {"bootstrap_successes", st.bootstrap_successes},
-                                 {"gave_up", st.gave_up}});
+                                 {"gave_up", st.gave_up}, {"online_updates", st.online_updates},
+                                 {"suction_source", opt.suction_model ? "model" : "exploration"}});
+  if (opt.online) opt.suction_model->Save(shared.out / "online_model");
   CollectionStats& t = shared.total;
   t.sequences += st.sequences;
   t.steps += st.steps;
@@ -241,6 +276,7 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
   t.resets_by_rewind += st.resets_by_rewind;
   t.corrections += st.corrections;
   t.gave_up += st.gave_up;
+  t.online_updates += st.online_updates;
   ++shared.done;
   if (progress) progress(shared.done, opt.sequences, t);
 }
@@ -260,6 +296,7 @@ Json CollectionStats::ToJson() const {
           {"resets_by_rewind", resets_by_rewind},
           {"corrections", corrections},
           {"gave_up", gave_up},
+          {"online_updates", online_updates},
           {"seconds", seconds}};
 }
 
@@ -268,6 +305,10 @@ CollectionStats Collect(const sim::KitModel& kit, const std::filesystem::path& o
   if (opt.sequences < 1) throw InputError(fmt::format("--sequences: must be >= 1, got {}", opt.sequences));
   if (opt.workers < 1 || opt.workers > 64) throw InputError(fmt::format("--workers: must be in [1, 64], got {}", opt.workers));
   if (opt.bootstrap_labels < 0) throw InputError(fmt::format("--bootstrap-labels: must be >= 0, got {}", opt.bootstrap_labels));
+  if (opt.online && !opt.suction_model) throw InputError("--online: needs a suction network (--suction-model MODEL)");
+  if (opt.online && opt.workers != 1) throw InputError("--online: the network learns in sequence order; use --workers 1");
+  if (opt.suction_model && !opt.suction_model->Has("suction"))
+    throw InputError("--suction-model: the model has no suction network (train it with --nets suction)");
   const auto t0 = std::chrono::steady_clock::now();
   const g::Workspace ws;
   data::DatasetInfo info;
@@ -282,6 +323,7 @@ CollectionStats Collect(const sim::KitModel& kit, const std::filesystem::path& o
   data::DatasetWriter writer(out, info, opt.resume);
   Shared shared;
   shared.writer = &writer;
+  shared.out = out;
   std::vector<int> todo;
   for (int s = 0; s < opt.sequences; ++s) {
     if (writer.SequenceComplete(s)) {

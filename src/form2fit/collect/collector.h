@@ -10,6 +10,11 @@
 /// the point, away from this step's failed attempts); `bootstrap_labels` replaces the first N
 /// choices by ground-truth points, the stand-in for the paper's 50 hand-labelled examples.
 ///
+/// With a suction model (`suction_model`), each attempt is the network's best pixel on the kit
+/// half away from this step's failed attempts; with `online`, every attempt also makes one update
+/// of the network (sealed: positive, failed: negative), and the updated model is saved to
+/// OUT/online_model/ after every sequence (resume from there).
+///
 /// Sequences are independent: sequence s uses MakeRng(seed, s) and a fresh, seated cell, so any
 /// split over workers writes the same data. A failed rewind is "corrected" by that fresh start and
 /// counted.
@@ -18,6 +23,7 @@
 #include <functional>
 
 #include "form2fit/common/json.h"
+#include "form2fit/nn/model.h"
 #include "form2fit/sim/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
 
@@ -33,6 +39,9 @@ struct CollectorOptions {
   double min_object_height = 0.005;  ///< metres above the table for a cell to be worth a try.
   double plate_tolerance = 0.003;    ///< metres: cells this close to the plate's top are plate.
   double flatness = 0.002;           ///< metres: height range allowed around a candidate point.
+  nn::Model* suction_model = nullptr;  ///< choose suction points with this network (not owned).
+  bool online = false;                 ///< update it online; needs workers == 1 (sequence order).
+  double online_learning_rate = 1e-4;
   sim::SimCameraOptions camera;
   /// For kill-and-resume tests: abort (throw std::runtime_error) once this many steps were written
   /// in this run, as a killed process would stop; -1 never.
@@ -47,6 +56,7 @@ struct CollectionStats {
   int rewind_steps = 0, rewind_successes = 0;  ///< rewind pick-and-places; those that seated their object.
   int resets_by_rewind = 0, corrections = 0;
   int gave_up = 0;  ///< steps abandoned after max_attempts_per_step.
+  int online_updates = 0;
   double seconds = 0;
   Json ToJson() const;
 };

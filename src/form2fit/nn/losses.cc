@@ -1,10 +1,66 @@
 #include "form2fit/nn/losses.h"
 
+#include <cmath>
+
 #include <fmt/format.h>
+
+#include "form2fit/nn/inputs.h"
 
 #include "form2fit/common/error.h"
 
 namespace form2fit::nn {
+
+namespace {
+
+int64_t Flat(int64_t image, int r, int c, int h, int w) { return (image * h + r) * w + c; }
+
+bool PixelOf(const Eigen::Vector2d& rc_net, int h, int w, int& r, int& c) {
+  r = static_cast<int>(std::floor(rc_net.x()));
+  c = static_cast<int>(std::floor(rc_net.y()));
+  return r >= 0 && r < h && c >= 0 && c < w;
+}
+
+}  // namespace
+
+/// Labels of one suction or place image (docs/NETWORKS.md): pixels within positive_radius of a
+/// positive point are positive; explicit negatives and random pixels outside `exclude` (the
+/// valid region for suction, this step's hole for place) are negative.
+void MapPixelLabels(const MapSample& s, int64_t image, int h, int w, int ds, const LossOptions& o, const cv::Mat& exclude, Rng& rng,
+                  PixelLabels& labels) {
+  cv::Mat positive = cv::Mat::zeros(h, w, CV_8UC1);
+  int n_pos = 0;
+  const double radius = o.positive_radius;
+  for (const auto& p : s.positives) {
+    const Eigen::Vector2d u = ToNetworkRc(p, ds);
+    int pr, pc;
+    if (PixelOf(u, h, w, pr, pc) && !positive.at<uint8_t>(pr, pc)) {
+      positive.at<uint8_t>(pr, pc) = 1;
+      labels.Add(Flat(image, pr, pc, h, w), true);
+      ++n_pos;
+    }
+    const int span = static_cast<int>(std::ceil(radius));
+    for (int r = std::max(0, pr - span); r <= std::min(h - 1, pr + span); ++r)
+      for (int c = std::max(0, pc - span); c <= std::min(w - 1, pc + span); ++c) {
+        if (positive.at<uint8_t>(r, c)) continue;
+        if (std::hypot(r + 0.5 - u.x(), c + 0.5 - u.y()) > radius) continue;
+        positive.at<uint8_t>(r, c) = 1;
+        labels.Add(Flat(image, r, c, h, w), true);
+        ++n_pos;
+      }
+  }
+  for (const auto& n : s.negatives) {
+    int r, c;
+    if (PixelOf(ToNetworkRc(n, ds), h, w, r, c) && !positive.at<uint8_t>(r, c)) labels.Add(Flat(image, r, c, h, w), false);
+  }
+  const int want = std::max(o.min_negatives, o.negatives_per_positive * n_pos);
+  int got = 0;
+  for (int attempt = 0; attempt < want * 20 && got < want; ++attempt) {
+    const int r = UniformInt(rng, 0, h - 1), c = UniformInt(rng, 0, w - 1);
+    if (positive.at<uint8_t>(r, c) || (!exclude.empty() && exclude.at<uint8_t>(r, c))) continue;
+    labels.Add(Flat(image, r, c, h, w), false);
+    ++got;
+  }
+}
 
 torch::Tensor PixelBceLoss(const torch::Tensor& logits, const PixelLabels& labels) {
   if (labels.index.empty()) throw InputError("PixelBceLoss: no labelled pixels");

@@ -5,7 +5,9 @@
 
 #include <torch/torch.h>
 
+#include "form2fit/common/random.h"
 #include "form2fit/nn/options.h"
+#include "form2fit/nn/training_data.h"
 
 namespace form2fit::nn {
 
@@ -18,6 +20,13 @@ struct PixelLabels {
     target.push_back(positive ? 1.f : 0.f);
   }
 };
+
+/// Labels of one suction or place image (`image` in a batch of h x w maps) for PixelBceLoss:
+/// pixels within positive_radius of a positive point are positive; explicit negatives and
+/// random pixels outside `exclude` (CV_8UC1, may be empty: the valid region for suction, this
+/// step's hole for place) are negative, max(min_negatives, negatives_per_positive x positives).
+void MapPixelLabels(const MapSample& s, int64_t image, int h, int w, int downsample, const LossOptions& o, const cv::Mat& exclude, Rng& rng,
+                    PixelLabels& labels);
 
 /// Binary cross-entropy on the labelled pixels of `logits` ([B, 1, H, W]), averaged over them.
 /// @throws InputError if there are none or an index is out of range.

@@ -3,7 +3,11 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/random.h"
 #include "form2fit/nn/inputs.h"
+#include "form2fit/nn/losses.h"
 #include "form2fit/nn/networks.h"
 
 namespace form2fit::nn {
@@ -36,6 +40,8 @@ struct Model::Impl {
   ModelInfo info;
   torch::Device device = torch::kCPU;
   std::map<std::string, Fcn> nets;
+  std::unique_ptr<torch::optim::Adam> online;  // created by the first UpdateSuction
+  int online_updates = 0;
 
   torch::Tensor Forward(const std::string& name, const torch::Tensor& raw) {
     const auto it = nets.find(name);
@@ -115,6 +121,51 @@ std::vector<DescriptorMap> Model::KitDescriptors(const perception::Heightmap& ki
   std::vector<DescriptorMap> out;
   for (int k = 0; k < R; ++k) out.push_back(ToDescriptorMap(desc[k]));
   return out;
+}
+
+}  // namespace form2fit::nn
+
+namespace form2fit::nn {
+
+double Model::UpdateSuction(const perception::Heightmap& kit_half, const std::vector<Eigen::Vector2d>& positives,
+                            const std::vector<Eigen::Vector2d>& negatives, double learning_rate, double table_height, uint64_t seed) {
+  Impl& m = *impl_;
+  if (!Has("suction")) throw InputError("model: has no suction network to update");
+  Fcn& net = m.nets.at("suction");
+  if (!m.online) m.online = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(learning_rate));
+  const int ds = m.info.network.downsample;
+  MapSample s;
+  s.input = NetworkInput(kit_half, ds);
+  s.positives = positives;
+  s.negatives = negatives;
+  // Random negatives only where the heightmap shows nothing above the table.
+  cv::Mat raised;
+  cv::compare(kit_half.height, table_height, raised, cv::CMP_GT);
+  const cv::Mat exclude = DownsampleMask(raised, ds);
+  Rng rng = MakeRng(seed, static_cast<uint64_t>(m.online_updates));
+  PixelLabels labels;
+  MapPixelLabels(s, 0, s.input.rows, s.input.cols, ds, LossOptions{}, exclude, rng, labels);
+  net->train();
+  const torch::Tensor loss = PixelBceLoss(net(Normalise(InputTensor({s.input}).to(m.device), m.info.normalisation, m.info.network.channels_last)), labels);
+  m.online->zero_grad();
+  loss.backward();
+  m.online->step();
+  net->eval();
+  ++m.online_updates;
+  return loss.item<double>();
+}
+
+void Model::Save(const fs::path& dir) const {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", dir.string(), ec.message()));
+  for (auto& [name, net] : impl_->nets) {
+    Fcn copy = net;
+    SaveNetwork(copy, dir / (name + ".pt"));
+  }
+  Json j = impl_->info.json;
+  j["online_updates"] = j.value("online_updates", 0) + impl_->online_updates;
+  WriteJsonFile(dir / "model.json", j);
 }
 
 }  // namespace form2fit::nn

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include "form2fit/common/json.h"
@@ -61,6 +62,16 @@ class Model {
   /// (index k turned by RotationAngle(k), about the half's centre, as networks.h RotateImages).
   DescriptorMap ObjectDescriptors(const perception::Heightmap& object_half) const;
   std::vector<DescriptorMap> KitDescriptors(const perception::Heightmap& kit_half) const;
+
+  /// The paper's online update during collection: one Adam step of the suction network on a
+  /// kit half with the attempts just made (half-grid (row, col): sealed = positive, failed =
+  /// negative), plus random negatives on cells no higher than `table_height` metres (nothing
+  /// there to pick). Deterministic for a seed. Returns the loss.
+  double UpdateSuction(const perception::Heightmap& kit_half, const std::vector<Eigen::Vector2d>& positives,
+                       const std::vector<Eigen::Vector2d>& negatives, double learning_rate, double table_height, uint64_t seed);
+  /// Writes the model to DIR (weights first, model.json last, each atomically), with
+  /// "online_updates" counting UpdateSuction steps.
+  void Save(const std::filesystem::path& dir) const;
 
  private:
   struct Impl;

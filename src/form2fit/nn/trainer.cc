@@ -62,46 +62,6 @@ bool PixelOf(const Eigen::Vector2d& rc_net, int h, int w, int& r, int& c) {
   return r >= 0 && r < h && c >= 0 && c < w;
 }
 
-/// Labels of one suction or place image (docs/NETWORKS.md): pixels within positive_radius of a
-/// positive point are positive; explicit negatives and random pixels outside `exclude` (the
-/// valid region for suction, this step's hole for place) are negative.
-void AddMapLabels(const MapSample& s, int64_t image, int h, int w, int ds, const LossOptions& o, const cv::Mat& exclude, Rng& rng,
-                  PixelLabels& labels) {
-  cv::Mat positive = cv::Mat::zeros(h, w, CV_8UC1);
-  int n_pos = 0;
-  const double radius = o.positive_radius;
-  for (const auto& p : s.positives) {
-    const Eigen::Vector2d u = ToNetworkRc(p, ds);
-    int pr, pc;
-    if (PixelOf(u, h, w, pr, pc) && !positive.at<uint8_t>(pr, pc)) {
-      positive.at<uint8_t>(pr, pc) = 1;
-      labels.Add(Flat(image, pr, pc, h, w), true);
-      ++n_pos;
-    }
-    const int span = static_cast<int>(std::ceil(radius));
-    for (int r = std::max(0, pr - span); r <= std::min(h - 1, pr + span); ++r)
-      for (int c = std::max(0, pc - span); c <= std::min(w - 1, pc + span); ++c) {
-        if (positive.at<uint8_t>(r, c)) continue;
-        if (std::hypot(r + 0.5 - u.x(), c + 0.5 - u.y()) > radius) continue;
-        positive.at<uint8_t>(r, c) = 1;
-        labels.Add(Flat(image, r, c, h, w), true);
-        ++n_pos;
-      }
-  }
-  for (const auto& n : s.negatives) {
-    int r, c;
-    if (PixelOf(ToNetworkRc(n, ds), h, w, r, c) && !positive.at<uint8_t>(r, c)) labels.Add(Flat(image, r, c, h, w), false);
-  }
-  const int want = std::max(o.min_negatives, o.negatives_per_positive * n_pos);
-  int got = 0;
-  for (int attempt = 0; attempt < want * 20 && got < want; ++attempt) {
-    const int r = UniformInt(rng, 0, h - 1), c = UniformInt(rng, 0, w - 1);
-    if (positive.at<uint8_t>(r, c) || (!exclude.empty() && exclude.at<uint8_t>(r, c))) continue;
-    labels.Add(Flat(image, r, c, h, w), false);
-    ++got;
-  }
-}
-
 /// Raw inputs -> normalised batch on the device.
 torch::Tensor Prepare(const torch::Tensor& raw, const Normalisation& norm, const NetworkOptions& net, const torch::Device& device) {
   return Normalise(raw.to(device), norm, net.channels_last);
@@ -268,7 +228,7 @@ StepResult MapStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<con
   const int h = inputs[0].rows, w = inputs[0].cols;
   PixelLabels labels;
   for (size_t b = 0; b < batch.size(); ++b)
-    AddMapLabels(batch[b], static_cast<int64_t>(b), h, w, o.downsample, cfg.train.loss, place ? batch[b].strict : batch[b].valid, rng, labels);
+    MapPixelLabels(batch[b], static_cast<int64_t>(b), h, w, o.downsample, cfg.train.loss, place ? batch[b].strict : batch[b].valid, rng, labels);
   const torch::Tensor logits = net(Prepare(InputTensor(inputs), norm, o, device));
   const torch::Tensor loss = PixelBceLoss(logits, labels);
   opt.zero_grad();

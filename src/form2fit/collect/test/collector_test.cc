@@ -7,6 +7,7 @@
 
 #include "form2fit/common/error.h"
 #include "form2fit/data/dataset.h"
+#include "form2fit/nn/trainer.h"
 
 namespace form2fit::collect {
 namespace {
@@ -97,6 +98,49 @@ TEST(Collector, ExistingDatasetWithoutResumeIsAnError) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("already holds a dataset"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Collector, ASuctionNetworkTrainedOnItsOwnDisassemblySealsMoreOftenThanExploration) {
+  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("fruits"));
+  const fs::path data = FreshDir("suction_data"), model_dir = FreshDir("suction_model");
+  const CollectionStats explore = Collect(kit, data, Small(20));
+  nn::TrainConfig cfg;
+  cfg.data = {data};
+  cfg.out = model_dir;
+  cfg.network = nn::ProfileNetworkOptions("cpu");
+  cfg.network.base_channels = 8;
+  cfg.train = nn::ProfileTrainOptions("cpu");
+  cfg.train.nets = {"suction"};
+  cfg.train.steps = 150;
+  cfg.progress = false;
+  nn::Train(cfg);
+  nn::Model model = nn::Model::Load(model_dir);
+
+  CollectorOptions opt = Small(5);
+  opt.seed = 77;  // other sequences than those it was trained on
+  opt.suction_model = &model;
+  const CollectionStats learned = Collect(kit, FreshDir("suction_learned"), opt);
+  const double explore_rate = double(explore.suction_successes) / explore.suction_attempts;
+  const double learned_rate = double(learned.suction_successes) / learned.suction_attempts;
+  EXPECT_EQ(learned.steps, 5 * 4);
+  EXPECT_GT(learned_rate, explore_rate + 0.2) << explore_rate << " -> " << learned_rate;
+
+  // Online: one update per attempt, and the updated network saved beside the data.
+  opt.online = true;
+  opt.sequences = 1;
+  const fs::path online = FreshDir("suction_online");
+  const CollectionStats o = Collect(kit, online, opt);
+  EXPECT_EQ(o.online_updates, o.suction_attempts);
+  const nn::ModelInfo saved = nn::ReadModelInfo(online / "online_model");
+  EXPECT_EQ(saved.json["online_updates"], o.suction_attempts);
+  opt.workers = 2;
+  opt.resume = true;
+  try {
+    Collect(kit, online, opt);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "--online: the network learns in sequence order; use --workers 1");
   }
 }
 
