@@ -37,4 +37,11 @@ cv::Mat DownsampleMask(const cv::Mat& mask, int downsample) {
   return out;
 }
 
+Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, int cols) {
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const double cx = cols / 2.0, cy = rows / 2.0;
+  const double dx = rc.y() - cx, dy = rc.x() - cy;
+  return Eigen::Vector2d(cy + sa * dx + ca * dy, cx + ca * dx - sa * dy);
+}
+
 }  // namespace form2fit::nn

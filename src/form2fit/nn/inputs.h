@@ -24,4 +24,9 @@ cv::Mat DownsampleMask(const cv::Mat& mask, int downsample);
 inline Eigen::Vector2d ToNetworkRc(const Eigen::Vector2d& rc, int downsample) { return rc / downsample; }
 inline Eigen::Vector2d FromNetworkRc(const Eigen::Vector2d& rc, int downsample) { return rc * downsample; }
 
+/// Where the kit stream's rotation (networks.h RotateImages: counter-clockwise in (x = col,
+/// y = row) by `angle` about the image centre (rows / 2, cols / 2)) moves the continuous point
+/// `rc` of an image of `rows` x `cols`.
+Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, int cols);
+
 }  // namespace form2fit::nn

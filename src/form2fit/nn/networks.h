@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <torch/torch.h>
 
+#include "form2fit/nn/inputs.h"
 #include "form2fit/nn/options.h"
 
 namespace form2fit::nn {
@@ -65,8 +66,7 @@ torch::Tensor Normalise(const torch::Tensor& raw, const Normalisation& n, bool c
 /// (rows / 2, cols / 2) in continuous (row, col); bilinear, zero (the table) outside. Rotate raw
 /// inputs, before Normalise, so that the fill is the table's height.
 torch::Tensor RotateImages(const torch::Tensor& raw, const std::vector<double>& angles);
-/// Where RotateImages moves the continuous point `rc` of an image of `rows` x `cols`.
-Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, int cols);
+/// (RotatePoint, in inputs.h, says where RotateImages moves a point.)
 
 }  // namespace form2fit::nn
 

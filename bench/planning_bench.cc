@@ -1,0 +1,45 @@
+// The planner's matching step (issue: "at most 10 ms for 100 x 100 candidates x 20 rotations on
+// one core"). Run: taskset -c 1 build/form2fit_bench --benchmark_filter=Planner
+
+#include <random>
+
+#include <benchmark/benchmark.h>
+#include <fmt/format.h>
+
+#include "form2fit/planning/planner.h"
+
+namespace form2fit::planning {
+namespace {
+
+nn::DescriptorMap RandomMap(int rows, int cols, int dim, std::mt19937& gen) {
+  std::normal_distribution<float> n(0, 1);
+  nn::DescriptorMap m;
+  m.rows = rows;
+  m.cols = cols;
+  m.dim = dim;
+  m.data.resize(static_cast<size_t>(rows) * cols * dim);
+  for (auto& v : m.data) v = n(gen);
+  return m;
+}
+
+/// range(0) candidates per map, range(1) descriptor length (16: cpu profile, 64: paper), on the
+/// paper profile's 360 x 232 half for both (the resolution only changes the gather).
+void BM_PlannerMatchCandidates(benchmark::State& state) {
+  std::mt19937 gen(1);
+  const int n = static_cast<int>(state.range(0)), dim = static_cast<int>(state.range(1)), rows = 360, cols = 232;
+  const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
+  std::vector<nn::DescriptorMap> kit;
+  for (int k = 0; k < 20; ++k) kit.push_back(RandomMap(rows, cols, dim, gen));
+  std::uniform_int_distribution<int> r(0, rows - 1), c(0, cols - 1);
+  std::vector<Candidate> picks, places;
+  for (int i = 0; i < n; ++i) {
+    picks.push_back({Eigen::Vector2i(r(gen), c(gen)), 1});
+    places.push_back({Eigen::Vector2i(r(gen), c(gen)), 1});
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(MatchCandidates(object, kit, picks, places).distance);
+  state.SetLabel(fmt::format("{} x {} x 20 rotations, d = {}", n, n, dim));
+}
+BENCHMARK(BM_PlannerMatchCandidates)->Args({100, 16})->Args({100, 64})->Args({400, 16})->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace form2fit::planning

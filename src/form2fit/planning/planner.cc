@@ -1,0 +1,204 @@
+#include "form2fit/planning/planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/error.h"
+#include "form2fit/nn/inputs.h"
+
+namespace form2fit::planning {
+
+namespace {
+
+using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+/// Rows of descriptors at the given pixels ([n x d]); `ok[i]` false (row zero) for pixels
+/// outside the image.
+RowMatrix Gather(const nn::DescriptorMap& m, const std::vector<Eigen::Vector2i>& pixels, std::vector<bool>& ok) {
+  RowMatrix out = RowMatrix::Zero(static_cast<Eigen::Index>(pixels.size()), m.dim);
+  ok.assign(pixels.size(), false);
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const auto& p = pixels[i];
+    if (p.x() < 0 || p.x() >= m.rows || p.y() < 0 || p.y() >= m.cols) continue;
+    out.row(static_cast<Eigen::Index>(i)) = Eigen::Map<const Eigen::RowVectorXf>(m.at(p.x(), p.y()), m.dim);
+    ok[i] = true;
+  }
+  return out;
+}
+
+float Sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
+
+Eigen::Vector2d CellOfPixel(const Eigen::Vector2i& px, int ds, int col0) {
+  // The centre of the network pixel, in heightmap cells.
+  return Eigen::Vector2d(px.x() * ds + ds / 2.0, col0 + px.y() * ds + ds / 2.0);
+}
+
+Eigen::Vector3d SurfacePoint(const perception::Heightmap& hm, const geometry::Workspace& ws, const Eigen::Vector2d& rc) {
+  const int r = std::clamp(static_cast<int>(rc.x()), 0, ws.rows() - 1), c = std::clamp(static_cast<int>(rc.y()), 0, ws.cols() - 1);
+  const geometry::Point2 xy = ws.CellCenter(r, c);
+  // The cell's centre is (r + 0.5, c + 0.5); move to the continuous point.
+  const double dx = (rc.y() - (c + 0.5)) * ws.pixel_size(), dy = (rc.x() - (r + 0.5)) * ws.pixel_size();
+  return Eigen::Vector3d(xy.x() + dx, xy.y() + dy, hm.height.at<float>(r, c));
+}
+
+}  // namespace
+
+std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& o, const cv::Mat& mask) {
+  if (logits.empty() || logits.type() != CV_32FC1) throw InputError("planner: the map must be a non-empty CV_32FC1 image");
+  if (!mask.empty() && (mask.size() != logits.size() || mask.type() != CV_8UC1))
+    throw InputError(fmt::format("planner: mask is {}x{}, the map {}x{}", mask.rows, mask.cols, logits.rows, logits.cols));
+  std::vector<Candidate> all;
+  float best = 0;
+  for (int r = 0; r < logits.rows; ++r)
+    for (int c = 0; c < logits.cols; ++c) {
+      if (!mask.empty() && !mask.at<uint8_t>(r, c)) continue;
+      const float p = Sigmoid(logits.at<float>(r, c));
+      all.push_back({Eigen::Vector2i(r, c), p});
+      best = std::max(best, p);
+    }
+  std::sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.probability > b.probability; });
+  size_t keep = all.size();
+  if (o.top_k > 0) {
+    keep = std::min(keep, static_cast<size_t>(o.top_k));
+  } else {
+    const float floor = static_cast<float>(o.threshold_fraction) * best;
+    keep = static_cast<size_t>(std::find_if(all.begin(), all.end(), [&](const Candidate& c) { return c.probability < floor; }) - all.begin());
+  }
+  keep = std::min(keep, static_cast<size_t>(std::max(1, o.max_candidates)));
+  all.resize(std::min(keep, all.size()));
+  return all;
+}
+
+MatchResult MatchCandidates(const nn::DescriptorMap& object, const std::vector<nn::DescriptorMap>& kit_rotations,
+                            const std::vector<Candidate>& picks, const std::vector<Candidate>& places) {
+  MatchResult out;
+  if (picks.empty() || places.empty() || kit_rotations.empty()) return out;
+  const int R = static_cast<int>(kit_rotations.size());
+  std::vector<Eigen::Vector2i> pick_px;
+  for (const auto& c : picks) pick_px.push_back(c.pixel);
+  std::vector<bool> pick_ok;
+  const RowMatrix A = Gather(object, pick_px, pick_ok);
+  const Eigen::VectorXf a2 = A.rowwise().squaredNorm();
+  const float inf = std::numeric_limits<float>::infinity();
+  float best = inf;
+  out.distances.resize(R);
+  for (int k = 0; k < R; ++k) {
+    const nn::DescriptorMap& kit = kit_rotations[k];
+    if (kit.dim != object.dim) throw InputError("planner: object and kit descriptors differ in length");
+    const double angle = nn::RotationAngle(k, R);
+    std::vector<Eigen::Vector2i> place_px;
+    for (const auto& c : places) {
+      const Eigen::Vector2d u = nn::RotatePoint(c.pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), angle, kit.rows, kit.cols);
+      place_px.emplace_back(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+    }
+    std::vector<bool> place_ok;
+    const RowMatrix B = Gather(kit, place_px, place_ok);
+    // ||a - b||^2 = |a|^2 + |b|^2 - 2 a.b, all pairs at once.
+    Eigen::MatrixXf d2 = (-2.f * (A * B.transpose())).colwise() + a2;
+    d2.rowwise() += B.rowwise().squaredNorm().transpose();
+    Eigen::MatrixXf& d = out.distances[k];
+    d = d2.cwiseMax(0.f).cwiseSqrt();
+    for (size_t i = 0; i < picks.size(); ++i)
+      if (!pick_ok[i]) d.row(static_cast<Eigen::Index>(i)).setConstant(inf);
+    for (size_t j = 0; j < places.size(); ++j)
+      if (!place_ok[j]) d.col(static_cast<Eigen::Index>(j)).setConstant(inf);
+    Eigen::Index i, j;
+    const float m = d.minCoeff(&i, &j);
+    if (m < best) {
+      best = m;
+      out.pick = static_cast<int>(i);
+      out.place = static_cast<int>(j);
+      out.rotation = k;
+      out.distance = m;
+    }
+  }
+  return out;
+}
+
+Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o) {
+  if (full.rows() != ws.rows() || full.cols() != ws.cols())
+    throw InputError(fmt::format("planner: heightmap is {}x{}, the workspace grid {}x{}", full.rows(), full.cols(), ws.rows(), ws.cols()));
+  const perception::Heightmap kit = perception::KitHalf(full, ws), object = perception::ObjectHalf(full, ws);
+  const int ds = model.info().network.downsample;
+  Plan plan;
+  plan.suction_logits = model.SuctionLogits(object);
+  plan.place_logits = model.PlaceLogits(kit);
+  plan.picks = SelectCandidates(plan.suction_logits, o, o.pick_mask);
+  plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
+  const MatchResult m = MatchCandidates(model.ObjectDescriptors(object), model.KitDescriptors(kit), plan.picks, plan.places);
+  if (m.pick < 0) return plan;
+  plan.valid = true;
+  plan.rotation = m.rotation;
+  plan.distance = m.distance;
+  plan.theta = -nn::RotationAngle(m.rotation, model.info().network.rotations);
+  if (plan.theta < -M_PI) plan.theta += 2 * M_PI;
+  plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
+  plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
+  plan.p_W = SurfacePoint(full, ws, plan.pick_rc);
+  plan.q_W = SurfacePoint(full, ws, plan.place_rc);
+  return plan;
+}
+
+Json Plan::ToJson(const geometry::Workspace& ws) const {
+  Json j = {{"valid", valid}, {"pick_candidates", picks.size()}, {"place_candidates", places.size()}};
+  if (!valid) return j;
+  j["p_rc"] = {pick_rc.x(), pick_rc.y()};
+  j["q_rc"] = {place_rc.x(), place_rc.y()};
+  j["p_W_mm"] = {p_W.x() * 1e3, p_W.y() * 1e3, p_W.z() * 1e3};
+  j["q_W_mm"] = {q_W.x() * 1e3, q_W.y() * 1e3, q_W.z() * 1e3};
+  j["theta_rad"] = theta;
+  j["theta_deg"] = theta * 180 / M_PI;
+  j["rotation_index"] = rotation;
+  j["distance"] = distance;
+  j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
+  j["place_probability"] = places.empty() ? 0.0 : places.front().probability;
+  (void)ws;
+  return j;
+}
+
+cv::Mat DrawPlan(const Plan& plan, const perception::Heightmap& full, const geometry::Workspace& ws, int ds) {
+  constexpr int kScale = 2;
+  cv::Mat gray, bgr;
+  cv::resize(full.gray, gray, cv::Size(), kScale, kScale, cv::INTER_NEAREST);
+  cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
+  cv::line(bgr, {ws.half_cols() * kScale, 0}, {ws.half_cols() * kScale, bgr.rows}, {80, 80, 80}, 1);
+  auto to_px = [&](const Eigen::Vector2d& rc) { return cv::Point(static_cast<int>(rc.y() * kScale), static_cast<int>(rc.x() * kScale)); };
+  for (const auto& c : plan.picks)
+    cv::circle(bgr, to_px(CellOfPixel(c.pixel, ds, ws.half_cols())), 1, {0, 160, 255}, cv::FILLED);
+  for (const auto& c : plan.places) cv::circle(bgr, to_px(CellOfPixel(c.pixel, ds, 0)), 1, {255, 160, 0}, cv::FILLED);
+  if (plan.valid) {
+    const cv::Point p = to_px(plan.pick_rc), q = to_px(plan.place_rc);
+    cv::circle(bgr, p, 6 * kScale / 2, {0, 0, 255}, 2);
+    cv::drawMarker(bgr, q, {0, 255, 0}, cv::MARKER_CROSS, 8 * kScale, 2);
+    // The turn: a line from q at angle theta (counter-clockwise in (col, row)).
+    const cv::Point tip = q + cv::Point(static_cast<int>(20 * kScale * std::cos(plan.theta)), static_cast<int>(20 * kScale * std::sin(plan.theta)));
+    cv::arrowedLine(bgr, q, tip, {0, 255, 0}, 1);
+    cv::line(bgr, p, q, {0, 200, 255}, 1);
+    cv::putText(bgr, fmt::format("theta {:.0f} deg  d {:.2f}", plan.theta * 180 / M_PI, plan.distance), {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                {0, 255, 0}, 1);
+  }
+  return bgr;
+}
+
+cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws, int ds) {
+  auto heat = [&](const cv::Mat& logits) {
+    cv::Mat p(logits.size(), CV_32FC1);
+    for (int r = 0; r < logits.rows; ++r)
+      for (int c = 0; c < logits.cols; ++c) p.at<float>(r, c) = Sigmoid(logits.at<float>(r, c));
+    cv::Mat u8, color;
+    p.convertTo(u8, CV_8UC1, 255);
+    cv::resize(u8, u8, cv::Size(ws.half_cols(), ws.rows()), 0, 0, cv::INTER_NEAREST);
+    cv::applyColorMap(u8, color, cv::COLORMAP_JET);
+    return color;
+  };
+  cv::Mat out;
+  cv::hconcat(heat(plan.place_logits), heat(plan.suction_logits), out);
+  (void)ds;
+  return out;
+}
+
+}  // namespace form2fit::planning

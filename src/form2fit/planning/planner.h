@@ -1,0 +1,75 @@
+#pragma once
+/// The Form2Fit planner (paper, Sec. "Planner"): candidate picks from the suction map on the object
+/// half, candidate places from the place map on the kit half, and for every pick x place pair and
+/// every kit rotation the L2 distance between the object descriptor at the pick and the kit
+/// descriptor at the place (in that rotation's image); the lowest gives the pick p, the place q and
+/// the turn theta. Vectorised as one matrix product per rotation. Works on the outputs of
+/// nn::Model, so it runs the same on simulated and real heightmaps.
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/json.h"
+#include "form2fit/geometry/workspace.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/perception/heightmap.h"
+
+namespace form2fit::planning {
+
+struct PlannerOptions {
+  /// Candidates: every pixel whose probability is at least this fraction of the map's maximum
+  /// (the original implementation's rule, 0.1) ...
+  double threshold_fraction = 0.1;
+  /// ... or, when > 0, the top_k pixels by probability (the paper's wording).
+  int top_k = 0;
+  /// At most this many candidates per map, the most probable (bounds the cost).
+  int max_candidates = 400;
+  /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
+  /// may be.
+  cv::Mat pick_mask, place_mask;
+};
+
+struct Candidate {
+  Eigen::Vector2i pixel;  ///< network pixel (row, col) of its half.
+  float probability = 0;
+};
+
+/// The matching step alone, on descriptors: for each pick (object pixel) and place (kit pixel of
+/// the unrotated kit image) and rotation k, d = || object(pick) - kit_k(RotatePoint(place, k)) ||.
+struct MatchResult {
+  int pick = -1, place = -1, rotation = -1;  ///< indices of the best pair and rotation.
+  double distance = 0;
+  /// distances[k] is a (picks x places) matrix; +inf where the rotated place leaves the image.
+  std::vector<Eigen::MatrixXf> distances;
+};
+MatchResult MatchCandidates(const nn::DescriptorMap& object, const std::vector<nn::DescriptorMap>& kit_rotations,
+                            const std::vector<Candidate>& picks, const std::vector<Candidate>& places);
+
+/// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.
+std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& options, const cv::Mat& mask);
+
+struct Plan {
+  bool valid = false;                 ///< false when a map had no candidate.
+  Eigen::Vector2d pick_rc, place_rc;  ///< full heightmap grid, continuous (row, col): object half, kit half.
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero(), q_W = Eigen::Vector3d::Zero();  ///< metres; z from the heightmap.
+  double theta = 0;                   ///< the suction tool's turn (radians): minus the kit rotation.
+  int rotation = -1;
+  double distance = 0;
+  std::vector<Candidate> picks, places;
+  cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.
+  Json ToJson(const geometry::Workspace& ws) const;
+};
+
+/// Plans one assembly step on a full heightmap (kit half and object half).
+/// @throws InputError if the heightmap does not match the workspace or the model lacks a network.
+Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& options = {});
+
+/// A picture of a plan: the full gray heightmap with the candidates, the pick (circle), the place
+/// (cross) and the object's outline direction drawn, BGR 8-bit.
+cv::Mat DrawPlan(const Plan& plan, const perception::Heightmap& full, const geometry::Workspace& ws, int downsample);
+/// The suction (object half) and place (kit half) probability maps side by side as a heat map.
+cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws, int downsample);
+
+}  // namespace form2fit::planning

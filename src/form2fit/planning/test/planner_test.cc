@@ -1,0 +1,97 @@
+#include "form2fit/planning/planner.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/nn/inputs.h"
+#include "form2fit/nn/options.h"
+
+namespace form2fit::planning {
+namespace {
+
+nn::DescriptorMap RandomMap(int rows, int cols, int dim, std::mt19937& gen, float scale = 1) {
+  std::normal_distribution<float> n(0, scale);
+  nn::DescriptorMap m;
+  m.rows = rows;
+  m.cols = cols;
+  m.dim = dim;
+  m.data.resize(static_cast<size_t>(rows) * cols * dim);
+  for (auto& v : m.data) v = n(gen);
+  return m;
+}
+
+void Set(nn::DescriptorMap& m, int r, int c, const float* v) { std::copy(v, v + m.dim, m.data.begin() + (static_cast<size_t>(r) * m.cols + c) * m.dim); }
+
+TEST(Planner, TheMatchingPairAndRotationWin) {
+  std::mt19937 gen(4);
+  const int rows = 24, cols = 16, dim = 8, R = 20;
+  const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
+  std::vector<nn::DescriptorMap> kit;
+  for (int k = 0; k < R; ++k) kit.push_back(RandomMap(rows, cols, dim, gen));
+  std::vector<Candidate> picks, places;
+  for (int i = 0; i < 10; ++i) picks.push_back({Eigen::Vector2i(2 + i, 3 + i % 5), 0.9f});
+  for (int j = 0; j < 12; ++j) places.push_back({Eigen::Vector2i(8 + j % 6, 5 + j / 6), 0.8f});
+  // The object pixel of pick 7 appears in rotation 13's image where place 4 moved.
+  const int k_true = 13, i_true = 7, j_true = 4;
+  const Eigen::Vector2d u = nn::RotatePoint(places[j_true].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), nn::RotationAngle(k_true, R), rows, cols);
+  Set(kit[k_true], static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())), object.at(picks[i_true].pixel.x(), picks[i_true].pixel.y()));
+  const MatchResult m = MatchCandidates(object, kit, picks, places);
+  EXPECT_EQ(m.pick, i_true);
+  EXPECT_EQ(m.place, j_true);
+  EXPECT_EQ(m.rotation, k_true);
+  EXPECT_NEAR(m.distance, 0.0, 1e-3);
+}
+
+TEST(Planner, VectorisedDistancesEqualThePairByPairDefinition) {
+  std::mt19937 gen(9);
+  const int rows = 20, cols = 14, dim = 5, R = 4;
+  const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
+  std::vector<nn::DescriptorMap> kit;
+  for (int k = 0; k < R; ++k) kit.push_back(RandomMap(rows, cols, dim, gen));
+  std::vector<Candidate> picks = {{{1, 1}, 1}, {{5, 7}, 1}, {{19, 13}, 1}}, places = {{{0, 0}, 1}, {{10, 7}, 1}, {{19, 0}, 1}};
+  const MatchResult m = MatchCandidates(object, kit, picks, places);
+  for (int k = 0; k < R; ++k)
+    for (size_t i = 0; i < picks.size(); ++i)
+      for (size_t j = 0; j < places.size(); ++j) {
+        const Eigen::Vector2d u = nn::RotatePoint(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), nn::RotationAngle(k, R), rows, cols);
+        const int r = static_cast<int>(std::floor(u.x())), c = static_cast<int>(std::floor(u.y()));
+        const float got = m.distances[k](static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
+        if (r < 0 || r >= rows || c < 0 || c >= cols) {
+          EXPECT_TRUE(std::isinf(got));
+          continue;
+        }
+        double d2 = 0;
+        for (int x = 0; x < dim; ++x) {
+          const double diff = object.at(picks[i].pixel.x(), picks[i].pixel.y())[x] - kit[k].at(r, c)[x];
+          d2 += diff * diff;
+        }
+        EXPECT_NEAR(got, std::sqrt(d2), 1e-4) << k << " " << i << " " << j;
+      }
+}
+
+TEST(Planner, CandidatesFollowTheThresholdTopKAndMask) {
+  cv::Mat logits(4, 4, CV_32FC1, cv::Scalar(-20.0f));  // probability ~0
+  logits.at<float>(1, 1) = 5;                            // ~0.993
+  logits.at<float>(2, 3) = 0;                            // 0.5: above 10% of the max
+  logits.at<float>(3, 0) = -3;                           // 0.047: below
+  PlannerOptions o;
+  auto c = SelectCandidates(logits, o, cv::Mat());
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0].pixel, Eigen::Vector2i(1, 1));
+  EXPECT_EQ(c[1].pixel, Eigen::Vector2i(2, 3));
+  o.top_k = 3;
+  c = SelectCandidates(logits, o, cv::Mat());
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_EQ(c[2].pixel, Eigen::Vector2i(3, 0));
+  cv::Mat mask = cv::Mat::ones(4, 4, CV_8UC1);
+  mask.at<uint8_t>(1, 1) = 0;
+  o.top_k = 0;
+  c = SelectCandidates(logits, o, mask);
+  ASSERT_FALSE(c.empty());
+  EXPECT_EQ(c[0].pixel, Eigen::Vector2i(2, 3));
+}
+
+}  // namespace
+}  // namespace form2fit::planning
