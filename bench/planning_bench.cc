@@ -28,8 +28,10 @@ void BM_PlannerMatchCandidates(benchmark::State& state) {
   std::mt19937 gen(1);
   const int n = static_cast<int>(state.range(0)), dim = static_cast<int>(state.range(1)), rows = 360, cols = 232;
   const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
-  std::vector<nn::DescriptorMap> kit;
-  for (int k = 0; k < 20; ++k) kit.push_back(RandomMap(rows, cols, dim, gen));
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {rows / 2, cols / 2};
+  kit.window.size = 432;  // the half's diagonal: the largest window
+  for (int k = 0; k < 20; ++k) kit.rotations.push_back(RandomMap(kit.window.size, kit.window.size, dim, gen));
   std::uniform_int_distribution<int> r(0, rows - 1), c(0, cols - 1);
   std::vector<Candidate> picks, places;
   for (int i = 0; i < n; ++i) {

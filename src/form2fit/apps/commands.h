@@ -11,5 +11,6 @@ void AddDemoCommand(CLI::App& app);    ///< demo
 void AddHeightmapCommand(CLI::App& app);  ///< heightmap (from captured files)
 void AddCollectCommands(CLI::App& app);   ///< collect, data check
 void AddTrainCommands(CLI::App& app);     ///< train, model check
+void AddEvalCommands(CLI::App& app);      ///< plan, eval success
 
 }  // namespace form2fit::apps

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   form2fit::apps::AddHeightmapCommand(app);
   form2fit::apps::AddCollectCommands(app);
   form2fit::apps::AddTrainCommands(app);
+  form2fit::apps::AddEvalCommands(app);
   form2fit::apps::AddDemoCommand(app);
   try {
     app.parse(argc, argv);

@@ -44,4 +44,35 @@ Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, i
   return Eigen::Vector2d(cy + sa * dx + ca * dy, cx + ca * dx - sa * dy);
 }
 
+KitWindow FindKitWindow(const cv::Mat& kit_input) {
+  int r0 = kit_input.rows, r1 = -1, c0 = kit_input.cols, c1 = -1;
+  for (int r = 0; r < kit_input.rows; ++r) {
+    const cv::Vec2f* row = kit_input.ptr<cv::Vec2f>(r);
+    for (int c = 0; c < kit_input.cols; ++c)
+      if (row[c][1] > kKitMinHeight) {
+        r0 = std::min(r0, r);
+        r1 = std::max(r1, r);
+        c0 = std::min(c0, c);
+        c1 = std::max(c1, c);
+      }
+  }
+  if (r1 < 0) r0 = 0, r1 = kit_input.rows - 1, c0 = 0, c1 = kit_input.cols - 1;
+  KitWindow w;
+  // On a pixel corner, so that the (even-sized) window is whole pixels of the half.
+  w.centre = Eigen::Vector2d((r0 + r1 + 1) / 2, (c0 + c1 + 1) / 2);
+  const int side = static_cast<int>(std::ceil(std::hypot(r1 - r0 + 1, c1 - c0 + 1))) + 2 * kKitWindowMargin;
+  w.size = side + (side % 2);
+  return w;
+}
+
+cv::Mat CropKitWindow(const cv::Mat& kit_input, const KitWindow& w) {
+  cv::Mat out = cv::Mat::zeros(w.size, w.size, CV_32FC2);
+  // Window pixel (0, 0) is half pixel `origin` (whole: the centre is on a pixel corner).
+  const Eigen::Vector2d origin = w.FromWindow(Eigen::Vector2d(0, 0));
+  const int orow = static_cast<int>(std::lround(origin.x())), ocol = static_cast<int>(std::lround(origin.y()));
+  const cv::Rect src_rect = cv::Rect(ocol, orow, w.size, w.size) & cv::Rect(0, 0, kit_input.cols, kit_input.rows);
+  if (src_rect.area() > 0) kit_input(src_rect).copyTo(out(cv::Rect(src_rect.x - ocol, src_rect.y - orow, src_rect.width, src_rect.height)));
+  return out;
+}
+
 }  // namespace form2fit::nn

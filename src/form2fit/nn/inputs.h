@@ -24,6 +24,28 @@ cv::Mat DownsampleMask(const cv::Mat& mask, int downsample);
 inline Eigen::Vector2d ToNetworkRc(const Eigen::Vector2d& rc, int downsample) { return rc / downsample; }
 inline Eigen::Vector2d FromNetworkRc(const Eigen::Vector2d& rc, int downsample) { return rc * downsample; }
 
+/// The square window of the kit stream (paper: the kit half goes in rotated about the kit's
+/// centre): centred on the bounding box of the kit half's raised pixels (the kits; a heightmap
+/// cue, so it works on real images), as wide as that box's diagonal plus a margin, so that no
+/// kit pixel leaves the image at any rotation; pixels outside the half are the table (zero).
+/// Cropping to it also makes the 20 rotated images much smaller than the half.
+struct KitWindow {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();  ///< network pixels, continuous (row, col) of the half.
+  int size = 0;                                      ///< side, network pixels (even).
+  /// Half (row, col) -> window (row, col), and back.
+  Eigen::Vector2d ToWindow(const Eigen::Vector2d& rc) const { return rc - centre + Eigen::Vector2d(size / 2.0, size / 2.0); }
+  Eigen::Vector2d FromWindow(const Eigen::Vector2d& rc) const { return rc + centre - Eigen::Vector2d(size / 2.0, size / 2.0); }
+};
+/// Network pixels of margin around the kits' bounding box.
+inline constexpr int kKitWindowMargin = 4;
+/// Heights above this (metres) count as kit.
+inline constexpr double kKitMinHeight = 0.005;
+/// The window of a kit-half network input (CV_32FC2); the whole half's diagonal when nothing is
+/// raised.
+KitWindow FindKitWindow(const cv::Mat& kit_input);
+/// The window's pixels (size x size CV_32FC2), zero outside the half.
+cv::Mat CropKitWindow(const cv::Mat& kit_input, const KitWindow& window);
+
 /// Where the kit stream's rotation (networks.h RotateImages: counter-clockwise in (x = col,
 /// y = row) by `angle` about the image centre (rows / 2, cols / 2)) moves the continuous point
 /// `rc` of an image of `rows` x `cols`.

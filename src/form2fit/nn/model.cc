@@ -112,14 +112,16 @@ DescriptorMap Model::ObjectDescriptors(const perception::Heightmap& object_half)
   return ToDescriptorMap(impl_->Forward("matching", InputTensor({NetworkInput(object_half, impl_->info.network.downsample)}))[0]);
 }
 
-std::vector<DescriptorMap> Model::KitDescriptors(const perception::Heightmap& kit_half) const {
+KitDescriptorSet Model::KitDescriptors(const perception::Heightmap& kit_half) const {
   const int R = impl_->info.network.rotations;
   std::vector<double> angles(R);
   for (int k = 0; k < R; ++k) angles[k] = RotationAngle(k, R);
   const cv::Mat input = NetworkInput(kit_half, impl_->info.network.downsample);
-  const torch::Tensor desc = impl_->Forward("matching", RotateImages(InputTensor(std::vector<cv::Mat>(R, input)), angles));
-  std::vector<DescriptorMap> out;
-  for (int k = 0; k < R; ++k) out.push_back(ToDescriptorMap(desc[k]));
+  KitDescriptorSet out;
+  out.window = FindKitWindow(input);
+  const torch::Tensor desc =
+      impl_->Forward("matching", RotateImages(InputTensor(std::vector<cv::Mat>(R, CropKitWindow(input, out.window))), angles));
+  for (int k = 0; k < R; ++k) out.rotations.push_back(ToDescriptorMap(desc[k]));
   return out;
 }
 

@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "form2fit/common/json.h"
+#include "form2fit/nn/inputs.h"
 #include "form2fit/nn/options.h"
 #include "form2fit/perception/heightmap.h"
 
@@ -42,6 +43,13 @@ struct DescriptorMap {
   const float* at(int r, int c) const { return data.data() + (static_cast<size_t>(r) * cols + c) * dim; }
 };
 
+/// The kit stream: the kit window (inputs.h) and its descriptors at each rotation (index k: the
+/// window turned by RotationAngle(k) about its centre).
+struct KitDescriptorSet {
+  KitWindow window;
+  std::vector<DescriptorMap> rotations;
+};
+
 class Model {
  public:
   /// Loads every network listed in model.json. @throws InputError naming the file on a missing,
@@ -58,10 +66,10 @@ class Model {
   cv::Mat SuctionLogits(const perception::Heightmap& half) const;
   /// Place logits of a kit half.
   cv::Mat PlaceLogits(const perception::Heightmap& kit_half) const;
-  /// Descriptors of an object half, and of a kit half turned by each of the options' rotations
-  /// (index k turned by RotationAngle(k), about the half's centre, as networks.h RotateImages).
+  /// Descriptors of an object half, and of a kit half's window turned by each of the options'
+  /// rotations (as networks.h RotateImages).
   DescriptorMap ObjectDescriptors(const perception::Heightmap& object_half) const;
-  std::vector<DescriptorMap> KitDescriptors(const perception::Heightmap& kit_half) const;
+  KitDescriptorSet KitDescriptors(const perception::Heightmap& kit_half) const;
 
   /// The paper's online update during collection: one Adam step of the suction network on a
   /// kit half with the attempts just made (half-grid (row, col): sealed = positive, failed =

@@ -142,30 +142,32 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
   std::vector<double> errors_mm;
   Rng rng = MakeRng(seed, 0);
   for (const MatchSample* s : samples) {
-    const int h = s->kit.rows, w = s->kit.cols;
-    const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, s->kit));
-    const torch::Tensor x = torch::cat({InputTensor({s->object}), RotateImages(raw_kit, angles)});
-    const torch::Tensor rows = DescriptorRows(net(Prepare(x, norm, o, device))).to(torch::kCPU).contiguous();
+    const int h = s->object.rows, w = s->object.cols;
+    const KitWindow win = FindKitWindow(s->kit);
+    const int S = win.size;
+    const torch::Tensor obj_rows = DescriptorRows(net(Prepare(InputTensor({s->object}), norm, o, device))).to(torch::kCPU).contiguous();
+    const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, CropKitWindow(s->kit, win)));
+    const torch::Tensor kit_rows = DescriptorRows(net(Prepare(RotateImages(raw_kit, angles), norm, o, device))).to(torch::kCPU).contiguous();
     const int truth = NearestRotation(s->theta, R);
     // Up to 100 correspondences spread over the pair.
     const size_t n = s->correspondences.size();
     const size_t stride = std::max<size_t>(1, n / 100);
     std::vector<double> total(R, 0.0);
     std::vector<int> counted(R, 0);
-    std::vector<std::pair<int64_t, int64_t>> error_queries;  // object row, true kit pixel (flat in image 1 + truth)
+    std::vector<std::pair<int64_t, int64_t>> error_queries;  // object row, true kit row (image `truth`)
     for (size_t i = 0; i < n; i += stride) {
       const auto& [kit_rc, object_rc] = s->correspondences[i];
       int orow, ocol;
       if (!PixelOf(ToNetworkRc(object_rc, ds), h, w, orow, ocol)) continue;
-      const torch::Tensor a = rows[Flat(0, orow, ocol, h, w)];
+      const torch::Tensor a = obj_rows[Flat(0, orow, ocol, h, w)];
       std::vector<double> d(R, std::numeric_limits<double>::infinity());
       for (int k = 0; k < R; ++k) {
         int kr, kc;
-        if (!PixelOf(RotatePoint(ToNetworkRc(kit_rc, ds), angles[k], h, w), h, w, kr, kc)) continue;
-        d[k] = (a - rows[Flat(1 + k, kr, kc, h, w)]).pow(2).sum().sqrt().item<double>();
+        if (!PixelOf(RotatePoint(win.ToWindow(ToNetworkRc(kit_rc, ds)), angles[k], S, S), S, S, kr, kc)) continue;
+        d[k] = (a - kit_rows[Flat(k, kr, kc, S, S)]).pow(2).sum().sqrt().item<double>();
         total[k] += d[k];
         ++counted[k];
-        if (k == truth) error_queries.emplace_back(Flat(0, orow, ocol, h, w), Flat(1 + k, kr, kc, h, w));
+        if (k == truth) error_queries.emplace_back(Flat(0, orow, ocol, h, w), Flat(k, kr, kc, S, S));
       }
       const int best = static_cast<int>(std::min_element(d.begin(), d.end()) - d.begin());
       if (!std::isfinite(d[best])) continue;
@@ -183,15 +185,15 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
       within_c += CircularDistance(best_c, truth, R) <= 1;
       ++pairs;
     }
-    // Nearest-descriptor match over the whole kit image at the true rotation, for 20 pixels.
+    // Nearest-descriptor match over the whole kit window at the true rotation, for 20 pixels.
     std::shuffle(error_queries.begin(), error_queries.end(), rng);
     if (error_queries.size() > 20) error_queries.resize(20);
     if (!error_queries.empty()) {
-      const torch::Tensor kit_rows = rows.slice(0, Flat(1 + truth, 0, 0, h, w), Flat(2 + truth, 0, 0, h, w));
-      for (const auto& [qrow, true_flat] : error_queries) {
-        const int64_t nearest = (kit_rows - rows[qrow]).pow(2).sum(1).argmin().item<int64_t>();
-        const int64_t t = true_flat - Flat(1 + truth, 0, 0, h, w);
-        const double dr = static_cast<double>(nearest / w - t / w), dc = static_cast<double>(nearest % w - t % w);
+      const torch::Tensor window_rows = kit_rows.slice(0, Flat(truth, 0, 0, S, S), Flat(truth + 1, 0, 0, S, S));
+      for (const auto& [qrow, true_row] : error_queries) {
+        const int64_t nearest = (window_rows - obj_rows[qrow]).pow(2).sum(1).argmin().item<int64_t>();
+        const int64_t t = true_row - Flat(truth, 0, 0, S, S);
+        const double dr = static_cast<double>(nearest / S - t / S), dc = static_cast<double>(nearest % S - t % S);
         errors_mm.push_back(std::hypot(dr, dc) * ds * ws.pixel_size() * 1000);
       }
     }
@@ -257,23 +259,31 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
     subset.insert(subset.end(), others.begin(), others.begin() + (K - 1));
     subsets.push_back(subset);
     objects.push_back(batch.back().object);
-    for (int k : subset) {
-      kits.push_back(batch.back().kit);
-      angles.push_back(RotationAngle(k, R));
-    }
+    for (int k : subset) angles.push_back(RotationAngle(k, R));
+  }
+  // The kit windows of the batch share one size (the largest), each centred on its own kits.
+  std::vector<KitWindow> windows;
+  int S = 0;
+  for (const MatchSample& m : batch) {
+    windows.push_back(FindKitWindow(m.kit));
+    S = std::max(S, windows.back().size);
+  }
+  for (size_t b = 0; b < batch.size(); ++b) {
+    windows[b].size = S;
+    for (int j = 0; j < K; ++j) kits.push_back(CropKitWindow(batch[b].kit, windows[b]));
   }
   const int h = objects[0].rows, w = objects[0].cols;
-  const torch::Tensor x = torch::cat({InputTensor(objects), RotateImages(InputTensor(kits), angles)});
-  const torch::Tensor rows = DescriptorRows(net(Prepare(x, norm, o, device)));
+  const torch::Tensor obj_rows = DescriptorRows(net(Prepare(InputTensor(objects), norm, o, device)));
+  const torch::Tensor kit_rows = DescriptorRows(net(Prepare(RotateImages(InputTensor(kits), angles), norm, o, device)));
 
   std::vector<int64_t> ma, mb, na, nb;
   const int matches_per = std::max(1, lo.matches), non_per = std::max(0, lo.non_matches);
   for (int b = 0; b < B; ++b) {
     const MatchSample& s = batch[b];
     if (s.correspondences.empty()) continue;
-    auto kit_image = [&](int slot) { return static_cast<int64_t>(B + b * K + slot); };
+    auto kit_image = [&](int slot) { return static_cast<int64_t>(b * K + slot); };
     auto kit_pixel = [&](const Eigen::Vector2d& kit_rc, int slot, int& r, int& c) {
-      return PixelOf(RotatePoint(ToNetworkRc(kit_rc, o.downsample), RotationAngle(subsets[b][slot], R), h, w), h, w, r, c);
+      return PixelOf(RotatePoint(windows[b].ToWindow(ToNetworkRc(kit_rc, o.downsample)), RotationAngle(subsets[b][slot], R), S, S), S, S, r, c);
     };
     const int n = static_cast<int>(s.correspondences.size());
     // Matches at the true rotation (slot 0).
@@ -282,7 +292,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       int orr, oc, kr, kc;
       if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(kit_rc, 0, kr, kc)) continue;
       ma.push_back(Flat(b, orr, oc, h, w));
-      mb.push_back(Flat(kit_image(0), kr, kc, h, w));
+      mb.push_back(Flat(kit_image(0), kr, kc, S, S));
     }
     // Non-matches, in three equal kinds: the true partner at a wrong rotation; another hole
     // pixel (a non-partner) at the true rotation, which teaches where in the hole a pixel
@@ -305,17 +315,18 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         slot = UniformInt(rng, 0, K - 1);
         int tr = -1000, tc = -1000;
         kit_pixel(kit_rc, slot, tr, tc);
-        kr = UniformInt(rng, 0, h - 1);
-        kc = UniformInt(rng, 0, w - 1);
+        kr = UniformInt(rng, 0, S - 1);
+        kc = UniformInt(rng, 0, S - 1);
         if (slot == 0 && std::hypot(kr - tr, kc - tc) < 2) continue;
       }
       na.push_back(Flat(b, orr, oc, h, w));
-      nb.push_back(Flat(kit_image(slot), kr, kc, h, w));
+      nb.push_back(Flat(kit_image(slot), kr, kc, S, S));
     }
   }
-  const torch::Tensor empty = torch::zeros({0, rows.size(1)}, rows.options());
-  auto take = [&](const std::vector<int64_t>& idx) { return idx.empty() ? empty : Gather(rows, idx); };
-  const ContrastiveTerms t = ContrastiveLoss(take(ma), take(mb), take(na), take(nb), lo);
+  const torch::Tensor empty = torch::zeros({0, obj_rows.size(1)}, obj_rows.options());
+  auto take = [&](const torch::Tensor& rows, const std::vector<int64_t>& idx) { return idx.empty() ? empty : Gather(rows, idx); };
+  const ContrastiveTerms t =
+      ContrastiveLoss(take(obj_rows, ma), take(kit_rows, mb), take(obj_rows, na), take(kit_rows, nb), lo);
   opt.zero_grad();
   t.total.backward();
   opt.step();

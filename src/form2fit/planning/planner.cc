@@ -73,9 +73,10 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
   return all;
 }
 
-MatchResult MatchCandidates(const nn::DescriptorMap& object, const std::vector<nn::DescriptorMap>& kit_rotations,
+MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places) {
   MatchResult out;
+  const std::vector<nn::DescriptorMap>& kit_rotations = kit_set.rotations;
   if (picks.empty() || places.empty() || kit_rotations.empty()) return out;
   const int R = static_cast<int>(kit_rotations.size());
   std::vector<Eigen::Vector2i> pick_px;
@@ -92,7 +93,7 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const std::vector<n
     const double angle = nn::RotationAngle(k, R);
     std::vector<Eigen::Vector2i> place_px;
     for (const auto& c : places) {
-      const Eigen::Vector2d u = nn::RotatePoint(c.pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), angle, kit.rows, kit.cols);
+      const Eigen::Vector2d u = nn::RotatePoint(kit_set.window.ToWindow(c.pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), angle, kit.rows, kit.cols);
       place_px.emplace_back(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
     }
     std::vector<bool> place_ok;

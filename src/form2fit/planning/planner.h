@@ -37,14 +37,14 @@ struct Candidate {
 };
 
 /// The matching step alone, on descriptors: for each pick (object pixel) and place (kit pixel of
-/// the unrotated kit image) and rotation k, d = || object(pick) - kit_k(RotatePoint(place, k)) ||.
+/// the kit half) and rotation k, d = || object(pick) - kit_k(RotatePoint(window(place), k)) ||.
 struct MatchResult {
   int pick = -1, place = -1, rotation = -1;  ///< indices of the best pair and rotation.
   double distance = 0;
   /// distances[k] is a (picks x places) matrix; +inf where the rotated place leaves the image.
   std::vector<Eigen::MatrixXf> distances;
 };
-MatchResult MatchCandidates(const nn::DescriptorMap& object, const std::vector<nn::DescriptorMap>& kit_rotations,
+MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places);
 
 /// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.

@@ -145,3 +145,32 @@ TEST(Options, NearestRotationWrapsAndRounds) {
 
 }  // namespace
 }  // namespace form2fit::nn
+
+namespace form2fit::nn {
+namespace {
+
+TEST(KitWindow, CoversTheRaisedPixelsAtEveryRotationAndCropsThemExactly) {
+  cv::Mat half(90, 58, CV_32FC2, cv::Scalar(0, 0));
+  half(cv::Rect(40, 60, 12, 20)).setTo(cv::Scalar(0.5, 0.02));  // cols 40-51, rows 60-79, near a corner
+  half.at<cv::Vec2f>(70, 45) = cv::Vec2f(0.9f, 0.03f);
+  const KitWindow w = FindKitWindow(half);
+  EXPECT_EQ(w.size % 2, 0);
+  EXPECT_GE(w.size, static_cast<int>(std::hypot(20, 12)));
+  const cv::Mat crop = CropKitWindow(half, w);
+  ASSERT_EQ(crop.size(), cv::Size(w.size, w.size));
+  const Eigen::Vector2d u = w.ToWindow({70.5, 45.5});
+  EXPECT_FLOAT_EQ(crop.at<cv::Vec2f>(static_cast<int>(u.x()), static_cast<int>(u.y()))[1], 0.03f);
+  EXPECT_EQ(w.FromWindow(u), Eigen::Vector2d(70.5, 45.5));
+  // Every raised pixel stays inside the window at every rotation.
+  for (int k = 0; k < 20; ++k)
+    for (const Eigen::Vector2d& corner : {Eigen::Vector2d(60, 40), Eigen::Vector2d(80, 52), Eigen::Vector2d(60, 52), Eigen::Vector2d(80, 40)}) {
+      const Eigen::Vector2d p = RotatePoint(w.ToWindow(corner), RotationAngle(k, 20), w.size, w.size);
+      EXPECT_GE(p.minCoeff(), 0);
+      EXPECT_LE(p.maxCoeff(), w.size);
+    }
+  // Outside the half is the table.
+  EXPECT_EQ(crop.at<cv::Vec2f>(w.size - 1, w.size - 1)[1], 0.0f);
+}
+
+}  // namespace
+}  // namespace form2fit::nn

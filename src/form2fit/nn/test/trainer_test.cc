@@ -180,7 +180,7 @@ TEST_F(SyntheticData, TrainWritesAModelThatLoadsAndResumeAfterAKillGivesTheSameM
   const Model loaded = Model::Load(dir.path() / "whole");
   perception::Heightmap half = data::testing::Empty(geometry::Workspace(testing::SmallWorkspace())).Columns(0, 64);
   EXPECT_EQ(loaded.SuctionLogits(half).size(), cv::Size(32, 32));
-  EXPECT_EQ(loaded.KitDescriptors(half).size(), 20u);
+  EXPECT_EQ(loaded.KitDescriptors(half).rotations.size(), 20u);
 
   // Killed after 9 optimiser steps: suction finished, place checkpointed at step 2 of 6.
   TrainConfig killed = TinyConfig(data(), dir.path() / "killed");

@@ -26,17 +26,20 @@ void Set(nn::DescriptorMap& m, int r, int c, const float* v) { std::copy(v, v + 
 
 TEST(Planner, TheMatchingPairAndRotationWin) {
   std::mt19937 gen(4);
-  const int rows = 24, cols = 16, dim = 8, R = 20;
+  const int rows = 24, cols = 16, dim = 8, R = 20, S = 20;
   const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
-  std::vector<nn::DescriptorMap> kit;
-  for (int k = 0; k < R; ++k) kit.push_back(RandomMap(rows, cols, dim, gen));
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {12, 9};  // a window of the kit half centred off the half's centre
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
   std::vector<Candidate> picks, places;
   for (int i = 0; i < 10; ++i) picks.push_back({Eigen::Vector2i(2 + i, 3 + i % 5), 0.9f});
   for (int j = 0; j < 12; ++j) places.push_back({Eigen::Vector2i(8 + j % 6, 5 + j / 6), 0.8f});
   // The object pixel of pick 7 appears in rotation 13's image where place 4 moved.
   const int k_true = 13, i_true = 7, j_true = 4;
-  const Eigen::Vector2d u = nn::RotatePoint(places[j_true].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), nn::RotationAngle(k_true, R), rows, cols);
-  Set(kit[k_true], static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())), object.at(picks[i_true].pixel.x(), picks[i_true].pixel.y()));
+  const Eigen::Vector2d u =
+      nn::RotatePoint(kit.window.ToWindow(places[j_true].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k_true, R), S, S);
+  Set(kit.rotations[k_true], static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())), object.at(picks[i_true].pixel.x(), picks[i_true].pixel.y()));
   const MatchResult m = MatchCandidates(object, kit, picks, places);
   EXPECT_EQ(m.pick, i_true);
   EXPECT_EQ(m.place, j_true);
@@ -46,25 +49,28 @@ TEST(Planner, TheMatchingPairAndRotationWin) {
 
 TEST(Planner, VectorisedDistancesEqualThePairByPairDefinition) {
   std::mt19937 gen(9);
-  const int rows = 20, cols = 14, dim = 5, R = 4;
+  const int rows = 20, cols = 14, dim = 5, R = 4, S = 18;
   const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
-  std::vector<nn::DescriptorMap> kit;
-  for (int k = 0; k < R; ++k) kit.push_back(RandomMap(rows, cols, dim, gen));
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {10, 6};
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
   std::vector<Candidate> picks = {{{1, 1}, 1}, {{5, 7}, 1}, {{19, 13}, 1}}, places = {{{0, 0}, 1}, {{10, 7}, 1}, {{19, 0}, 1}};
   const MatchResult m = MatchCandidates(object, kit, picks, places);
   for (int k = 0; k < R; ++k)
     for (size_t i = 0; i < picks.size(); ++i)
       for (size_t j = 0; j < places.size(); ++j) {
-        const Eigen::Vector2d u = nn::RotatePoint(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), nn::RotationAngle(k, R), rows, cols);
+        const Eigen::Vector2d u =
+            nn::RotatePoint(kit.window.ToWindow(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
         const int r = static_cast<int>(std::floor(u.x())), c = static_cast<int>(std::floor(u.y()));
         const float got = m.distances[k](static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
-        if (r < 0 || r >= rows || c < 0 || c >= cols) {
+        if (r < 0 || r >= S || c < 0 || c >= S) {
           EXPECT_TRUE(std::isinf(got));
           continue;
         }
         double d2 = 0;
         for (int x = 0; x < dim; ++x) {
-          const double diff = object.at(picks[i].pixel.x(), picks[i].pixel.y())[x] - kit[k].at(r, c)[x];
+          const double diff = object.at(picks[i].pixel.x(), picks[i].pixel.y())[x] - kit.rotations[k].at(r, c)[x];
           d2 += diff * diff;
         }
         EXPECT_NEAR(got, std::sqrt(d2), 1e-4) << k << " " << i << " " << j;

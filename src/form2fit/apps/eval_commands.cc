@@ -1,0 +1,124 @@
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "form2fit/apps/commands.h"
+#include "form2fit/common/error.h"
+#include "form2fit/common/progress.h"
+#include "form2fit/common/version.h"
+#include "form2fit/eval/assembly.h"
+#include "form2fit/eval/paper_figures.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/perception/image_io.h"
+#include "form2fit/planning/planner.h"
+#include "form2fit/sim/kit_model.h"
+
+namespace form2fit::apps {
+namespace {
+
+struct EvalFlags {
+  std::string model, kit, heightmap, out, pictures;
+  int trials = 20, attempts = 2, top_k = 0;
+  double threshold = 0.1;
+  uint64_t seed = 0;
+  bool novel = false, json = false, no_intervene = false;
+};
+
+void PlanCommand(const EvalFlags& f) {
+  const nn::Model model = nn::Model::Load(f.model);
+  const geometry::Workspace ws;
+  const perception::Heightmap hm = perception::ReadHeightmap(f.heightmap, "heightmap");
+  if (hm.rows() != ws.rows() || hm.cols() != ws.cols())
+    throw InputError(fmt::format("{}/heightmap_gray.png: is {}x{}, the workspace grid is {}x{}", f.heightmap, hm.rows(), hm.cols(), ws.rows(), ws.cols()));
+  planning::PlannerOptions po;
+  po.top_k = f.top_k;
+  po.threshold_fraction = f.threshold;
+  const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
+  Json j = plan.ToJson(ws);
+  j["model"] = f.model;
+  j["heightmap"] = f.heightmap;
+  if (!f.out.empty()) {
+    const int ds = model.info().network.downsample;
+    std::filesystem::create_directories(f.out);
+    perception::WritePngFile(std::filesystem::path(f.out) / "plan.png", planning::DrawPlan(plan, hm, ws, ds));
+    perception::WritePngFile(std::filesystem::path(f.out) / "maps.png", planning::DrawMaps(plan, ws, ds));
+    j["pictures"] = {(std::filesystem::path(f.out) / "plan.png").string(), (std::filesystem::path(f.out) / "maps.png").string()};
+  }
+  if (f.json) {
+    std::cout << j.dump(2) << "\n";
+  } else if (!plan.valid) {
+    fmt::print("no plan: {} pick and {} place candidates\n", plan.picks.size(), plan.places.size());
+  } else {
+    fmt::print("pick p = ({:.1f}, {:.1f}) mm, place q = ({:.1f}, {:.1f}) mm, turn theta = {:.0f} deg (rotation {}), descriptor distance {:.3f}\n",
+               plan.p_W.x() * 1e3, plan.p_W.y() * 1e3, plan.q_W.x() * 1e3, plan.q_W.y() * 1e3, plan.theta * 180 / M_PI, plan.rotation,
+               plan.distance);
+    if (!f.out.empty()) fmt::print("pictures: {}/plan.png, {}/maps.png\n", f.out, f.out);
+  }
+  if (!plan.valid) throw InputError(fmt::format("{}: the planner found no candidate", f.heightmap));
+}
+
+void SuccessCommand(const EvalFlags& f) {
+  const nn::Model model = nn::Model::Load(f.model);
+  const auto kits = sim::LoadKits(f.kit);
+  eval::SuccessOptions opt;
+  opt.trials = f.trials;
+  opt.seed = f.seed;
+  opt.novel = f.novel;
+  opt.assembly.actions_per_object = f.attempts;
+  opt.assembly.intervene = !f.no_intervene;
+  opt.assembly.planner.top_k = f.top_k;
+  opt.assembly.planner.threshold_fraction = f.threshold;
+  if (!f.pictures.empty()) opt.assembly.pictures = f.pictures;
+  Progress bar("trials", f.trials);
+  Json r = eval::EvalSuccess(kits, model, f.model, opt, [&](int done, int, double rate) { bar.Update(done, fmt::format("success {:.2f}", rate)); });
+  bar.Finish();
+  const auto paper = eval::PaperSuccess(f.kit, f.novel);
+  r["paper_success_rate"] = paper ? Json(*paper) : Json(nullptr);
+  if (!f.pictures.empty()) r["pictures"] = f.pictures;
+  if (f.json) {
+    std::cout << r.dump(2) << "\n";
+    return;
+  }
+  fmt::print("## eval success: `{}` ({} trials, seed {}, model `{}`, commit {})\n\n", f.kit, f.trials, f.seed, f.model, r["commit"].get<std::string>());
+  fmt::print("| object | success |\n|---|---|\n");
+  for (const auto& [label, rate] : r["per_object"].items()) fmt::print("| {} | {:.2f} |\n", label, rate.get<double>());
+  fmt::print("| **mean** | **{:.2f}** (paper: {}) |\n\n", r["success_rate"].get<double>(), paper ? fmt::format("{:.2f}", *paper) : "-");
+  fmt::print("suction sealed in {:.2f} of {} actions; {} interventions; {:.2f} s per plan\n", r["suction_rate"].get<double>(),
+             r["actions"].get<int>(), r["interventions"].get<int>(), r["plan_seconds_mean"].get<double>());
+  if (!f.pictures.empty()) fmt::print("pictures of trial 0: {}/step_NN_plan.png, step_NN_maps.png\n", f.pictures);
+}
+
+}  // namespace
+
+void AddEvalCommands(CLI::App& app) {
+  auto f = std::make_shared<EvalFlags>();
+  CLI::App* plan = app.add_subcommand("plan", "Plan one assembly step (p, q, theta) on a captured heightmap with a trained model");
+  plan->add_option("--model", f->model, "Model directory")->required();
+  plan->add_option("--heightmap", f->heightmap, "Folder with heightmap_gray.png and heightmap_depth.png (form2fit heightmap or scene render)")
+      ->required();
+  plan->add_option("--top-k", f->top_k, "Keep the k best candidates per map (default: all above 10% of the maximum)");
+  plan->add_option("--threshold", f->threshold, "Candidates: pixels above this fraction of the map's maximum")->capture_default_str();
+  plan->add_option("--out", f->out, "Write plan.png and maps.png here");
+  plan->add_flag("--json", f->json, "Print JSON");
+  plan->callback([f] { PlanCommand(*f); });
+
+  CLI::App* eval = app.add_subcommand("eval", "The paper's evaluation protocols in the simulated cell");
+  eval->require_subcommand(1);
+  CLI::App* success = eval->add_subcommand("success", "Assembly success under random kit and object poses (Tables II and III)");
+  success->add_option("--model", f->model, "Model directory")->required();
+  success->add_option("--kit", f->kit, "Kit name or file; a comma list puts several kits in one scene")->required();
+  success->add_option("--trials", f->trials, "Trials (the paper: 5 kit poses x 4)")->capture_default_str();
+  success->add_option("--seed", f->seed, "Random seed")->capture_default_str();
+  success->add_option("--attempts", f->attempts, "Action budget per object")->capture_default_str();
+  success->add_option("--top-k", f->top_k, "Planner: the k best candidates per map (default: all above 10% of the maximum)");
+  success->add_option("--threshold", f->threshold, "Planner: candidates above this fraction of each map's maximum")->capture_default_str();
+  success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
+  success->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");
+  success->add_option("--pictures", f->pictures, "Write the first trial's plans and maps here");
+  success->add_flag("--json", f->json, "Print JSON");
+  success->callback([f] { SuccessCommand(*f); });
+}
+
+}  // namespace form2fit::apps
