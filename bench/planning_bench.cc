@@ -22,7 +22,8 @@ nn::DescriptorMap RandomMap(int rows, int cols, int dim, std::mt19937& gen) {
   return m;
 }
 
-/// range(0) candidates per map, range(1) descriptor length (16: cpu profile, 64: paper), on the
+/// range(0) candidates per map, range(1) descriptor length (16: cpu profile, 64: paper),
+/// range(2) the patch radius, on the
 /// paper profile's 360 x 232 half for both (the resolution only changes the gather).
 void BM_PlannerMatchCandidates(benchmark::State& state) {
   std::mt19937 gen(1);
@@ -38,10 +39,13 @@ void BM_PlannerMatchCandidates(benchmark::State& state) {
     picks.push_back({Eigen::Vector2i(r(gen), c(gen)), 1});
     places.push_back({Eigen::Vector2i(r(gen), c(gen)), 1});
   }
-  for (auto _ : state) benchmark::DoNotOptimize(MatchCandidates(object, kit, picks, places).distance);
-  state.SetLabel(fmt::format("{} x {} x 20 rotations, d = {}", n, n, dim));
+  const int patch = static_cast<int>(state.range(2));
+  for (auto _ : state) benchmark::DoNotOptimize(MatchCandidates(object, kit, picks, places, patch).distance);
+  state.SetLabel(fmt::format("{} x {} x 20 rotations, d = {}, patch radius {}", n, n, dim, patch));
 }
-BENCHMARK(BM_PlannerMatchCandidates)->Args({100, 16})->Args({100, 64})->Args({400, 16})->Unit(benchmark::kMillisecond);
+// {candidates, descriptor length, patch radius (0: single pixels; the planner's default is 6)}
+BENCHMARK(BM_PlannerMatchCandidates)->Args({100, 16, 0})->Args({100, 64, 0})->Args({400, 16, 0})->Args({100, 16, 6})->Args({400, 16, 6})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace form2fit::planning

@@ -110,9 +110,20 @@ fails_with "model check of a broken model" "model.json: version: missing" $bin m
 for cmd in train "model check"; do check "--help of '$cmd'" $bin $cmd --help; done
 
 # The demo (the README's main command), on one kit to keep the test short.
-check "demo" $bin demo --kit tape-runner --trials 1 --out "$tmp/demo"
-contains "demo" "$tmp/out" "tape-runner"
-[ -s "$tmp/demo/scene/preview.png" ] || { echo "FAIL: demo did not write scene/preview.png"; failures=$((failures + 1)); }
+check "demo" $bin demo --kit tape-runner --trials 1 --sequences 3 --steps 2 --out "$tmp/demo"
+contains "demo" "$tmp/out" "Form2Fit, mean"
+for f in scene/preview.png assembly/step_00_plan.png assembly/step_00_maps.png model/model.json data/manifest.json; do
+  [ -s "$tmp/demo/$f" ] || { echo "FAIL: demo did not write $f"; failures=$((failures + 1)); }
+done
+
+# Planning on logged files (as on a real cell) and the success protocol.
+check "plan on a captured heightmap" $bin plan --model "$tmp/demo/model" --heightmap "$tmp/render" --out "$tmp/plan" --json
+for key in '"theta_deg"' '"p_W_mm"' '"rotation_index"'; do contains "plan --json" "$tmp/out" "$key"; done
+[ -s "$tmp/plan/plan.png" ] || { echo "FAIL: plan did not write plan.png"; failures=$((failures + 1)); }
+fails_with "plan with a missing model" "$tmp/nomodel/model.json: no such file" $bin plan --model "$tmp/nomodel" --heightmap "$tmp/render"
+check "eval success" $bin eval success --model "$tmp/demo/model" --kit tape-runner --trials 1 --json
+for key in '"success_rate"' '"per_object"' '"trials": 1' '"commit"' '"paper_success_rate": 0.9'; do contains "eval success --json" "$tmp/out" "$key"; done
+for cmd in plan "eval success"; do check "--help of '$cmd'" $bin $cmd --help; done
 
 if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi
 echo "cli_test: all checks passed"

@@ -1,66 +1,126 @@
+#include <chrono>
 #include <memory>
 
 #include <fmt/format.h>
 
 #include "form2fit/apps/commands.h"
-#include "form2fit/common/strings.h"
+#include "form2fit/collect/collector.h"
+#include "form2fit/common/error.h"
+#include "form2fit/common/progress.h"
+#include "form2fit/eval/assembly.h"
+#include "form2fit/eval/paper_figures.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/nn/trainer.h"
 #include "form2fit/sim/scene_snapshot.h"
 #include "form2fit/sim/trials.h"
 
 namespace form2fit::apps {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct DemoFlags {
   std::string out = "out/demo";
-  int trials = 2;
+  std::string kit = "fruits";
+  int trials = 8;
+  int sequences = 0;  // 0: 30 fine-tuning, 100 from scratch
+  int steps = 0;      // 0: 100 fine-tuning, the profile's from scratch
   uint64_t seed = 0;
-  std::string kits;  // empty: the whole library
+  bool from_scratch = false;
 };
 
-// Until the learning stages land, the demo shows the cell: a rendered scene and the scripted
-// oracle and random policies on every library kit.
+double Since(std::chrono::steady_clock::time_point t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); }
+
+// The whole idea on one kit: collect disassembly data by trial and error, learn from it (fine-tune
+// the shipped model, or from nothing), and assemble the kit at random poses with what was learned.
 void DemoCommand(const DemoFlags& f) {
+  const auto t0 = std::chrono::steady_clock::now();
   const geometry::Workspace ws;
-  const std::vector<std::string> names = f.kits.empty() ? sim::ListKits() : SplitCommaList(f.kits);
-  fmt::print("form2fit demo: the simulated kitting cell (seed {}, {} trials per kit and policy)\n\n", f.seed, f.trials);
+  const fs::path out = f.out, data = out / "data", model_dir = out / "model", pictures = out / "assembly";
+  std::error_code ec;
+  for (const auto& d : {data, model_dir, pictures}) fs::remove_all(d, ec);  // the demo's own folders: a rerun starts over
+  const auto kits = sim::LoadKits(f.kit, ws);
+  if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': the demo runs on one kit", f.kit));
+  const fs::path shipped = fs::path(FORM2FIT_SOURCE_DIR) / "models" / kits[0].name;
+  const bool fine_tune = !f.from_scratch && fs::exists(shipped / "model.json", ec);
+  const int sequences = f.sequences > 0 ? f.sequences : fine_tune ? 30 : 100;
+  fmt::print("form2fit demo on the simulated cell: kit {}, seed {}\n\n", kits[0].name, f.seed);
   {
     Rng rng = MakeRng(f.seed);
-    sim::SceneOptions opt;
-    opt.objects_seated = false;
-    sim::World world(sim::SampleScene(sim::LoadKits("fruits", ws), ws, opt, rng));
+    sim::World world(sim::SampleScene(kits, ws, sim::SceneOptions{}, rng));
     world.Settle();
     sim::SimCamera camera(world, {}, f.seed);
-    sim::WriteSceneSnapshot(world, camera, std::filesystem::path(f.out) / "scene");
+    sim::WriteSceneSnapshot(world, camera, out / "scene");
   }
-  fmt::print("{:<16} {:>7} {:>8} {:>8} {:>8}\n", "kit", "objects", "oracle", "random", "seconds");
-  double oracle_sum = 0;
-  for (size_t k = 0; k < names.size(); ++k) {
-    const auto kits = sim::LoadKits(names[k], ws);
-    sim::TrialOptions opt;
-    opt.trials = f.trials;
-    opt.seed = f.seed;
-    const Json oracle = sim::RunTrials(kits, "oracle", opt);
-    const Json random = sim::RunTrials(kits, "random", opt);
-    oracle_sum += oracle["success_rate"].get<double>();
-    fmt::print("{:<16} {:>7} {:>8.2f} {:>8.2f} {:>8.1f}\n", names[k], kits[0].slots.size(), oracle["success_rate"].get<double>(),
-               random["success_rate"].get<double>(), oracle["seconds"].get<double>() + random["seconds"].get<double>());
-    std::fflush(stdout);
+
+  // 1. Disassembly by trial and error, labels by time reversal.
+  fmt::print("1. collect: {} disassembly sequences with the kit affixed (exploration, no labels)\n", sequences);
+  collect::CollectorOptions copt;
+  copt.sequences = sequences;
+  copt.seed = f.seed;
+  copt.workers = 2;
+  Progress cbar("sequences", sequences);
+  const collect::CollectionStats cs = collect::Collect(kits[0], data, copt, [&](int done, int, const collect::CollectionStats&) { cbar.Update(done); });
+  cbar.Finish();
+  fmt::print("   {} steps, suction sealed {} of {} attempts, kit reset by rewinding in {} of {} sequences ({:.0f} s)\n\n", cs.steps,
+             cs.suction_successes, cs.suction_attempts, cs.resets_by_rewind, cs.sequences, cs.seconds);
+
+  // 2. Training.
+  nn::TrainConfig tcfg;
+  tcfg.data = {data};
+  tcfg.out = model_dir;
+  tcfg.network = nn::ProfileNetworkOptions("cpu");
+  tcfg.train = nn::ProfileTrainOptions("cpu");
+  tcfg.train.seed = f.seed + 1;
+  if (fine_tune) {
+    tcfg.init = shipped;
+    tcfg.train.steps = 100;
+    tcfg.train.learning_rate = 3e-4;
   }
-  fmt::print("\nmean oracle success {:.2f} over {} kits (kit poses random, yaw within +-120 deg; objects loose in the object half)\n",
-             oracle_sum / std::max<size_t>(1, names.size()), names.size());
-  fmt::print("pictures: {}/scene/preview.png (heightmap: gray above, height below), and the camera frame and heightmap files beside it\n", f.out);
-  fmt::print("not yet in the demo: disassembly collection, training, learned assembly (see the open issues)\n");
+  if (f.steps > 0) tcfg.train.steps = f.steps;
+  fmt::print("2. train: {} ({} steps per network, cpu profile)\n", fine_tune ? "fine-tune the shipped model " + shipped.string() : "from scratch",
+             tcfg.train.steps);
+  const Json model_json = nn::Train(tcfg);
+  fmt::print("\n");
+
+  // 3. Assembly at random kit and object poses.
+  fmt::print("3. assemble: {} trials, kit yaw within +-120 deg, objects within +-180 deg (kit fixed during collection)\n", f.trials);
+  const nn::Model model = nn::Model::Load(model_dir);
+  eval::SuccessOptions eopt;
+  eopt.trials = f.trials;
+  eopt.seed = f.seed + 2;
+  eopt.assembly.pictures = pictures;
+  Progress ebar("trials", f.trials);
+  const Json r = eval::EvalSuccess(kits, model, model_dir.string(), eopt, [&](int d, int, double rate) { ebar.Update(d, fmt::format("success {:.2f}", rate)); });
+  ebar.Finish();
+  sim::TrialOptions topt;
+  topt.trials = std::min(f.trials, 4);
+  topt.seed = f.seed + 2;
+  const Json oracle = sim::RunTrials(kits, "oracle", topt), random = sim::RunTrials(kits, "random", topt);
+
+  const auto paper = eval::PaperSuccess(kits[0].name, false);
+  fmt::print("\n| {} | success | paper (real robot) |\n|---|---|---|\n", kits[0].name);
+  for (const auto& [label, rate] : r["per_object"].items()) fmt::print("| {} | {:.2f} | |\n", label, rate.get<double>());
+  fmt::print("| **Form2Fit, mean** | **{:.2f}** | {} |\n", r["success_rate"].get<double>(), paper ? fmt::format("{:.2f}", *paper) : "-");
+  fmt::print("| oracle (ground truth) | {:.2f} | |\n| random | {:.2f} | |\n\n", oracle["success_rate"].get<double>(), random["success_rate"].get<double>());
+  fmt::print("pictures:\n  {}/scene/preview.png            the cell's heightmap (gray above, height below)\n", f.out);
+  fmt::print("  {}/assembly/step_NN_plan.png    chosen pick (circle), place (cross) and turn on the heightmap\n", f.out);
+  fmt::print("  {}/assembly/step_NN_maps.png    place (kit half) and suction (object half) probabilities\n", f.out);
+  fmt::print("data: {}; model: {} (train_log.csv); {:.0f} s in all\n", data.string(), model_dir.string(), Since(t0));
 }
 
 }  // namespace
 
 void AddDemoCommand(CLI::App& app) {
   auto f = std::make_shared<DemoFlags>();
-  CLI::App* demo = app.add_subcommand("demo", "Show the whole system on the embedded simulated cell");
-  demo->add_option("--out", f->out, "Folder for the pictures")->capture_default_str();
-  demo->add_option("--trials", f->trials, "Trials per kit and policy")->capture_default_str();
+  CLI::App* demo = app.add_subcommand("demo", "The whole idea on the simulated cell: collect by disassembly, learn, assemble");
+  demo->add_option("--out", f->out, "Folder for data, model and pictures")->capture_default_str();
+  demo->add_option("--kit", f->kit, "Training kit")->capture_default_str();
+  demo->add_option("--trials", f->trials, "Assembly trials")->capture_default_str();
+  demo->add_option("--sequences", f->sequences, "Disassembly sequences (default 30 to fine-tune, 100 from scratch)");
+  demo->add_option("--steps", f->steps, "Training steps per network (default 100 to fine-tune, the cpu profile's from scratch)");
   demo->add_option("--seed", f->seed, "Random seed")->capture_default_str();
-  demo->add_option("--kit", f->kits, "Comma list of kits (default: the whole library)");
+  demo->add_flag("--from-scratch", f->from_scratch, "Train from nothing instead of fine-tuning the shipped model");
   demo->callback([f] { DemoCommand(*f); });
 }
 

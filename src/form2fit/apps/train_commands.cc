@@ -13,6 +13,7 @@ namespace form2fit::apps {
 namespace {
 
 struct TrainFlags {
+  std::string init;
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
   int steps = 0, batch = 0, threads = 0, valid_every = 0;
   unsigned long long seed = 1;
@@ -57,6 +58,7 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train.device = f.device;
   cfg.train.threads = f.threads;
   cfg.resume = f.resume;
+  cfg.init = f.init;
   const Json model = nn::Train(cfg);
   if (f.json) {
     std::cout << model.dump(2) << "\n";
@@ -97,6 +99,7 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--seed", f->seed, "Random seed (initialisation, sampling, augmentation)")->capture_default_str();
   train->add_option("--device", f->device, "cpu, or cuda with a CUDA libtorch")->capture_default_str();
   train->add_option("--threads", f->threads, "libtorch threads (default: all cores)");
+  train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile)");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_flag("--json", f->json, "Print model.json");
   train->callback([f] { TrainCommand(*f); });

@@ -251,12 +251,16 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   for (int b = 0; b < B; ++b) {
     batch.push_back(RandomAugment(*train[UniformInt(rng, 0, static_cast<int>(train.size()) - 1)], ws, o.downsample, cfg.train, rng));
     const int truth = NearestRotation(batch.back().theta, R);
+    // The true rotation, the opposite one (a 180-degree flip, the commonest mistake on
+    // near-symmetric outlines) and random others.
+    const int flip = (truth + R / 2) % R;
     std::vector<int> others;
     for (int k = 0; k < R; ++k)
-      if (k != truth) others.push_back(k);
+      if (k != truth && k != flip) others.push_back(k);
     std::shuffle(others.begin(), others.end(), rng);
     std::vector<int> subset = {truth};
-    subset.insert(subset.end(), others.begin(), others.begin() + (K - 1));
+    if (K > 1 && flip != truth) subset.push_back(flip);
+    subset.insert(subset.end(), others.begin(), others.begin() + (K - static_cast<int>(subset.size())));
     subsets.push_back(subset);
     objects.push_back(batch.back().object);
     for (int k : subset) angles.push_back(RotationAngle(k, R));
@@ -272,16 +276,29 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
     windows[b].size = S;
     for (int j = 0; j < K; ++j) kits.push_back(CropKitWindow(batch[b].kit, windows[b]));
   }
-  const int h = objects[0].rows, w = objects[0].cols;
-  const torch::Tensor obj_rows = DescriptorRows(net(Prepare(InputTensor(objects), norm, o, device)));
-  const torch::Tensor kit_rows = DescriptorRows(net(Prepare(RotateImages(InputTensor(kits), angles), norm, o, device)));
+  // One forward for both streams, padded (with table) to a common canvas: batch normalisation
+  // then sees the same mix in training as its running statistics describe at evaluation.
+  const int h = std::max(objects[0].rows, S), w = std::max(objects[0].cols, S);
+  namespace F = torch::nn::functional;
+  auto pad = [&](const torch::Tensor& x) { return F::pad(x, F::PadFuncOptions({0, w - x.size(3), 0, h - x.size(2)})); };
+  const torch::Tensor rows =
+      DescriptorRows(net(Prepare(torch::cat({pad(InputTensor(objects)), pad(RotateImages(InputTensor(kits), angles))}), norm, o, device)));
+  const torch::Tensor& obj_rows = rows;
+  const torch::Tensor& kit_rows = rows;
 
+  // Pixel centres (network resolution) of each pair's other emptied holes.
+  std::vector<std::vector<Eigen::Vector2d>> other(B);
+  for (int b = 0; b < B; ++b)
+    if (!batch[b].other_holes.empty())
+      for (int r = 0; r < batch[b].other_holes.rows; ++r)
+        for (int c = 0; c < batch[b].other_holes.cols; ++c)
+          if (batch[b].other_holes.at<uint8_t>(r, c)) other[b].emplace_back(r + 0.5, c + 0.5);
   std::vector<int64_t> ma, mb, na, nb;
   const int matches_per = std::max(1, lo.matches), non_per = std::max(0, lo.non_matches);
   for (int b = 0; b < B; ++b) {
     const MatchSample& s = batch[b];
     if (s.correspondences.empty()) continue;
-    auto kit_image = [&](int slot) { return static_cast<int64_t>(b * K + slot); };
+    auto kit_image = [&](int slot) { return static_cast<int64_t>(B + b * K + slot); };
     auto kit_pixel = [&](const Eigen::Vector2d& kit_rc, int slot, int& r, int& c) {
       return PixelOf(RotatePoint(windows[b].ToWindow(ToNetworkRc(kit_rc, o.downsample)), RotationAngle(subsets[b][slot], R), S, S), S, S, r, c);
     };
@@ -292,11 +309,12 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       int orr, oc, kr, kc;
       if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(kit_rc, 0, kr, kc)) continue;
       ma.push_back(Flat(b, orr, oc, h, w));
-      mb.push_back(Flat(kit_image(0), kr, kc, S, S));
+      mb.push_back(Flat(kit_image(0), kr, kc, h, w));
     }
-    // Non-matches, in three equal kinds: the true partner at a wrong rotation; another hole
-    // pixel (a non-partner) at the true rotation, which teaches where in the hole a pixel
-    // belongs; any kit pixel at any forwarded rotation.
+    // Non-matches, in three equal kinds: the true partner at a wrong rotation; another pixel of
+    // the same hole (a non-partner) at the true rotation, which teaches where in the hole a pixel
+    // belongs; and, half and half, a pixel of another emptied hole or any kit pixel, at any
+    // forwarded rotation.
     for (int i = 0; i < non_per; ++i) {
       const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
       int orr, oc, kr, kc;
@@ -311,6 +329,12 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         int tr, tc;
         if (!kit_pixel(kit_rc, 0, tr, tc) || !kit_pixel(s.correspondences[UniformInt(rng, 0, n - 1)].first, 0, kr, kc)) continue;
         if (std::hypot(kr - tr, kc - tc) < 2) continue;  // too close to the true partner
+      } else if (!other[b].empty() && UniformInt(rng, 0, 1) == 0) {
+        // A pixel of another emptied hole (another object's place) at any forwarded rotation:
+        // what tells objects of similar size apart.
+        slot = UniformInt(rng, 0, K - 1);
+        const Eigen::Vector2d px = other[b][UniformInt(rng, 0, static_cast<int>(other[b].size()) - 1)];
+        if (!PixelOf(RotatePoint(windows[b].ToWindow(px), RotationAngle(subsets[b][slot], R), S, S), S, S, kr, kc)) continue;
       } else {
         slot = UniformInt(rng, 0, K - 1);
         int tr = -1000, tc = -1000;
@@ -320,7 +344,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         if (slot == 0 && std::hypot(kr - tr, kc - tc) < 2) continue;
       }
       na.push_back(Flat(b, orr, oc, h, w));
-      nb.push_back(Flat(kit_image(slot), kr, kc, S, S));
+      nb.push_back(Flat(kit_image(slot), kr, kc, h, w));
     }
   }
   const torch::Tensor empty = torch::zeros({0, obj_rows.size(1)}, obj_rows.options());
@@ -405,8 +429,16 @@ Json Train(const TrainConfig& cfg) {
     if (saved_train != now_train) f.At("train").Fail("differs from this run's training options");
     if (state.at("data") != Json(data_dirs)) f.At("data").Fail("differs from this run's --data");
   } else {
+    Json normalisation = ToJson(ComputeNormalisation(set));
+    if (!cfg.init.empty()) {
+      const ModelInfo init = ReadModelInfo(cfg.init);
+      if (ToJson(init.network) != ToJson(o))
+        throw InputError(fmt::format("--init {}: its network options ({} profile) differ from this run's ({} profile)", cfg.init.string(),
+                                     init.network.profile, o.profile));
+      normalisation = ToJson(init.normalisation);
+    }
     state = {{"format", kCheckpointFormat}, {"network", ToJson(o)},  {"train", ToJson(cfg.train)}, {"data", data_dirs},
-             {"normalisation", ToJson(ComputeNormalisation(set))}, {"finished", Json::object()}, {"log", Json::array()},
+             {"init", cfg.init.string()}, {"normalisation", normalisation}, {"finished", Json::object()}, {"log", Json::array()},
              {"current", nullptr}, {"step", 0}, {"weights", nullptr}, {"optimizer", nullptr}, {"seconds", 0.0}};
   }
   const Normalisation norm = NormalisationFromJson(JsonField(state.at("normalisation"), state_path.string(), "normalisation"));
@@ -428,6 +460,23 @@ Json Train(const TrainConfig& cfg) {
   cap(suction_valid);
   cap(place_valid);
   cap(match_valid);
+  // Validation sees the kit half turned and shifted as at test time (the kit is affixed during
+  // collection, so unaugmented held-out pairs would not show whether rotation is learned): one
+  // fixed random augmentation per held-out sample.
+  std::vector<MapSample> suction_aug, place_aug;
+  std::vector<MatchSample> match_aug;
+  auto augment_all = [&](const auto& from, auto& store, auto& to) {
+    store.reserve(from.size());
+    for (size_t i = 0; i < from.size(); ++i) {
+      Rng rng = MakeRng(cfg.train.seed ^ 0x5eedULL, 7000000ULL + i);
+      store.push_back(RandomAugment(*from[i], ws, o.downsample, cfg.train, rng));
+    }
+    to.clear();
+    for (const auto& x : store) to.push_back(&x);
+  };
+  augment_all(std::vector<const MapSample*>(suction_valid), suction_aug, suction_valid);
+  augment_all(std::vector<const MapSample*>(place_valid), place_aug, place_valid);
+  augment_all(std::vector<const MatchSample*>(match_valid), match_aug, match_valid);
   if (suction_train.empty() || match_train.empty()) throw InputError("--data: no training-split steps (sequence ids with id % 10 < 8)");
 
   int aborted_after = 0;
@@ -439,6 +488,11 @@ Json Train(const TrainConfig& cfg) {
     Fcn net = MakeNetwork(name, o);
     net->to(device);
     ApplyMemoryFormat(net);
+    if (!cfg.init.empty() && fs::exists(cfg.init / (name + ".pt"), ec)) {
+      LoadNetwork(net, cfg.init / (name + ".pt"));
+      net->to(device);
+      ApplyMemoryFormat(net);
+    }
     torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.train.learning_rate).weight_decay(cfg.train.weight_decay));
     int start = 0;
     double seconds_before = 0;
@@ -544,6 +598,7 @@ Json Train(const TrainConfig& cfg) {
                 {"nets", nets},
                 {"training",
                  {{"data", DataSummary(set)},
+                  {"init", cfg.init.empty() ? Json(nullptr) : Json(cfg.init.string())},
                   {"options", ToJson(cfg.train)},
                   {"per_net", state["finished"]},
                   {"seconds", total_seconds},

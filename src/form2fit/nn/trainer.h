@@ -17,6 +17,9 @@ struct TrainConfig {
   TrainOptions train;
   NetworkOptions network;
   bool resume = false;     ///< continue the checkpoint in `out`.
+  /// Fine-tune: start every network from this model directory's weights (and use its
+  /// normalisation); its network options must equal `network`. Empty: from scratch.
+  std::filesystem::path init;
   bool progress = true;    ///< progress bar / lines on stderr.
   int abort_after_steps = -1;  ///< tests: stop like a killed run after this many optimiser steps.
 };

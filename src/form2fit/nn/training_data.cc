@@ -128,6 +128,7 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
         obj.valid = DownsampleMask(objects_upto[k], downsample);
         set.suction.push_back(std::move(obj));
 
+        const cv::Mat emptied_before = emptied.empty() ? cv::Mat::zeros(s.labels.hole_mask.size(), CV_8UC1) : emptied.clone();
         emptied = Union(emptied, s.labels.hole_mask);
         MapSample place = base(true);
         const cv::Mat kit_after = NetworkInput(perception::KitHalf(st.after, ws), downsample);
@@ -145,6 +146,7 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
         match.kit = kit_after;
         match.object = NetworkInput(perception::ObjectHalf(st.after, ws), downsample);
         match.theta = s.labels.theta;
+        match.other_holes = DownsampleMask(emptied_before, downsample);
         const auto& corr = s.labels.correspondences;
         const size_t stride = std::max<size_t>(1, (corr.size() + max_correspondences - 1) / std::max(1, max_correspondences));
         for (size_t i = 0; i < corr.size(); i += stride)
@@ -202,7 +204,9 @@ MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, in
 MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& ws, int downsample, double angle,
                                const Eigen::Vector2d& shift_rc) {
   MatchSample out = s;
-  out.kit = Warp(s.kit, NetworkAffine(ws, downsample, angle, shift_rc), cv::INTER_LINEAR);
+  const cv::Mat affine = NetworkAffine(ws, downsample, angle, shift_rc);
+  out.kit = Warp(s.kit, affine, cv::INTER_LINEAR);
+  out.other_holes = Warp(s.other_holes, affine, cv::INTER_NEAREST);
   out.theta = s.theta - angle;
   out.correspondences.clear();
   for (const auto& [kit_rc, object_rc] : s.correspondences) {

@@ -50,6 +50,7 @@ struct MatchSample {
   cv::Mat kit, object;                         ///< network inputs: kit half after the pick, object half after the place.
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> correspondences;  ///< (kit-half rc, object-half rc).
   double theta = 0;                            ///< turn from kit to object, radians.
+  cv::Mat other_holes;                         ///< CV_8UC1 network resolution: holes emptied by earlier steps (hard non-matches).
 };
 
 struct TrainingSet {

@@ -74,35 +74,56 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
 }
 
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set,
-                            const std::vector<Candidate>& picks, const std::vector<Candidate>& places) {
+                            const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius) {
   MatchResult out;
   const std::vector<nn::DescriptorMap>& kit_rotations = kit_set.rotations;
   if (picks.empty() || places.empty() || kit_rotations.empty()) return out;
   const int R = static_cast<int>(kit_rotations.size());
-  std::vector<Eigen::Vector2i> pick_px;
-  for (const auto& c : picks) pick_px.push_back(c.pixel);
-  std::vector<bool> pick_ok;
-  const RowMatrix A = Gather(object, pick_px, pick_ok);
-  const Eigen::VectorXf a2 = A.rowwise().squaredNorm();
+  std::vector<Eigen::Vector2i> offsets = {{0, 0}};
+  if (patch_radius > 0)
+    for (int dr : {-patch_radius, 0, patch_radius})
+      for (int dc : {-patch_radius, 0, patch_radius})
+        if (dr || dc) offsets.emplace_back(dr, dc);
   const float inf = std::numeric_limits<float>::infinity();
+  // Object rows per offset.
+  std::vector<RowMatrix> A(offsets.size());
+  std::vector<Eigen::VectorXf> a2(offsets.size());
+  std::vector<bool> pick_ok;
+  for (size_t o = 0; o < offsets.size(); ++o) {
+    std::vector<Eigen::Vector2i> px;
+    for (const auto& c : picks) px.push_back(c.pixel + offsets[o]);
+    std::vector<bool> ok;
+    A[o] = Gather(object, px, ok);
+    a2[o] = A[o].rowwise().squaredNorm();
+    if (o == 0) pick_ok = ok;
+  }
   float best = inf;
   out.distances.resize(R);
   for (int k = 0; k < R; ++k) {
     const nn::DescriptorMap& kit = kit_rotations[k];
     if (kit.dim != object.dim) throw InputError("planner: object and kit descriptors differ in length");
     const double angle = nn::RotationAngle(k, R);
-    std::vector<Eigen::Vector2i> place_px;
+    std::vector<Eigen::Vector2i> centre_px;
     for (const auto& c : places) {
       const Eigen::Vector2d u = nn::RotatePoint(kit_set.window.ToWindow(c.pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), angle, kit.rows, kit.cols);
-      place_px.emplace_back(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+      centre_px.emplace_back(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
     }
-    std::vector<bool> place_ok;
-    const RowMatrix B = Gather(kit, place_px, place_ok);
-    // ||a - b||^2 = |a|^2 + |b|^2 - 2 a.b, all pairs at once.
-    Eigen::MatrixXf d2 = (-2.f * (A * B.transpose())).colwise() + a2;
-    d2.rowwise() += B.rowwise().squaredNorm().transpose();
     Eigen::MatrixXf& d = out.distances[k];
-    d = d2.cwiseMax(0.f).cwiseSqrt();
+    d = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(picks.size()), static_cast<Eigen::Index>(places.size()));
+    std::vector<bool> place_ok;
+    for (size_t o = 0; o < offsets.size(); ++o) {
+      // In rotation k's image the kit is turned like the object, so the same offset applies.
+      std::vector<Eigen::Vector2i> px;
+      for (const auto& c : centre_px) px.push_back(c + offsets[o]);
+      std::vector<bool> ok;
+      const RowMatrix B = Gather(kit, px, ok);
+      if (o == 0) place_ok = ok;
+      // ||a - b||^2 = |a|^2 + |b|^2 - 2 a.b, all pairs at once.
+      Eigen::MatrixXf d2 = (-2.f * (A[o] * B.transpose())).colwise() + a2[o];
+      d2.rowwise() += B.rowwise().squaredNorm().transpose();
+      d += d2.cwiseMax(0.f).cwiseSqrt();
+    }
+    d /= static_cast<float>(offsets.size());
     for (size_t i = 0; i < picks.size(); ++i)
       if (!pick_ok[i]) d.row(static_cast<Eigen::Index>(i)).setConstant(inf);
     for (size_t j = 0; j < places.size(); ++j)
@@ -130,7 +151,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.place_logits = model.PlaceLogits(kit);
   plan.picks = SelectCandidates(plan.suction_logits, o, o.pick_mask);
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
-  const MatchResult m = MatchCandidates(model.ObjectDescriptors(object), model.KitDescriptors(kit), plan.picks, plan.places);
+  const MatchResult m = MatchCandidates(model.ObjectDescriptors(object), model.KitDescriptors(kit), plan.picks, plan.places, o.patch_radius);
   if (m.pick < 0) return plan;
   plan.valid = true;
   plan.rotation = m.rotation;

@@ -26,6 +26,10 @@ struct PlannerOptions {
   int top_k = 0;
   /// At most this many candidates per map, the most probable (bounds the cost).
   int max_candidates = 400;
+  /// Pair distance over a patch: the mean descriptor distance of the pixels at offsets
+  /// {-r, 0, r}^2 (network pixels) around the pick and, in the rotation's frame, the place, so that
+  /// one chance coincidence of two descriptors cannot win (0: single pixels, as in the paper).
+  int patch_radius = 6;
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
   /// may be.
   cv::Mat pick_mask, place_mask;
@@ -45,7 +49,7 @@ struct MatchResult {
   std::vector<Eigen::MatrixXf> distances;
 };
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit,
-                            const std::vector<Candidate>& picks, const std::vector<Candidate>& places);
+                            const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius = 0);
 
 /// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.
 std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& options, const cv::Mat& mask);
