@@ -7,20 +7,12 @@
 #include <fmt/format.h>
 
 #include "form2fit/planning/planner.h"
+#include "form2fit/planning/test/random_descriptors.h"
 
 namespace form2fit::planning {
 namespace {
 
-nn::DescriptorMap RandomMap(int rows, int cols, int dim, std::mt19937& gen) {
-  std::normal_distribution<float> n(0, 1);
-  nn::DescriptorMap m;
-  m.rows = rows;
-  m.cols = cols;
-  m.dim = dim;
-  m.data.resize(static_cast<size_t>(rows) * cols * dim);
-  for (auto& v : m.data) v = n(gen);
-  return m;
-}
+using testing::RandomMap;
 
 /// range(0) candidates per map, range(1) descriptor length (16: cpu profile, 64: paper),
 /// range(2) the patch radius, on the

@@ -7,20 +7,12 @@
 
 #include "form2fit/nn/inputs.h"
 #include "form2fit/nn/options.h"
+#include "form2fit/planning/test/random_descriptors.h"
 
 namespace form2fit::planning {
 namespace {
 
-nn::DescriptorMap RandomMap(int rows, int cols, int dim, std::mt19937& gen, float scale = 1) {
-  std::normal_distribution<float> n(0, scale);
-  nn::DescriptorMap m;
-  m.rows = rows;
-  m.cols = cols;
-  m.dim = dim;
-  m.data.resize(static_cast<size_t>(rows) * cols * dim);
-  for (auto& v : m.data) v = n(gen);
-  return m;
-}
+using testing::RandomMap;
 
 void Set(nn::DescriptorMap& m, int r, int c, const float* v) { std::copy(v, v + m.dim, m.data.begin() + (static_cast<size_t>(r) * m.cols + c) * m.dim); }
 
