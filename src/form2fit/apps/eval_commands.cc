@@ -22,7 +22,7 @@ struct EvalFlags {
   std::string model, kit, heightmap, out, pictures;
   int trials = 20, attempts = 2, top_k = 0;
   double threshold = 0.1;
-  int patch = 6;
+  int patch = 6, consensus = 0;
   uint64_t seed = 0;
   bool novel = false, json = false, no_intervene = false;
 };
@@ -37,6 +37,7 @@ void PlanCommand(const EvalFlags& f) {
   po.top_k = f.top_k;
   po.threshold_fraction = f.threshold;
   po.patch_radius = f.patch;
+  po.consensus_radius = f.consensus;
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
   Json j = plan.ToJson(ws);
   j["model"] = f.model;
@@ -73,6 +74,7 @@ void SuccessCommand(const EvalFlags& f) {
   opt.assembly.planner.top_k = f.top_k;
   opt.assembly.planner.threshold_fraction = f.threshold;
   opt.assembly.planner.patch_radius = f.patch;
+  opt.assembly.planner.consensus_radius = f.consensus;
   if (!f.pictures.empty()) opt.assembly.pictures = f.pictures;
   Progress bar("trials", f.trials);
   Json r = eval::EvalSuccess(kits, model, f.model, opt, [&](int done, int, double rate) { bar.Update(done, fmt::format("success {:.2f}", rate)); });
@@ -104,6 +106,8 @@ void AddEvalCommands(CLI::App& app) {
   plan->add_option("--top-k", f->top_k, "Keep the k best candidates per map (default: all above 10% of the maximum)");
   plan->add_option("--threshold", f->threshold, "Candidates: pixels above this fraction of the map's maximum")->capture_default_str();
   plan->add_option("--patch-radius", f->patch, "Pair distance over offsets {-r,0,r}^2 network pixels (0: single pixels)")->capture_default_str();
+  plan->add_option("--consensus-radius", f->consensus, "Re-decide the turn over the object's pixels within this radius (0: off)")
+      ->capture_default_str();
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -119,6 +123,8 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--top-k", f->top_k, "Planner: the k best candidates per map (default: all above 10% of the maximum)");
   success->add_option("--threshold", f->threshold, "Planner: candidates above this fraction of each map's maximum")->capture_default_str();
   success->add_option("--patch-radius", f->patch, "Planner: pair distance over offsets {-r,0,r}^2 network pixels (0: single pixels)")
+      ->capture_default_str();
+  success->add_option("--consensus-radius", f->consensus, "Planner: re-decide the turn over the object's pixels within this radius (0: off)")
       ->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
   success->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");

@@ -399,6 +399,7 @@ Json DataSummary(const TrainingSet& set) {
 
 Json Train(const TrainConfig& cfg) {
   const auto wall_start = Clock::now();
+  const std::string commit = SourceCommit();  // the source this run started from
   const torch::Device device = DeviceOf(cfg.train.device);
   torch::set_num_threads(cfg.train.threads > 0 ? cfg.train.threads : std::max(1u, std::thread::hardware_concurrency()));
   if (cfg.train.nets.empty()) throw InputError("--nets: no network to train");
@@ -604,7 +605,7 @@ Json Train(const TrainConfig& cfg) {
                   {"seconds", total_seconds},
                   {"threads", torch::get_num_threads()},
                   {"device", cfg.train.device},
-                  {"commit", SourceCommit()}}}};
+                  {"commit", commit}}}};
   WriteJsonFile(cfg.out / "model.json", model);
   WriteCsvLog(cfg.out, state["log"]);
   fs::remove_all(CheckpointDir(cfg.out), ec);

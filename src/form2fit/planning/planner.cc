@@ -151,12 +151,42 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.place_logits = model.PlaceLogits(kit);
   plan.picks = SelectCandidates(plan.suction_logits, o, o.pick_mask);
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
-  const MatchResult m = MatchCandidates(model.ObjectDescriptors(object), model.KitDescriptors(kit), plan.picks, plan.places, o.patch_radius);
+  const nn::DescriptorMap obj_desc = model.ObjectDescriptors(object);
+  const nn::KitDescriptorSet kit_set = model.KitDescriptors(kit);
+  const cv::Mat object_input = nn::NetworkInput(object, ds);
+  const MatchResult m = MatchCandidates(obj_desc, kit_set, plan.picks, plan.places, o.patch_radius);
   if (m.pick < 0) return plan;
   plan.valid = true;
-  plan.rotation = m.rotation;
+  plan.rotation = plan.pair_rotation = m.rotation;
+  if (o.consensus_radius > 0) {
+    const Eigen::Vector2i pick = plan.picks[m.pick].pixel, place = plan.places[m.place].pixel;
+    const int R = static_cast<int>(kit_set.rotations.size());
+    double best = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < R; ++k) {
+      const nn::DescriptorMap& kit_k = kit_set.rotations[k];
+      const Eigen::Vector2d c = nn::RotatePoint(kit_set.window.ToWindow(place.cast<double>() + Eigen::Vector2d(0.5, 0.5)),
+                                                nn::RotationAngle(k, R), kit_k.rows, kit_k.cols);
+      const Eigen::Vector2i centre(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())));
+      double sum = 0;
+      int n = 0;
+      for (int dr = -o.consensus_radius; dr <= o.consensus_radius; dr += 2)
+        for (int dc = -o.consensus_radius; dc <= o.consensus_radius; dc += 2) {
+          const Eigen::Vector2i a = pick + Eigen::Vector2i(dr, dc), b = centre + Eigen::Vector2i(dr, dc);
+          if (a.x() < 0 || a.x() >= obj_desc.rows || a.y() < 0 || a.y() >= obj_desc.cols) continue;
+          if (object_input.at<cv::Vec2f>(a.x(), a.y())[1] <= nn::kKitMinHeight) continue;  // not on an object
+          if (b.x() < 0 || b.x() >= kit_k.rows || b.y() < 0 || b.y() >= kit_k.cols) continue;
+          sum += (Eigen::Map<const Eigen::VectorXf>(obj_desc.at(a.x(), a.y()), obj_desc.dim) -
+                  Eigen::Map<const Eigen::VectorXf>(kit_k.at(b.x(), b.y()), kit_k.dim)).norm();
+          ++n;
+        }
+      if (n > 0 && sum / n < best) {
+        best = sum / n;
+        plan.rotation = k;
+      }
+    }
+  }
   plan.distance = m.distance;
-  plan.theta = -nn::RotationAngle(m.rotation, model.info().network.rotations);
+  plan.theta = -nn::RotationAngle(plan.rotation, model.info().network.rotations);
   if (plan.theta < -M_PI) plan.theta += 2 * M_PI;
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
@@ -175,6 +205,7 @@ Json Plan::ToJson(const geometry::Workspace& ws) const {
   j["theta_rad"] = theta;
   j["theta_deg"] = theta * 180 / M_PI;
   j["rotation_index"] = rotation;
+  j["pair_rotation_index"] = pair_rotation;
   j["distance"] = distance;
   j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
   j["place_probability"] = places.empty() ? 0.0 : places.front().probability;

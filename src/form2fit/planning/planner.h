@@ -30,6 +30,12 @@ struct PlannerOptions {
   /// {-r, 0, r}^2 (network pixels) around the pick and, in the rotation's frame, the place, so that
   /// one chance coincidence of two descriptors cannot win (0: single pixels, as in the paper).
   int patch_radius = 6;
+  /// Then the turn of the chosen pair is re-decided by consensus: for every rotation, the mean
+  /// distance over the object's pixels (height above the table) within this radius of the pick
+  /// (network pixels, every second pixel), each compared with its partner in that rotation's kit
+  /// image; 0 (default) keeps the pair's own rotation. On black-floss (20 trials) radii 8-20
+  /// changed nothing: the descriptors agree with the pair's turn over the whole object.
+  int consensus_radius = 0;
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
   /// may be.
   cv::Mat pick_mask, place_mask;
@@ -60,6 +66,7 @@ struct Plan {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero(), q_W = Eigen::Vector3d::Zero();  ///< metres; z from the heightmap.
   double theta = 0;                   ///< the suction tool's turn (radians): minus the kit rotation.
   int rotation = -1;
+  int pair_rotation = -1;             ///< the rotation of the best pair before the consensus.
   double distance = 0;
   std::vector<Candidate> picks, places;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.
