@@ -39,14 +39,14 @@ void PlanCommand(const EvalFlags& f) {
   po.patch_radius = f.patch;
   po.consensus_radius = f.consensus;
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
-  Json j = plan.ToJson(ws);
+  Json j = plan.ToJson();
   j["model"] = f.model;
   j["heightmap"] = f.heightmap;
   if (!f.out.empty()) {
     const int ds = model.info().network.downsample;
     std::filesystem::create_directories(f.out);
     perception::WritePngFile(std::filesystem::path(f.out) / "plan.png", planning::DrawPlan(plan, hm, ws, ds));
-    perception::WritePngFile(std::filesystem::path(f.out) / "maps.png", planning::DrawMaps(plan, ws, ds));
+    perception::WritePngFile(std::filesystem::path(f.out) / "maps.png", planning::DrawMaps(plan, ws));
     j["pictures"] = {(std::filesystem::path(f.out) / "plan.png").string(), (std::filesystem::path(f.out) / "maps.png").string()};
   }
   if (f.json) {

@@ -103,9 +103,9 @@ Eigen::Vector2i SamplePlace(const perception::Heightmap& hm, const g::Workspace&
   }
 }
 
+/// The centre of cell `rc` at its height.
 Eigen::Vector3d CellPoint(const perception::Heightmap& hm, const g::Workspace& ws, const Eigen::Vector2i& rc) {
-  const g::Point2 xy = ws.CellCenter(rc.x(), rc.y());
-  return Eigen::Vector3d(xy.x(), xy.y(), hm.height.at<float>(rc.x(), rc.y()));
+  return perception::SurfacePoint(hm, ws, rc.cast<double>() + Eigen::Vector2d(0.5, 0.5));
 }
 
 Json PosesJson(const sim::World& world) {

@@ -82,11 +82,11 @@ AssemblyOutcome Assemble(sim::World& world, const nn::Model& model, const Assemb
     for (int i = 0; i < n; ++i) yaw_before[i] = geometry::YawOf(world.ObjectPose(i));
     const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
     out.plan_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    Json step = {{"plan", plan.ToJson(ws)}};
+    Json step = {{"plan", plan.ToJson()}};
     if (!o.pictures.empty()) {
       const int ds = model.info().network.downsample;
       perception::WritePngFile(o.pictures / fmt::format("step_{:02d}_plan.png", out.actions), planning::DrawPlan(plan, hm, ws, ds));
-      perception::WritePngFile(o.pictures / fmt::format("step_{:02d}_maps.png", out.actions), planning::DrawMaps(plan, ws, ds));
+      perception::WritePngFile(o.pictures / fmt::format("step_{:02d}_maps.png", out.actions), planning::DrawMaps(plan, ws));
     }
     if (!plan.valid) {
       ++out.planner_failures;

@@ -4,6 +4,9 @@
 /// the network's. The same functions serve training, the planner and the collector, on simulated
 /// or real heightmaps. No libtorch in this header.
 
+#include <cmath>
+#include <cstdint>
+
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
@@ -23,6 +26,16 @@ cv::Mat DownsampleMask(const cv::Mat& mask, int downsample);
 /// heightmap lies in network pixel (r / downsample, c / downsample)).
 inline Eigen::Vector2d ToNetworkRc(const Eigen::Vector2d& rc, int downsample) { return rc / downsample; }
 inline Eigen::Vector2d FromNetworkRc(const Eigen::Vector2d& rc, int downsample) { return rc * downsample; }
+
+/// The pixel (r, c) holding continuous network point `rc_net` of an h x w image; false if
+/// outside.
+inline bool PixelOf(const Eigen::Vector2d& rc_net, int h, int w, int& r, int& c) {
+  r = static_cast<int>(std::floor(rc_net.x()));
+  c = static_cast<int>(std::floor(rc_net.y()));
+  return r >= 0 && r < h && c >= 0 && c < w;
+}
+/// Index of pixel (r, c) of image `image` in a batch of h x w maps flattened image-major.
+inline int64_t Flat(int64_t image, int r, int c, int h, int w) { return (image * h + r) * w + c; }
 
 /// The square window of the kit stream (paper: the kit half goes in rotated about the kit's
 /// centre): centred on the bounding box of the kit half's raised pixels (the kits; a heightmap

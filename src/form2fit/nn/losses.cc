@@ -10,18 +10,6 @@
 
 namespace form2fit::nn {
 
-namespace {
-
-int64_t Flat(int64_t image, int r, int c, int h, int w) { return (image * h + r) * w + c; }
-
-bool PixelOf(const Eigen::Vector2d& rc_net, int h, int w, int& r, int& c) {
-  r = static_cast<int>(std::floor(rc_net.x()));
-  c = static_cast<int>(std::floor(rc_net.y()));
-  return r >= 0 && r < h && c >= 0 && c < w;
-}
-
-}  // namespace
-
 /// Labels of one suction or place image (docs/NETWORKS.md): pixels within positive_radius of a
 /// positive point are positive; explicit negatives and random pixels outside `exclude` (the
 /// valid region for suction, this step's hole for place) are negative.

@@ -54,12 +54,13 @@ int NetIndex(const std::string& net) {
   return static_cast<int>(it - kNetOrder.begin());
 }
 
-int64_t Flat(int64_t image, int r, int c, int h, int w) { return (image * h + r) * w + c; }
-
-bool PixelOf(const Eigen::Vector2d& rc_net, int h, int w, int& r, int& c) {
-  r = static_cast<int>(std::floor(rc_net.x()));
-  c = static_cast<int>(std::floor(rc_net.y()));
-  return r >= 0 && r < h && c >= 0 && c < w;
+/// At most `max` of `v`, spread evenly over it rather than its first entries (sequences).
+template <typename T>
+std::vector<T> Spread(const std::vector<T>& v, int max) {
+  if (static_cast<int>(v.size()) <= max) return v;
+  std::vector<T> out;
+  for (int i = 0; i < max; ++i) out.push_back(v[i * v.size() / max]);
+  return out;
 }
 
 /// Raw inputs -> normalised batch on the device.
@@ -360,10 +361,6 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
 // ---------------------------------------------------------------------------------------------
 // Checkpoints
 
-struct State {
-  Json json;  // the whole state.json
-};
-
 fs::path CheckpointDir(const fs::path& out) { return out / "checkpoint"; }
 
 void WriteCsvLog(const fs::path& out, const Json& log) {
@@ -398,7 +395,6 @@ Json DataSummary(const TrainingSet& set) {
 }  // namespace
 
 Json Train(const TrainConfig& cfg) {
-  const auto wall_start = Clock::now();
   const std::string commit = SourceCommit();  // the source this run started from
   const torch::Device device = DeviceOf(cfg.train.device);
   torch::set_num_threads(cfg.train.threads > 0 ? cfg.train.threads : std::max(1u, std::thread::hardware_concurrency()));
@@ -451,12 +447,7 @@ Json Train(const TrainConfig& cfg) {
   for (const auto& s : set.matching) (s.split == data::Split::kTrain ? match_train : match_valid).push_back(&s);
   auto cap = [&](auto& v) {
     v.erase(std::remove_if(v.begin(), v.end(), [](const auto* s) { return s->split != data::Split::kValid; }), v.end());
-    if (static_cast<int>(v.size()) > cfg.train.valid_samples) {
-      // Spread over the split rather than the first sequences only.
-      std::remove_reference_t<decltype(v)> spread;
-      for (int i = 0; i < cfg.train.valid_samples; ++i) spread.push_back(v[i * v.size() / cfg.train.valid_samples]);
-      v = spread;
-    }
+    v = Spread(v, cfg.train.valid_samples);
   };
   cap(suction_valid);
   cap(place_valid);
@@ -609,7 +600,6 @@ Json Train(const TrainConfig& cfg) {
   WriteJsonFile(cfg.out / "model.json", model);
   WriteCsvLog(cfg.out, state["log"]);
   fs::remove_all(CheckpointDir(cfg.out), ec);
-  (void)wall_start;
   return model;
 }
 
@@ -627,12 +617,7 @@ Json EvaluateModel(const fs::path& model_dir, const std::vector<fs::path>& data,
     std::vector<const std::remove_reference_t<decltype(all[0])>*> v;
     for (const auto& s : all)
       if (s.split == split) v.push_back(&s);
-    if (static_cast<int>(v.size()) > max_samples) {
-      decltype(v) spread;
-      for (int i = 0; i < max_samples; ++i) spread.push_back(v[i * v.size() / max_samples]);
-      v = spread;
-    }
-    return v;
+    return Spread(v, max_samples);
   };
   Json out = {{"model", model_dir.string()}, {"split", split_name}, {"commit", SourceCommit()}};
   const torch::Device device = torch::kCPU;

@@ -187,6 +187,14 @@ Heightmap KitHalf(const Heightmap& full, const geometry::Workspace& workspace) {
   return full.Columns(0, workspace.half_cols());
 }
 
+Eigen::Vector3d SurfacePoint(const Heightmap& hm, const geometry::Workspace& ws, const Eigen::Vector2d& rc) {
+  const int r = std::clamp(static_cast<int>(rc.x()), 0, ws.rows() - 1), c = std::clamp(static_cast<int>(rc.y()), 0, ws.cols() - 1);
+  const geometry::Point2 xy = ws.CellCenter(r, c);
+  // The cell's centre is (r + 0.5, c + 0.5); move to the continuous point.
+  const double dx = (rc.y() - (c + 0.5)) * ws.pixel_size(), dy = (rc.x() - (r + 0.5)) * ws.pixel_size();
+  return Eigen::Vector3d(xy.x() + dx, xy.y() + dy, hm.height.at<float>(r, c));
+}
+
 Heightmap ObjectHalf(const Heightmap& full, const geometry::Workspace& workspace) {
   if (full.rows() != workspace.rows() || full.cols() != workspace.cols())
     throw InputError(fmt::format("ObjectHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}",

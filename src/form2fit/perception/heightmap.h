@@ -49,6 +49,10 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
 Heightmap KitHalf(const Heightmap& full, const geometry::Workspace& workspace);
 Heightmap ObjectHalf(const Heightmap& full, const geometry::Workspace& workspace);
 
+/// The point in W (metres) at continuous full-grid (row, col) `rc`, at the height of its cell
+/// (clamped to the grid): where a suction or place action aims.
+Eigen::Vector3d SurfacePoint(const Heightmap& hm, const geometry::Workspace& ws, const Eigen::Vector2d& rc);
+
 /// Writes PREFIX_gray.png (8-bit) and PREFIX_depth.png (uint16 millimetres of height).
 void WriteHeightmap(const std::filesystem::path& dir, const std::string& prefix, const Heightmap& hm);
 /// Reads what WriteHeightmap wrote. @throws InputError naming the file on missing files,

@@ -37,14 +37,6 @@ Eigen::Vector2d CellOfPixel(const Eigen::Vector2i& px, int ds, int col0) {
   return Eigen::Vector2d(px.x() * ds + ds / 2.0, col0 + px.y() * ds + ds / 2.0);
 }
 
-Eigen::Vector3d SurfacePoint(const perception::Heightmap& hm, const geometry::Workspace& ws, const Eigen::Vector2d& rc) {
-  const int r = std::clamp(static_cast<int>(rc.x()), 0, ws.rows() - 1), c = std::clamp(static_cast<int>(rc.y()), 0, ws.cols() - 1);
-  const geometry::Point2 xy = ws.CellCenter(r, c);
-  // The cell's centre is (r + 0.5, c + 0.5); move to the continuous point.
-  const double dx = (rc.y() - (c + 0.5)) * ws.pixel_size(), dy = (rc.x() - (r + 0.5)) * ws.pixel_size();
-  return Eigen::Vector3d(xy.x() + dx, xy.y() + dy, hm.height.at<float>(r, c));
-}
-
 }  // namespace
 
 std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& o, const cv::Mat& mask) {
@@ -190,12 +182,12 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   if (plan.theta < -M_PI) plan.theta += 2 * M_PI;
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
-  plan.p_W = SurfacePoint(full, ws, plan.pick_rc);
-  plan.q_W = SurfacePoint(full, ws, plan.place_rc);
+  plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
+  plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
   return plan;
 }
 
-Json Plan::ToJson(const geometry::Workspace& ws) const {
+Json Plan::ToJson() const {
   Json j = {{"valid", valid}, {"pick_candidates", picks.size()}, {"place_candidates", places.size()}};
   if (!valid) return j;
   j["p_rc"] = {pick_rc.x(), pick_rc.y()};
@@ -209,7 +201,6 @@ Json Plan::ToJson(const geometry::Workspace& ws) const {
   j["distance"] = distance;
   j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
   j["place_probability"] = places.empty() ? 0.0 : places.front().probability;
-  (void)ws;
   return j;
 }
 
@@ -237,7 +228,7 @@ cv::Mat DrawPlan(const Plan& plan, const perception::Heightmap& full, const geom
   return bgr;
 }
 
-cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws, int ds) {
+cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws) {
   auto heat = [&](const cv::Mat& logits) {
     cv::Mat p(logits.size(), CV_32FC1);
     for (int r = 0; r < logits.rows; ++r)
@@ -250,7 +241,6 @@ cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws, int ds) {
   };
   cv::Mat out;
   cv::hconcat(heat(plan.place_logits), heat(plan.suction_logits), out);
-  (void)ds;
   return out;
 }
 

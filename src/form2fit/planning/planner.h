@@ -70,7 +70,7 @@ struct Plan {
   double distance = 0;
   std::vector<Candidate> picks, places;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.
-  Json ToJson(const geometry::Workspace& ws) const;
+  Json ToJson() const;
 };
 
 /// Plans one assembly step on a full heightmap (kit half and object half).
@@ -81,6 +81,6 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
 /// (cross) and the object's outline direction drawn, BGR 8-bit.
 cv::Mat DrawPlan(const Plan& plan, const perception::Heightmap& full, const geometry::Workspace& ws, int downsample);
 /// The suction (object half) and place (kit half) probability maps side by side as a heat map.
-cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws, int downsample);
+cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws);
 
 }  // namespace form2fit::planning
