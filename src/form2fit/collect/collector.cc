@@ -159,7 +159,7 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
   };
   std::vector<Done> done;
   perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
-  cv::Mat truth = sim::ObjectLabelMap(world, ws);
+  cv::Mat truth = sim::HeightmapLabelMap(camera, ws);
   for (int k = 0; k < n; ++k) {
     std::vector<Eigen::Vector2d> failed;
     bool success = false;
@@ -187,6 +187,7 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
       a.p_W = CellPoint(hm, ws, *p_cell);
       a.q_W = CellPoint(hm, ws, q_cell);
       a.theta = Uniform(rng, -M_PI, M_PI);
+      Json poses_before = PosesJson(world);
       const robot::PickPlaceResult r = tool.Execute(a);
       ++st.suction_attempts;
       st.bootstrap_attempts += bootstrap;
@@ -216,10 +217,10 @@ void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, S
       rec.truth.labels_before = truth;
       rec.truth.object = tool.last_object();
       hm = perception::ComputeHeightmap(camera.Capture(), ws);
-      truth = sim::ObjectLabelMap(world, ws);
+      truth = sim::HeightmapLabelMap(camera, ws);
       rec.step.after = hm;
       rec.truth.labels_after = truth;
-      rec.truth.poses = PosesJson(world);
+      rec.truth.poses = {{"before", std::move(poses_before)}, {"after", PosesJson(world)}};
       if (k >= completed) {
         std::lock_guard<std::mutex> lock(shared.mutex);
         if (opt.abort_after_steps >= 0 && shared.written >= opt.abort_after_steps) throw std::runtime_error("collection aborted (test hook)");

@@ -19,4 +19,12 @@ cv::Mat ObjectLabelMap(const World& world, const geometry::Workspace& workspace)
   return zbuffer.values();
 }
 
+cv::Mat HeightmapLabelMap(const SimCamera& camera, const geometry::Workspace& workspace,
+                          const perception::HeightmapOptions& options) {
+  const perception::Heightmap hm = perception::ComputeHeightmap(camera.CaptureObjectLabels(), workspace, options);
+  cv::Mat labels;
+  hm.gray.convertTo(labels, CV_32SC1, 1.0, -1.0);
+  return labels;
+}
+
 }  // namespace form2fit::sim

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <fmt/format.h>
 
@@ -38,7 +39,7 @@ SimCamera::SimCamera(const World& world, const SimCameraOptions& options, uint64
     throw InputError(fmt::format("camera: intensity_noise: must be in [0, 100), got {}", options.intensity_noise));
 }
 
-perception::RgbdFrame SimCamera::Capture() {
+perception::RgbdFrame SimCamera::Render(const std::function<uint8_t(int geom)>& value_of_geom) const {
   const perception::PinholeCamera& cam = options_.intrinsics;
   perception::RgbdFrame frame;
   frame.camera = cam;
@@ -46,25 +47,40 @@ perception::RgbdFrame SimCamera::Capture() {
   // Perspective z-buffer: 1/z is affine in screen space, and the nearest point has the largest 1/z.
   ZBuffer<uint8_t> zbuffer(cam.width, cam.height, 0);
   const g::RigidTransform X_CW = X_WC_.inverse();
-  const mjModel* m = world_.model();
   ForEachVisibleTriangle(world_, [&](const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, const Eigen::Vector3d& c_W, int geom) {
     const Eigen::Vector3d a = X_CW * a_W, b = X_CW * b_W, c = X_CW * c_W;
     if (a.z() < kNearPlane || b.z() < kNearPlane || c.z() < kNearPlane) return;
-    zbuffer.Triangle(cam.Project(a), cam.Project(b), cam.Project(c), 1 / a.z(), 1 / b.z(), 1 / c.z(), GrayOf(m->geom_rgba + 4 * geom));
+    zbuffer.Triangle(cam.Project(a), cam.Project(b), cam.Project(c), 1 / a.z(), 1 / b.z(), 1 / c.z(), value_of_geom(geom));
   });
   cv::Mat depth(cam.height, cam.width, CV_32FC1);
-  cv::Mat intensity = zbuffer.values();  // shares the buffer, which outlives the z-buffer
   for (int v = 0; v < cam.height; ++v) {
     const float* krow = zbuffer.keys().ptr<float>(v);
     float* drow = depth.ptr<float>(v);
     for (int u = 0; u < cam.width; ++u) drow[u] = krow[u] > 0 ? 1.0f / krow[u] : 0.0f;  // 0: nothing seen
   }
+  frame.depth = depth;
+  frame.intensity = zbuffer.values();  // shares the buffer, which outlives the z-buffer
+  return frame;
+}
+
+perception::RgbdFrame SimCamera::CaptureObjectLabels() const {
+  const mjModel* m = world_.model();
+  return Render([&](int geom) {
+    const int object = world_.ObjectOfBody(m->geom_bodyid[geom]);
+    return uint8_t(object < 0 ? 0 : std::min(object + 1, 255));
+  });
+}
+
+perception::RgbdFrame SimCamera::Capture() {
+  const mjModel* m = world_.model();
+  perception::RgbdFrame frame = Render([&](int geom) { return GrayOf(m->geom_rgba + 4 * geom); });
+  cv::Mat depth = frame.depth, intensity = frame.intensity;  // share frame's buffers
   // Sensor model: empty pixels and dropouts read 0; noise on the rest.
   const bool noisy = options_.depth_noise > 0 || options_.dropout > 0 || options_.intensity_noise > 0;
-  for (int v = 0; noisy && v < cam.height; ++v) {
+  for (int v = 0; noisy && v < depth.rows; ++v) {
     float* drow = depth.ptr<float>(v);
     uint8_t* irow = intensity.ptr<uint8_t>(v);
-    for (int u = 0; u < cam.width; ++u) {
+    for (int u = 0; u < depth.cols; ++u) {
       if (drow[u] == 0) continue;
       if (options_.dropout > 0 && Uniform(rng_, 0, 1) < options_.dropout) {
         drow[u] = 0;
@@ -75,8 +91,6 @@ perception::RgbdFrame SimCamera::Capture() {
         irow[u] = uint8_t(std::clamp(irow[u] + Gaussian(rng_, options_.intensity_noise), 0.0, 255.0));
     }
   }
-  frame.depth = depth;
-  frame.intensity = intensity;
   return frame;
 }
 

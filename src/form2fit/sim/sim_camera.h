@@ -3,6 +3,8 @@
 /// z-buffer rasteriser over every visible geom's triangles (no OpenGL), with optional depth noise
 /// and dropout. It delivers the same RgbdFrame a real sensor's files give (perception/).
 
+#include <functional>
+
 #include "form2fit/common/random.h"
 #include "form2fit/perception/camera.h"
 #include "form2fit/sim/world.h"
@@ -31,8 +33,15 @@ class SimCamera : public perception::Camera {
   /// @throws InputError on bad intrinsics, a camera below 0.2 m or noise/dropout out of range.
   SimCamera(const World& world, const SimCameraOptions& options = {}, uint64_t seed = 0);
   perception::RgbdFrame Capture() override;
+  /// Ground truth the simulator knows and a sensor does not: the same view without noise or
+  /// dropout, with each pixel's intensity replaced by the index + 1 of the object it shows
+  /// (0 for the table, kits and nothing; indices above 253 saturate at 255).
+  perception::RgbdFrame CaptureObjectLabels() const;
 
  private:
+  /// The noiseless view: depth per pixel, intensity value_of_geom(geom) of the geom each shows.
+  perception::RgbdFrame Render(const std::function<uint8_t(int geom)>& value_of_geom) const;
+
   const World& world_;
   SimCameraOptions options_;
   geometry::RigidTransform X_WC_;

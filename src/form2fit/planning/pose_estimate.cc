@@ -1,0 +1,229 @@
+#include "form2fit/planning/pose_estimate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/error.h"
+#include "form2fit/common/random.h"
+#include "form2fit/nn/inputs.h"
+#include "form2fit/planning/planner.h"
+
+namespace form2fit::planning {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  return v[mid];
+}
+
+// Heights of the cells of `mask` (a half's grid, columns from col0 of the full grid).
+std::vector<double> HeightsUnder(const cv::Mat& mask, const perception::Heightmap& full, int col0) {
+  std::vector<double> h;
+  for (int r = 0; r < mask.rows; ++r)
+    for (int c = 0; c < mask.cols; ++c)
+      if (mask.at<uint8_t>(r, c)) h.push_back(full.height.at<float>(r, c + col0));
+  return h;
+}
+
+std::vector<Candidate> PixelsOf(const cv::Mat& net_mask, int stride) {
+  std::vector<Candidate> out;
+  for (int r = 0; r < net_mask.rows; r += stride)
+    for (int c = 0; c < net_mask.cols; c += stride)
+      if (net_mask.at<uint8_t>(r, c)) out.push_back({Eigen::Vector2i(r, c), 1.0f});
+  return out;
+}
+
+void CheckMask(const cv::Mat& mask, int rows, int cols, const char* what) {
+  if (mask.type() != CV_8UC1 || mask.rows != rows || mask.cols != cols)
+    throw InputError(fmt::format("pose estimate: {}: must be {}x{} (cols x rows) 8-bit, got {}x{} type {}", what, cols, rows, mask.cols,
+                                 mask.rows, mask.type()));
+}
+
+}  // namespace
+
+Eigen::Vector2d RigidFit2::Apply(const Eigen::Vector2d& p) const { return Eigen::Rotation2Dd(angle) * p + t; }
+
+RigidFit2 FitRigid2(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst) {
+  RigidFit2 fit;
+  const size_t n = std::min(src.size(), dst.size());
+  if (n < 2) return fit;
+  Eigen::Vector2d ms = Eigen::Vector2d::Zero(), md = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < n; ++i) ms += src[i], md += dst[i];
+  ms /= double(n);
+  md /= double(n);
+  // The angle maximising sum dst' . R src' (centred): atan2 of the summed cross and dot products.
+  double dot = 0, cross = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d a = src[i] - ms, b = dst[i] - md;
+    dot += a.dot(b);
+    cross += a.x() * b.y() - a.y() * b.x();
+  }
+  if (dot == 0 && cross == 0) return fit;  // all points coincide
+  fit.valid = true;
+  fit.angle = std::atan2(cross, dot);
+  fit.t = md - Eigen::Rotation2Dd(fit.angle) * ms;
+  double ss = 0;
+  for (size_t i = 0; i < n; ++i) ss += (fit.Apply(src[i]) - dst[i]).squaredNorm();
+  fit.inliers = static_cast<int>(n);
+  fit.rms = std::sqrt(ss / double(n));
+  return fit;
+}
+
+RigidFit2 FitRigid2Ransac(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, const RansacOptions& options) {
+  if (src.size() != dst.size())
+    throw InputError(fmt::format("FitRigid2Ransac: {} source points but {} destination points", src.size(), dst.size()));
+  RigidFit2 out;
+  const int n = static_cast<int>(src.size());
+  if (n < 2) return out;
+  Rng rng = MakeRng(options.seed, 0x4A45AC);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  const double th2 = options.inlier_threshold * options.inlier_threshold;
+  auto inliers_of = [&](const RigidFit2& f, std::vector<int>* which) {
+    int count = 0;
+    for (int i = 0; i < n; ++i)
+      if ((f.Apply(src[i]) - dst[i]).squaredNorm() < th2) {
+        ++count;
+        if (which) which->push_back(i);
+      }
+    return count;
+  };
+  RigidFit2 best;
+  int best_count = 0;
+  for (int it = 0; it < options.iterations; ++it) {
+    const int i = pick(rng), j = pick(rng);
+    // Two points closer than the threshold fix no angle worth trusting.
+    if (i == j || (src[i] - src[j]).norm() < options.inlier_threshold || (dst[i] - dst[j]).norm() < options.inlier_threshold) continue;
+    const RigidFit2 f = FitRigid2({src[i], src[j]}, {dst[i], dst[j]});
+    if (!f.valid) continue;
+    const int count = inliers_of(f, nullptr);
+    if (count > best_count) best_count = count, best = f;
+  }
+  if (best_count < std::max(2, options.min_inliers)) return out;
+  // Refit on the inliers, twice (the refit can gain a few inliers at the rim).
+  for (int round = 0; round < 2; ++round) {
+    std::vector<int> which;
+    inliers_of(best, &which);
+    std::vector<Eigen::Vector2d> s, d;
+    for (int i : which) s.push_back(src[i]), d.push_back(dst[i]);
+    const RigidFit2 refit = FitRigid2(s, d);
+    if (!refit.valid) break;
+    best = refit;
+  }
+  std::vector<int> which;
+  best.inliers = inliers_of(best, &which);
+  if (best.inliers < std::max(2, options.min_inliers)) return out;
+  double ss = 0;
+  for (int i : which) ss += (best.Apply(src[i]) - dst[i]).squaredNorm();
+  best.rms = std::sqrt(ss / best.inliers);
+  best.valid = true;
+  return best;
+}
+
+geometry::RigidTransform LiftToSpace(const RigidFit2& fit, double dz) {
+  geometry::RigidTransform T = geometry::RigidTransform::Identity();
+  T.linear() = Eigen::AngleAxisd(fit.angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(fit.t.x(), fit.t.y(), dz);
+  return T;
+}
+
+PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit, const cv::Mat& object_mask,
+                          const cv::Mat& hole_mask, const perception::Heightmap& full, const geometry::Workspace& ws,
+                          int downsample, const PoseEstimateOptions& options) {
+  const int half = ws.half_cols();
+  if (full.rows() != ws.rows() || full.cols() != ws.cols())
+    throw InputError(fmt::format("pose estimate: heightmap {}x{} (cols x rows) does not match the workspace {}x{}", full.cols(), full.rows(),
+                                 ws.cols(), ws.rows()));
+  CheckMask(object_mask, ws.rows(), ws.cols() - half, "object mask");
+  CheckMask(hole_mask, ws.rows(), half, "hole mask");
+  if (options.stride < 1) throw InputError(fmt::format("pose estimate: stride: must be >= 1, got {}", options.stride));
+  PoseEstimate out;
+  const std::vector<Candidate> obj_px = PixelsOf(nn::DownsampleMask(object_mask, downsample), options.stride);
+  const std::vector<Candidate> hole_px = PixelsOf(nn::DownsampleMask(hole_mask, downsample), 1);
+  if (obj_px.empty() || hole_px.empty() || kit.rotations.empty()) return out;
+
+  // All object x hole pixel distances at every rotation, as the planner computes them.
+  const MatchResult m = MatchCandidates(object, kit, obj_px, hole_px, 0);
+  const int R = static_cast<int>(kit.rotations.size());
+  out.rotation_cost.assign(R, std::numeric_limits<double>::infinity());
+  std::vector<Eigen::Index> best_hole;
+  for (int k = 0; k < R; ++k) {
+    const Eigen::MatrixXf& d = m.distances[k];
+    double sum = 0;
+    int count = 0;
+    std::vector<Eigen::Index> nearest(obj_px.size(), -1);
+    for (Eigen::Index i = 0; i < d.rows(); ++i) {
+      Eigen::Index j;
+      const float v = d.row(i).minCoeff(&j);
+      if (!std::isfinite(v)) continue;
+      sum += v;
+      ++count;
+      nearest[static_cast<size_t>(i)] = j;
+    }
+    if (count == 0) continue;
+    out.rotation_cost[k] = sum / count;
+    if (out.rotation < 0 || out.rotation_cost[k] < out.rotation_cost[out.rotation]) {
+      out.rotation = k;
+      best_hole = nearest;
+    }
+  }
+  if (out.rotation < 0) return out;
+
+  // Matches in W (metres): network pixel centres -> heightmap cells -> the workspace plane.
+  auto to_w = [&](const Eigen::Vector2i& px, int col0) {
+    const Eigen::Vector2d rc = nn::FromNetworkRc(px.cast<double>() + Eigen::Vector2d(0.5, 0.5), downsample);
+    return ws.CellCenter(rc.x() - 0.5, rc.y() - 0.5 + col0);
+  };
+  std::vector<Eigen::Vector2d> src, dst;
+  for (size_t i = 0; i < obj_px.size(); ++i) {
+    if (best_hole[i] < 0) continue;
+    src.push_back(to_w(obj_px[i].pixel, half));
+    dst.push_back(to_w(hole_px[static_cast<size_t>(best_hole[i])].pixel, 0));
+  }
+  out.matches = static_cast<int>(src.size());
+  out.fit = FitRigid2Ransac(src, dst, options.ransac);
+  if (!out.fit.valid) return out;
+
+  // Rise: the hole's floor (the emptied cavity, seen in this heightmap) minus what the object
+  // rests on outside (a ring of cells around its mask).
+  cv::Mat grown, ring;
+  cv::dilate(object_mask, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
+  cv::dilate(object_mask, ring, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+  ring = grown & ~ring;
+  out.dz = Median(HeightsUnder(hole_mask, full, 0)) - Median(HeightsUnder(ring, full, half));
+  out.change = LiftToSpace(out.fit, out.dz);
+  out.valid = true;
+  return out;
+}
+
+PoseEstimate EstimatePose(const nn::Model& model, const perception::Heightmap& full, const cv::Mat& object_mask,
+                          const cv::Mat& hole_mask, const geometry::Workspace& ws, const PoseEstimateOptions& options) {
+  if (!model.Has("matching")) throw InputError("pose estimate: the model has no matching network");
+  if (full.rows() != ws.rows() || full.cols() != ws.cols())
+    throw InputError(fmt::format("pose estimate: heightmap {}x{} (cols x rows) does not match the workspace {}x{}", full.cols(), full.rows(),
+                                 ws.cols(), ws.rows()));
+  const nn::DescriptorMap object = model.ObjectDescriptors(perception::ObjectHalf(full, ws));
+  const nn::KitDescriptorSet kit = model.KitDescriptors(perception::KitHalf(full, ws));
+  return EstimatePose(object, kit, object_mask, hole_mask, full, ws, model.info().network.downsample, options);
+}
+
+Json PoseEstimate::ToJson() const {
+  Json cost = Json::array();
+  for (double c : rotation_cost) cost.push_back(std::isfinite(c) ? Json(c) : Json());
+  return {{"valid", valid},
+          {"rotation", rotation},
+          {"rotation_cost", cost},
+          {"matches", matches},
+          {"inliers", fit.inliers},
+          {"rms_mm", fit.rms * 1e3},
+          {"angle_deg", fit.angle * 180 / M_PI},
+          {"t_mm", {fit.t.x() * 1e3, fit.t.y() * 1e3}},
+          {"dz_mm", dz * 1e3}};
+}
+
+}  // namespace form2fit::planning

@@ -1,0 +1,83 @@
+#pragma once
+/// Form2Fit's object-to-kit pose from its descriptors (the paper's ADD benchmark, Table I): every
+/// object pixel is matched to its nearest hole pixel in descriptor space in each of the kit
+/// stream's rotations; the rotation whose matches are closest overall is the consensus; its
+/// matches give a rigid transform in the plane (RANSAC over two-point samples, then least squares
+/// on the inliers), lifted to 3D with the heights of the heightmap. Also the robust rigid fit
+/// itself, which the ORB baseline (eval/) shares.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/json.h"
+#include "form2fit/geometry/transform.h"
+#include "form2fit/geometry/workspace.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/perception/heightmap.h"
+
+namespace form2fit::planning {
+
+/// dst = R(angle) src + t in the plane.
+struct RigidFit2 {
+  bool valid = false;
+  double angle = 0;  ///< radians, counter-clockwise.
+  Eigen::Vector2d t = Eigen::Vector2d::Zero();
+  int inliers = 0;
+  double rms = 0;  ///< root-mean-square residual over the inliers.
+  Eigen::Vector2d Apply(const Eigen::Vector2d& p) const;
+};
+
+struct RansacOptions {
+  int iterations = 400;
+  double inlier_threshold = 0.006;  ///< residual (same unit as the points) below which a pair is an inlier.
+  int min_inliers = 3;
+  uint64_t seed = 0;
+};
+
+/// The least-squares rigid transform of paired points (2D Kabsch); invalid with fewer than 2 pairs.
+RigidFit2 FitRigid2(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst);
+
+/// RANSAC over two-point samples (pairs closer together than the threshold are skipped), the
+/// largest inlier set refit by least squares and its inliers recounted. Invalid when fewer than
+/// min_inliers agree. Deterministic for a seed. @throws InputError if the sizes differ.
+RigidFit2 FitRigid2Ransac(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, const RansacOptions& options);
+
+struct PoseEstimateOptions {
+  RansacOptions ransac;  ///< inlier threshold in metres.
+  /// Match only every stride-th object pixel in each direction (network pixels), to bound the cost.
+  int stride = 1;
+};
+
+struct PoseEstimate {
+  bool valid = false;
+  int rotation = -1;         ///< the consensus rotation index of the kit stream.
+  std::vector<double> rotation_cost;  ///< mean nearest-descriptor distance per rotation.
+  int matches = 0;           ///< object pixels matched at the consensus rotation.
+  RigidFit2 fit;             ///< object xy -> kit xy, metres in W.
+  double dz = 0;             ///< the object's rise (metres): hole floor minus the object's resting height.
+  /// The change of the object's pose, object half -> kit hole: X_WO_in_kit = change * X_WO_outside.
+  geometry::RigidTransform change = geometry::RigidTransform::Identity();
+  Json ToJson() const;
+};
+
+/// On descriptors (testable without a network): `object` the object half's map, `kit` the kit
+/// stream's rotations, `object_mask` and `hole_mask` CV_8UC1 on the heightmap grid of the object
+/// and kit halves (image-difference masks from collection), `full` the heightmap the masks
+/// belong to (for the heights), `downsample` the network's. Invalid when a mask is empty at
+/// network resolution or RANSAC finds no consensus. @throws InputError on sizes that do not fit.
+PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit, const cv::Mat& object_mask,
+                          const cv::Mat& hole_mask, const perception::Heightmap& full, const geometry::Workspace& ws,
+                          int downsample, const PoseEstimateOptions& options = {});
+
+/// Runs the matching network on `full` and estimates as above.
+PoseEstimate EstimatePose(const nn::Model& model, const perception::Heightmap& full, const cv::Mat& object_mask,
+                          const cv::Mat& hole_mask, const geometry::Workspace& ws, const PoseEstimateOptions& options = {});
+
+/// The pose change in 3D from a planar fit (object xy -> kit xy in W) and a rise: a turn about
+/// +z by fit.angle and a translation (fit.t, dz).
+geometry::RigidTransform LiftToSpace(const RigidFit2& fit, double dz);
+
+}  // namespace form2fit::planning
