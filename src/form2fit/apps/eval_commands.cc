@@ -9,6 +9,8 @@
 #include "form2fit/common/version.h"
 #include "form2fit/eval/assembly.h"
 #include "form2fit/eval/paper_figures.h"
+#include "form2fit/eval/pose_benchmark.h"
+#include "form2fit/common/strings.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/perception/image_io.h"
@@ -20,10 +22,10 @@ namespace {
 
 struct EvalFlags {
   std::string model, kit, heightmap, out, pictures;
-  int trials = 20, attempts = 2, top_k = 0;
+  int trials = 20, attempts = 2, top_k = 0, sequences = 25, workers = 2;
   double threshold = 0.1;
   int patch = 6, consensus = 0;
-  uint64_t seed = 0;
+  uint64_t seed = 0, test_seed = 1000;
   bool novel = false, json = false, no_intervene = false;
 };
 
@@ -95,6 +97,43 @@ void SuccessCommand(const EvalFlags& f) {
   if (!f.pictures.empty()) fmt::print("pictures of trial 0: {}/step_NN_plan.png, step_NN_maps.png\n", f.pictures);
 }
 
+void AddAucCommand(const EvalFlags& f) {
+  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit);
+  std::vector<std::string> models = SplitCommaList(f.model);
+  if (models.size() != 1 && models.size() != kits.size())
+    throw InputError(fmt::format("--model: give one model or one per kit ({} kits, {} models)", kits.size(), models.size()));
+  std::vector<eval::KitUnderTest> under_test;
+  for (size_t i = 0; i < kits.size(); ++i) under_test.push_back({kits[i], models[models.size() == 1 ? 0 : i]});
+  eval::AddAucOptions opt;
+  opt.sequences = f.sequences;
+  opt.seed = f.test_seed;
+  opt.workers = f.workers;
+  opt.out = f.out;
+  std::unique_ptr<Progress> bar;
+  const Json r = eval::EvalAddAuc(under_test, opt, [&](int done, int total) {
+    if (!bar) bar = std::make_unique<Progress>("steps", total);
+    bar->Update(done, "");
+  });
+  if (bar) bar->Finish();
+  const std::filesystem::path out(f.out);
+  WriteJsonFile(out / "add_auc.json", r);
+  perception::WritePngFile(out / "add_curves.png", eval::DrawAddCurves(r));
+  if (f.json) {
+    std::cout << r.dump(2) << "\n";
+    return;
+  }
+  fmt::print("## eval add-auc ({} test sequences per kit, seed {}, commit {})\n\n", f.sequences, f.test_seed, r["commit"].get<std::string>());
+  fmt::print("| kit | steps | Form2Fit AUC | ORB-PE AUC | Form2Fit median ADD | ORB-PE median ADD | paper Form2Fit / ORB-PE |\n|---|---|---|---|---|---|---|\n");
+  auto mm = [](const Json& j) { return j.is_null() ? std::string("-") : fmt::format("{:.1f} mm", j.get<double>()); };
+  for (const auto& [name, kj] : r["kits"].items()) {
+    const std::string paper = kj.contains("paper") ? fmt::format("{:.3f} / {:.3f}", kj["paper"]["form2fit"].get<double>(), kj["paper"]["orb_pe"].get<double>()) : "-";
+    fmt::print("| {} | {} | {:.3f} | {:.3f} | {} | {} | {} |\n", name, kj["steps"].get<int>(), kj["form2fit"]["auc"].get<double>(),
+               kj["orb_pe"]["auc"].get<double>(), mm(kj["form2fit"]["add_median_mm"]), mm(kj["orb_pe"]["add_median_mm"]), paper);
+  }
+  fmt::print("| **mean** | | **{:.3f}** | **{:.3f}** | | | 0.094 / 0.089 |\n\n", r["mean"]["form2fit"].get<double>(), r["mean"]["orb_pe"].get<double>());
+  fmt::print("AUC up to 10 cm, unnormalised (perfect: 0.100). Written: {}/add_auc.json, {}/add_curves.png, {}/KIT/steps.json\n", f.out, f.out, f.out);
+}
+
 }  // namespace
 
 void AddEvalCommands(CLI::App& app) {
@@ -131,6 +170,17 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--pictures", f->pictures, "Write the first trial's plans and maps here");
   success->add_flag("--json", f->json, "Print JSON");
   success->callback([f] { SuccessCommand(*f); });
+
+  CLI::App* add = eval->add_subcommand("add-auc", "Pose accuracy (ADD-AUC, Table I): Form2Fit's descriptors against the ORB-PE baseline");
+  add->add_option("--model", f->model, "Model directory, or a comma list with one model per kit")->required();
+  add->add_option("--kit", f->kit, "Kit name or file, or a comma list (the paper: the four training kits)")->required();
+  add->add_option("--out", f->out, "Directory for the test sequences (OUT/KIT/data, reused), steps.json, add_auc.json, add_curves.png")
+      ->required();
+  add->add_option("--sequences", f->sequences, "Test sequences per kit (collected by disassembly)")->capture_default_str();
+  add->add_option("--seed", f->test_seed, "Seed of the test collection (keep it apart from the training data's)")->capture_default_str();
+  add->add_option("--workers", f->workers, "Collection workers")->capture_default_str();
+  add->add_flag("--json", f->json, "Print JSON");
+  add->callback([f] { AddAucCommand(*f); });
 }
 
 }  // namespace form2fit::apps

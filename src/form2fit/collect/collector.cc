@@ -113,6 +113,7 @@ Json PosesJson(const sim::World& world) {
   for (int i = 0; i < world.num_objects(); ++i) {
     const g::RigidTransform X = world.ObjectPose(i);
     j.push_back({{"object", i},
+                 {"name", world.object_type(i).name},
                  {"position_mm", {X.translation().x() * 1e3, X.translation().y() * 1e3, X.translation().z() * 1e3}},
                  {"yaw_deg", g::YawOf(X) * 180 / M_PI}});
   }

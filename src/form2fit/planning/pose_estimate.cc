@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
@@ -147,16 +148,24 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
   const std::vector<Candidate> hole_px = PixelsOf(nn::DownsampleMask(hole_mask, downsample), 1);
   if (obj_px.empty() || hole_px.empty() || kit.rotations.empty()) return out;
 
-  // All object x hole pixel distances at every rotation, as the planner computes them.
+  // All object x hole pixel distances at every rotation, as the planner computes them. Each
+  // object pixel's nearest hole pixel in rotation k's image votes for the translation between
+  // the object image and that image; at the right rotation the matches agree on one translation
+  // (the object is the turned hole, shifted), at wrong ones they scatter. The consensus rotation
+  // has the most votes within one pixel of its best translation (ties: the lower mean distance).
   const MatchResult m = MatchCandidates(object, kit, obj_px, hole_px, 0);
   const int R = static_cast<int>(kit.rotations.size());
   out.rotation_cost.assign(R, std::numeric_limits<double>::infinity());
+  out.rotation_votes.assign(R, 0);
   std::vector<Eigen::Index> best_hole;
   for (int k = 0; k < R; ++k) {
     const Eigen::MatrixXf& d = m.distances[k];
+    const nn::DescriptorMap& kit_k = kit.rotations[k];
+    const double angle = nn::RotationAngle(k, R);
     double sum = 0;
     int count = 0;
     std::vector<Eigen::Index> nearest(obj_px.size(), -1);
+    std::map<std::pair<int, int>, int> votes;
     for (Eigen::Index i = 0; i < d.rows(); ++i) {
       Eigen::Index j;
       const float v = d.row(i).minCoeff(&j);
@@ -164,10 +173,27 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
       sum += v;
       ++count;
       nearest[static_cast<size_t>(i)] = j;
+      const Eigen::Vector2d u = nn::RotatePoint(kit.window.ToWindow(hole_px[static_cast<size_t>(j)].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)),
+                                                angle, kit_k.rows, kit_k.cols);
+      const Eigen::Vector2d shift = u - (obj_px[static_cast<size_t>(i)].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5));
+      ++votes[{static_cast<int>(std::lround(shift.x())), static_cast<int>(std::lround(shift.y()))}];
     }
     if (count == 0) continue;
     out.rotation_cost[k] = sum / count;
-    if (out.rotation < 0 || out.rotation_cost[k] < out.rotation_cost[out.rotation]) {
+    int best_votes = 0;
+    for (const auto& [key, n] : votes) {
+      int around = 0;
+      for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+          const auto it = votes.find({key.first + dr, key.second + dc});
+          if (it != votes.end()) around += it->second;
+        }
+      best_votes = std::max(best_votes, around);
+    }
+    out.rotation_votes[k] = best_votes;
+    const bool better = out.rotation < 0 || best_votes > out.rotation_votes[out.rotation] ||
+                        (best_votes == out.rotation_votes[out.rotation] && out.rotation_cost[k] < out.rotation_cost[out.rotation]);
+    if (better) {
       out.rotation = k;
       best_hole = nearest;
     }
@@ -218,6 +244,7 @@ Json PoseEstimate::ToJson() const {
   return {{"valid", valid},
           {"rotation", rotation},
           {"rotation_cost", cost},
+          {"rotation_votes", rotation_votes},
           {"matches", matches},
           {"inliers", fit.inliers},
           {"rms_mm", fit.rms * 1e3},

@@ -1,8 +1,8 @@
 #pragma once
 /// Form2Fit's object-to-kit pose from its descriptors (the paper's ADD benchmark, Table I): every
 /// object pixel is matched to its nearest hole pixel in descriptor space in each of the kit
-/// stream's rotations; the rotation whose matches are closest overall is the consensus; its
-/// matches give a rigid transform in the plane (RANSAC over two-point samples, then least squares
+/// stream's rotations; the consensus rotation is the one whose matches agree best on a single
+/// shift between the object image and the rotated kit image (a vote); its matches give a rigid transform in the plane (RANSAC over two-point samples, then least squares
 /// on the inliers), lifted to 3D with the heights of the heightmap. Also the robust rigid fit
 /// itself, which the ORB baseline (eval/) shares.
 
@@ -55,6 +55,7 @@ struct PoseEstimate {
   bool valid = false;
   int rotation = -1;         ///< the consensus rotation index of the kit stream.
   std::vector<double> rotation_cost;  ///< mean nearest-descriptor distance per rotation.
+  std::vector<int> rotation_votes;    ///< matches agreeing (within a pixel) on the rotation's best shift.
   int matches = 0;           ///< object pixels matched at the consensus rotation.
   RigidFit2 fit;             ///< object xy -> kit xy, metres in W.
   double dz = 0;             ///< the object's rise (metres): hole floor minus the object's resting height.

@@ -1,0 +1,288 @@
+#include "form2fit/eval/pose_benchmark.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/collect/collector.h"
+#include "form2fit/common/error.h"
+#include "form2fit/common/random.h"
+#include "form2fit/common/version.h"
+#include "form2fit/data/dataset.h"
+#include "form2fit/eval/add_metric.h"
+#include "form2fit/eval/paper_figures.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/sim/scene.h"
+#include "form2fit/sim/world.h"
+
+namespace form2fit::eval {
+namespace {
+namespace fs = std::filesystem;
+namespace g = geometry;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+/// Heights above this (metres) are the canonical object on the empty object half.
+constexpr double kCanonicalMinHeight = 0.002;
+
+std::vector<double> Thresholds() {
+  std::vector<double> t;
+  for (int i = 0; i <= 50; ++i) t.push_back(kAddMaxThreshold * i / 50);
+  return t;
+}
+
+g::RigidTransform PoseOf(const Json& poses, int object, const std::string& where) {
+  for (const auto& p : poses)
+    if (p.at("object").get<int>() == object) {
+      const auto& mm = p.at("position_mm");
+      g::RigidTransform X = g::RigidTransform::Identity();
+      X.linear() = Eigen::AngleAxisd(p.at("yaw_deg").get<double>() * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      X.translation() = Eigen::Vector3d(mm.at(0).get<double>(), mm.at(1).get<double>(), mm.at(2).get<double>()) * 1e-3;
+      return X;
+    }
+  throw InputError(fmt::format("{}: truth.json: poses: no pose of object {}", where, object));
+}
+
+std::string NameOf(const Json& poses, int object, const std::string& where) {
+  for (const auto& p : poses)
+    if (p.at("object").get<int>() == object && p.contains("name")) return p.at("name").get<std::string>();
+  throw InputError(fmt::format("{}: truth.json: poses: no name of object {} (a dataset from before 2026-12-14?)", where, object));
+}
+
+/// ORB-PE's prior knowledge of an object type: views of it alone on the object half at known
+/// poses (settled in the cell), turned in steps so that some view resembles any observation.
+struct CanonicalView {
+  OrbView view;
+  g::RigidTransform X_WC = g::RigidTransform::Identity();  ///< the canonical object's pose.
+};
+using Canonical = std::vector<CanonicalView>;
+
+CanonicalView MakeCanonicalView(const sim::KitModel& kit, int object_type, double yaw, const g::Workspace& ws, const AddAucOptions& opt) {
+  const g::Rect2 half = ws.object_half();
+  CanonicalView c;
+  const perception::Heightmap full = RenderObjectAlone(kit, object_type, g::Pose2{half.center().x(), half.center().y(), yaw}, opt.camera, &c.X_WC);
+  const perception::Heightmap obj = perception::ObjectHalf(full, ws);
+  c.view = MakeOrbView(obj, obj.height > kCanonicalMinHeight, ws, opt.orb);
+  return c;
+}
+
+Canonical MakeCanonical(const sim::KitModel& kit, int object_type, const g::Workspace& ws, const AddAucOptions& opt) {
+  Canonical views;
+  for (int i = 0; i < opt.orb.canonical_views; ++i)
+    views.push_back(MakeCanonicalView(kit, object_type, 2 * M_PI * i / opt.orb.canonical_views, ws, opt));
+  return views;
+}
+
+struct MethodStats {
+  std::vector<double> errors;
+  Json Summary(const std::vector<double>& thresholds) const {
+    std::vector<double> valid;
+    for (double e : errors)
+      if (std::isfinite(e)) valid.push_back(e);
+    std::sort(valid.begin(), valid.end());
+    std::vector<double> sorted = errors;
+    std::sort(sorted.begin(), sorted.end());
+    return {{"auc", AreaUnderCurve(errors)},
+            {"valid", errors.empty() ? 0.0 : double(valid.size()) / double(errors.size())},
+            {"add_median_mm", sorted.empty() || !std::isfinite(sorted[sorted.size() / 2]) ? Json() : Json(sorted[sorted.size() / 2] * 1e3)},
+            {"accuracy", AccuracyCurve(errors, thresholds)}};
+  }
+};
+
+Json ErrorJson(double e) { return std::isfinite(e) ? Json(e * 1e3) : Json(); }
+
+}  // namespace
+
+perception::Heightmap RenderObjectAlone(const sim::KitModel& kit, int object_type, const g::Pose2& X_WO, const sim::SimCameraOptions& camera_options,
+                                        g::RigidTransform* X_WO_settled) {
+  const g::Workspace ws;
+  int slot = -1;
+  for (size_t s = 0; s < kit.slots.size() && slot < 0; ++s)
+    if (kit.slots[s].object == object_type) slot = static_cast<int>(s);
+  if (slot < 0) throw InputError(fmt::format("{}: object type {} has no slot", kit.name, object_type));
+  Rng rng = MakeRng(0, 0);
+  sim::SceneOptions so;
+  so.random_kit_pose = false;
+  so.objects_seated = true;
+  sim::Scene scene = sim::SampleScene({kit}, ws, so, rng);
+  sim::SceneObject o;
+  o.kit = 0;
+  o.slot = slot;
+  o.X_WO = X_WO;
+  o.z = 0.0005;
+  scene.objects = {o};
+  sim::World world(scene);
+  world.Settle();
+  sim::SimCamera camera(world, camera_options, 0);
+  if (X_WO_settled) *X_WO_settled = world.ObjectPose(0);
+  return perception::ComputeHeightmap(camera.Capture(), ws);
+}
+
+Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt, const std::function<void(int, int)>& progress) {
+  if (kits.empty()) throw InputError("eval add-auc: --kit: no kit given");
+  if (opt.out.empty()) throw InputError("eval add-auc: --out: a directory is needed for the test sequences");
+  if (opt.sequences < 1) throw InputError(fmt::format("eval add-auc: --sequences: must be >= 1, got {}", opt.sequences));
+  const g::Workspace ws;
+  const std::vector<double> thresholds = Thresholds();
+
+  // 1. The test sets (collection is quick next to the networks).
+  std::vector<fs::path> data_dirs;
+  for (const auto& k : kits) {
+    const fs::path dir = opt.out / k.kit.name / "data";
+    collect::CollectorOptions co;
+    co.sequences = opt.sequences;
+    co.seed = opt.seed;
+    co.workers = opt.workers;
+    co.camera = opt.camera;
+    co.resume = fs::exists(dir / "manifest.json");
+    collect::Collect(k.kit, dir, co);
+    data_dirs.push_back(dir);
+  }
+  int total = 0, done = 0;
+  for (const auto& d : data_dirs) total += static_cast<int>(data::DatasetReader(d).Steps().size());
+
+  Json out;
+  out["kits"] = Json::object();
+  double sum_f2f = 0, sum_orb = 0;
+  for (size_t ki = 0; ki < kits.size(); ++ki) {
+    const sim::KitModel& kit = kits[ki].kit;
+    const nn::Model model = nn::Model::Load(kits[ki].model);
+    if (!model.Has("matching")) throw InputError(fmt::format("{}: the model has no matching network", kits[ki].model.string()));
+    std::map<std::string, int> type_of;
+    for (size_t t = 0; t < kit.objects.size(); ++t) type_of[kit.objects[t].name] = static_cast<int>(t);
+    std::map<int, Canonical> canonical;
+    std::map<int, std::vector<Eigen::Vector3d>> points;
+
+    const data::DatasetReader reader(data_dirs[ki]);
+    MethodStats f2f, orb;
+    Json steps = Json::array();
+    for (const auto& [seq, step] : reader.Steps()) {
+      const data::StepSample s = reader.ReadStep(seq, step);
+      const std::string where = s.dir.string();
+      const int obj = s.record.truth.object;
+      const Json& poses = s.record.truth.poses;
+      if (obj < 0 || !poses.is_object() || !poses.contains("before") || !poses.contains("after"))
+        throw InputError(fmt::format("{}: truth.json: poses: needs the moved object's poses before and after", where));
+      const std::string name = NameOf(poses.at("after"), obj, where);
+      const auto t = type_of.find(name);
+      if (t == type_of.end()) throw InputError(fmt::format("{}: truth.json: object type \"{}\" is not in kit {}", where, name, kit.name));
+      const sim::ObjectModel& type = kit.objects[t->second];
+      if (!canonical.count(t->second)) {
+        canonical[t->second] = MakeCanonical(kit, t->second, ws, opt);
+        points[t->second] = ModelPoints(type);
+      }
+      const g::RigidTransform X_before = PoseOf(poses.at("before"), obj, where), X_after = PoseOf(poses.at("after"), obj, where);
+      const perception::Heightmap& after = s.record.step.after;
+
+      // Form2Fit: descriptors of the object and the hole it came from.
+      planning::PoseEstimateOptions po = opt.pose;
+      po.ransac.seed = MakeRng(opt.seed, uint64_t(seq) * 100 + uint64_t(step))();
+      const planning::PoseEstimate e = planning::EstimatePose(model, after, s.labels.object_mask, s.labels.hole_mask, ws, po);
+      const double e_f2f = e.valid ? AddError(points[t->second], e.change * X_after, X_before, type.symmetry) : kInf;
+
+      // ORB-PE: the observed object against the canonical view, whose way into the slot is known
+      // (here: the object's true seat, so the baseline's prior is exact).
+      OrbOptions oo = opt.orb;
+      oo.ransac.seed = po.ransac.seed;
+      const OrbView observed = MakeOrbView(perception::ObjectHalf(after, ws), s.labels.object_mask, ws, oo);
+      // The canonical view with the most RANSAC inliers.
+      OrbMatch m;
+      const CanonicalView* best_view = nullptr;
+      for (const CanonicalView& v : canonical[t->second]) {
+        const OrbMatch mv = MatchOrb(observed, v.view, oo);
+        if (mv.valid && (!m.valid || mv.fit.inliers > m.fit.inliers)) m = mv, best_view = &v;
+      }
+      double e_orb = kInf;
+      if (m.valid) {
+        const CanonicalView& c = *best_view;
+        const g::RigidTransform observed_to_canonical = planning::LiftToSpace(m.fit, 0.0);  // both rest on the table
+        e_orb = AddError(points[t->second], X_before * c.X_WC.inverse() * observed_to_canonical * X_after, X_before, type.symmetry);
+      }
+      f2f.errors.push_back(e_f2f);
+      orb.errors.push_back(e_orb);
+      steps.push_back({{"sequence", seq},
+                       {"step", step},
+                       {"object", name},
+                       {"form2fit_add_mm", ErrorJson(e_f2f)},
+                       {"orb_pe_add_mm", ErrorJson(e_orb)},
+                       {"form2fit", e.ToJson()},
+                       {"orb_pe",
+                        {{"keypoints", observed.keypoints.size()},
+                         {"matches", m.matches},
+                         {"inliers", m.fit.inliers},
+                         {"valid", m.valid}}},
+                       {"true_turn_deg", g::WrapAngle(g::YawOf(X_before) - g::YawOf(X_after)) * 180 / M_PI}});
+      ++done;
+      if (progress) progress(done, total);
+    }
+    Json kj;
+    kj["form2fit"] = f2f.Summary(thresholds);
+    kj["orb_pe"] = orb.Summary(thresholds);
+    kj["steps"] = static_cast<int>(steps.size());
+    kj["model"] = kits[ki].model.string();
+    kj["data"] = data_dirs[ki].string();
+    if (const auto paper = PaperAddAuc(kit.name)) kj["paper"] = {{"form2fit", paper->form2fit}, {"orb_pe", paper->orb_pe}};
+    WriteJsonFile(opt.out / kit.name / "steps.json", steps);
+    sum_f2f += kj["form2fit"]["auc"].get<double>();
+    sum_orb += kj["orb_pe"]["auc"].get<double>();
+    out["kits"][kit.name] = kj;
+  }
+  out["mean"] = {{"form2fit", sum_f2f / double(kits.size())}, {"orb_pe", sum_orb / double(kits.size())}};
+  out["paper_mean"] = {{"form2fit", 0.094}, {"orb_pe", 0.089}};
+  out["thresholds_m"] = thresholds;
+  out["config"] = {{"sequences", opt.sequences},
+                   {"seed", opt.seed},
+                   {"max_threshold_m", kAddMaxThreshold},
+                   {"form2fit_ransac_threshold_mm", opt.pose.ransac.inlier_threshold * 1e3},
+                   {"orb_features", opt.orb.features},
+                   {"orb_upsample", opt.orb.upsample},
+                   {"orb_canonical_views", opt.orb.canonical_views},
+                   {"orb_ransac_threshold_mm", opt.orb.ransac.inlier_threshold * 1e3},
+                   {"symmetry", "ADD over the object's declared rotational symmetries (kit file 'symmetry')"}};
+  out["commit"] = SourceCommit();
+  return out;
+}
+
+cv::Mat DrawAddCurves(const Json& result) {
+  const int W = 720, H = 480, left = 70, right = 190, top = 40, bottom = 60;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  const int pw = W - left - right, ph = H - top - bottom;
+  auto to_px = [&](double t, double a) { return cv::Point(left + int(std::lround(t / kAddMaxThreshold * pw)), top + int(std::lround((1 - a) * ph))); };
+  const cv::Scalar axis(0, 0, 0), grid(225, 225, 225);
+  for (int i = 0; i <= 10; ++i) {
+    cv::line(img, to_px(kAddMaxThreshold * i / 10, 0), to_px(kAddMaxThreshold * i / 10, 1), grid, 1);
+    cv::line(img, to_px(0, i / 10.0), to_px(kAddMaxThreshold, i / 10.0), grid, 1);
+    cv::putText(img, fmt::format("{}", i), to_px(kAddMaxThreshold * i / 10, 0) + cv::Point(-5, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1,
+                cv::LINE_AA);
+    cv::putText(img, fmt::format("{:.1f}", i / 10.0), to_px(0, i / 10.0) + cv::Point(-32, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, to_px(0, 1), to_px(kAddMaxThreshold, 0), axis, 1);
+  cv::putText(img, "ADD threshold (cm)", cv::Point(left + pw / 2 - 70, H - 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1, cv::LINE_AA);
+  cv::putText(img, "accuracy", cv::Point(8, top - 12), cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1, cv::LINE_AA);
+  cv::putText(img, "ADD accuracy-threshold curves (solid: Form2Fit, dashed: ORB-PE)", cv::Point(left, 24), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              axis, 1, cv::LINE_AA);
+  const std::vector<cv::Scalar> colours = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}, {189, 103, 148}, {75, 86, 140}};
+  const std::vector<double> t = result.at("thresholds_m").get<std::vector<double>>();
+  int row = 0;
+  size_t k = 0;
+  for (const auto& [name, kj] : result.at("kits").items()) {
+    const cv::Scalar colour = colours[k++ % colours.size()];
+    for (const char* method : {"form2fit", "orb_pe"}) {
+      const std::vector<double> a = kj.at(method).at("accuracy").get<std::vector<double>>();
+      const bool dashed = std::string(method) == "orb_pe";
+      for (size_t i = 1; i < a.size() && i < t.size(); ++i)
+        if (!dashed || i % 2) cv::line(img, to_px(t[i - 1], a[i - 1]), to_px(t[i], a[i]), colour, 2, cv::LINE_AA);
+      const int y = top + 14 + 18 * row++;
+      cv::line(img, cv::Point(W - right + 12, y - 4), cv::Point(W - right + 36, y - 4), colour, dashed ? 1 : 2, cv::LINE_AA);
+      cv::putText(img, fmt::format("{} {} {:.3f}", name, dashed ? "ORB" : "F2F", kj.at(method).at("auc").get<double>()),
+                  cv::Point(W - right + 40, y), cv::FONT_HERSHEY_SIMPLEX, 0.38, axis, 1, cv::LINE_AA);
+    }
+  }
+  return img;
+}
+
+}  // namespace form2fit::eval

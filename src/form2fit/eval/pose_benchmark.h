@@ -1,0 +1,58 @@
+#pragma once
+/// `eval add-auc`, the paper's Table I: test sequences collected by the disassembly pipeline, each
+/// step's object lying in the object half with a ground-truth pose change into its hole; Form2Fit's
+/// estimate from its descriptors (planning/pose_estimate) against ORB-PE (orb_pose.h); ADD per
+/// step and the area under the accuracy-threshold curve up to 10 cm.
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/json.h"
+#include "form2fit/eval/orb_pose.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/planning/pose_estimate.h"
+#include "form2fit/sim/kit_model.h"
+#include "form2fit/sim/sim_camera.h"
+
+namespace form2fit::eval {
+
+struct AddAucOptions {
+  int sequences = 25;   ///< test sequences per kit (the paper: 25).
+  uint64_t seed = 1000; ///< the test collection's seed (training data used 1).
+  int workers = 2;
+  /// OUT/KIT/data: the collected test sequences (reused, or completed, when present);
+  /// OUT/KIT/steps.json: every step's errors and estimates.
+  std::filesystem::path out;
+  planning::PoseEstimateOptions pose;
+  OrbOptions orb;
+  sim::SimCameraOptions camera;
+};
+
+/// One kit and the model evaluated on it.
+struct KitUnderTest {
+  sim::KitModel kit;
+  std::filesystem::path model;
+};
+
+/// Runs the benchmark. The JSON has "kits" (per kit: "form2fit" and "orb_pe", each with "auc",
+/// "valid" (fraction with an estimate), "add_median_mm", "accuracy" (at "thresholds_m"); "steps";
+/// the paper's figures), "mean" ({"form2fit", "orb_pe"} AUC over kits), the configuration, seeds
+/// and commit. `progress(done, total)` after each step.
+/// @throws InputError on a model without a matching network or an unreadable test set.
+Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& options,
+                const std::function<void(int, int)>& progress = {});
+
+/// A heightmap of one object of `kit` (type index `object_type`) alone on the table at X_WO (the
+/// kit at its collection pose, empty), settled; X_WO_settled receives its pose after settling.
+/// ORB-PE's canonical views are made this way.
+perception::Heightmap RenderObjectAlone(const sim::KitModel& kit, int object_type, const geometry::Pose2& X_WO,
+                                        const sim::SimCameraOptions& camera = {}, geometry::RigidTransform* X_WO_settled = nullptr);
+
+/// Accuracy-threshold curves of every kit and both methods (BGR 8-bit), from EvalAddAuc's JSON.
+cv::Mat DrawAddCurves(const Json& result);
+
+}  // namespace form2fit::eval
