@@ -10,6 +10,7 @@
 #include "form2fit/eval/assembly.h"
 #include "form2fit/eval/paper_figures.h"
 #include "form2fit/eval/pose_benchmark.h"
+#include "form2fit/eval/tsne_figure.h"
 #include "form2fit/common/strings.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
@@ -22,7 +23,7 @@ namespace {
 
 struct EvalFlags {
   std::string model, kit, heightmap, out, pictures;
-  int trials = 20, attempts = 2, top_k = 0, sequences = 25, workers = 2;
+  int trials = 20, attempts = 2, top_k = 0, sequences = 25, workers = 2, turns = 4, max_points = 2000;
   double threshold = 0.1;
   int patch = 6, consensus = 0;
   uint64_t seed = 0, test_seed = 1000;
@@ -134,6 +135,23 @@ void AddAucCommand(const EvalFlags& f) {
   fmt::print("AUC up to 10 cm, unnormalised (perfect: 0.100). Written: {}/add_auc.json, {}/add_curves.png, {}/KIT/steps.json\n", f.out, f.out, f.out);
 }
 
+void TsneCommand(const EvalFlags& f) {
+  const nn::Model model = nn::Model::Load(f.model);
+  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit);
+  eval::TsneFigureOptions opt;
+  opt.rotations = f.turns;
+  opt.max_points = f.max_points;
+  opt.seed = f.seed;
+  const Json r = eval::MakeTsneFigure(model, f.model, kits, f.out, opt);
+  if (f.json) {
+    std::cout << r.dump(2) << "\n";
+    return;
+  }
+  fmt::print("t-SNE of {} object pixels ({} embedded, KL divergence {:.3f}) of {} objects at {} turns\n", r["points"].get<int>(),
+             r["embedded_points"].get<int>(), r["kl_divergence"].get<double>(), r["objects"].get<int>(), f.turns);
+  fmt::print("pictures: {}/tsne.png; points: {}/tsne_points.csv; summary: {}/tsne.json\n", f.out, f.out, f.out);
+}
+
 }  // namespace
 
 void AddEvalCommands(CLI::App& app) {
@@ -181,6 +199,16 @@ void AddEvalCommands(CLI::App& app) {
   add->add_option("--workers", f->workers, "Collection workers")->capture_default_str();
   add->add_flag("--json", f->json, "Print JSON");
   add->callback([f] { AddAucCommand(*f); });
+
+  CLI::App* tsne = eval->add_subcommand("tsne", "Feature visualisation: object descriptors by t-SNE as colours, several kits and turns (PNG)");
+  tsne->add_option("--model", f->model, "Model directory")->required();
+  tsne->add_option("--kit", f->kit, "Kit name or file, or a comma list")->required();
+  tsne->add_option("--out", f->out, "Directory for tsne.png, tsne_points.csv, tsne.json")->required();
+  tsne->add_option("--turns", f->turns, "Turns per object, evenly spaced")->capture_default_str();
+  tsne->add_option("--max-points", f->max_points, "Pixels embedded by t-SNE (others take their nearest's colour)")->capture_default_str();
+  tsne->add_option("--seed", f->seed, "Random seed (turns, subset, t-SNE)")->capture_default_str();
+  tsne->add_flag("--json", f->json, "Print JSON");
+  tsne->callback([f] { TsneCommand(*f); });
 }
 
 }  // namespace form2fit::apps
