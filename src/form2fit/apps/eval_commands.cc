@@ -23,11 +23,11 @@ namespace {
 
 struct EvalFlags {
   std::string model, kit, heightmap, out, pictures;
-  int trials = 20, attempts = 2, top_k = 0, sequences = 25, workers = 2, turns = 4, max_points = 2000;
-  double threshold = 0.1;
-  int patch = 6, consensus = 0;
+  int trials = 20, attempts = 2, top_k = 0, pick_top_k = 30, sequences = 25, workers = 2, turns = 4, max_points = 2000;
+  double threshold = 0.1, kit_yaw_deg = 120;
+  int patch = 6;
   uint64_t seed = 0, test_seed = 1000;
-  bool novel = false, json = false, no_intervene = false;
+  bool novel = false, json = false, no_intervene = false, pose_fit = false;
 };
 
 void PlanCommand(const EvalFlags& f) {
@@ -38,9 +38,10 @@ void PlanCommand(const EvalFlags& f) {
     throw InputError(fmt::format("{}/heightmap_gray.png: is {}x{}, the workspace grid is {}x{}", f.heightmap, hm.rows(), hm.cols(), ws.rows(), ws.cols()));
   planning::PlannerOptions po;
   po.top_k = f.top_k;
+  po.pick_top_k = f.pick_top_k;
   po.threshold_fraction = f.threshold;
   po.patch_radius = f.patch;
-  po.consensus_radius = f.consensus;
+  po.pose_fit = f.pose_fit;
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
   Json j = plan.ToJson();
   j["model"] = f.model;
@@ -72,12 +73,15 @@ void SuccessCommand(const EvalFlags& f) {
   opt.trials = f.trials;
   opt.seed = f.seed;
   opt.novel = f.novel;
+  if (!(f.kit_yaw_deg >= 0 && f.kit_yaw_deg <= 180)) throw InputError(fmt::format("--kit-yaw-range: must be in [0, 180] degrees, got {}", f.kit_yaw_deg));
+  opt.scene.kit_yaw_range = f.kit_yaw_deg * M_PI / 180;
   opt.assembly.actions_per_object = f.attempts;
   opt.assembly.intervene = !f.no_intervene;
   opt.assembly.planner.top_k = f.top_k;
+  opt.assembly.planner.pick_top_k = f.pick_top_k;
   opt.assembly.planner.threshold_fraction = f.threshold;
   opt.assembly.planner.patch_radius = f.patch;
-  opt.assembly.planner.consensus_radius = f.consensus;
+  opt.assembly.planner.pose_fit = f.pose_fit;
   if (!f.pictures.empty()) opt.assembly.pictures = f.pictures;
   Progress bar("trials", f.trials);
   Json r = eval::EvalSuccess(kits, model, f.model, opt, [&](int done, int, double rate) { bar.Update(done, fmt::format("success {:.2f}", rate)); });
@@ -161,10 +165,10 @@ void AddEvalCommands(CLI::App& app) {
   plan->add_option("--heightmap", f->heightmap, "Folder with heightmap_gray.png and heightmap_depth.png (form2fit heightmap or scene render)")
       ->required();
   plan->add_option("--top-k", f->top_k, "Keep the k best candidates per map (default: all above 10% of the maximum)");
+  plan->add_option("--pick-top-k", f->pick_top_k, "Keep the k best pick candidates (places by the rule above; 0: the rule for picks too)")->capture_default_str();
   plan->add_option("--threshold", f->threshold, "Candidates: pixels above this fraction of the map's maximum")->capture_default_str();
   plan->add_option("--patch-radius", f->patch, "Pair distance over offsets {-r,0,r}^2 network pixels (0: single pixels)")->capture_default_str();
-  plan->add_option("--consensus-radius", f->consensus, "Re-decide the turn over the object's pixels within this radius (0: off)")
-      ->capture_default_str();
+  plan->add_flag("--pose-fit", f->pose_fit, "Let a whole-object pose fit (as eval add-auc) decide theta and q after the best pair is found");
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -178,11 +182,12 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--seed", f->seed, "Random seed")->capture_default_str();
   success->add_option("--attempts", f->attempts, "Action budget per object")->capture_default_str();
   success->add_option("--top-k", f->top_k, "Planner: the k best candidates per map (default: all above 10% of the maximum)");
+  success->add_option("--pick-top-k", f->pick_top_k, "Planner: the k best pick candidates (places by the rule above; 0: the rule for picks too)")->capture_default_str();
   success->add_option("--threshold", f->threshold, "Planner: candidates above this fraction of each map's maximum")->capture_default_str();
   success->add_option("--patch-radius", f->patch, "Planner: pair distance over offsets {-r,0,r}^2 network pixels (0: single pixels)")
       ->capture_default_str();
-  success->add_option("--consensus-radius", f->consensus, "Planner: re-decide the turn over the object's pixels within this radius (0: off)")
-      ->capture_default_str();
+  success->add_flag("--pose-fit", f->pose_fit, "Planner: a whole-object pose fit (as eval add-auc) decides theta and q after the best pair");
+  success->add_option("--kit-yaw-range", f->kit_yaw_deg, "Kit yaw drawn within +- this (degrees; the paper: 120)")->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
   success->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");
   success->add_option("--pictures", f->pictures, "Write the first trial's plans and maps here");

@@ -1,5 +1,7 @@
 #include "form2fit/planning/planner.h"
 
+#include "form2fit/planning/pose_estimate.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -39,7 +41,8 @@ Eigen::Vector2d CellOfPixel(const Eigen::Vector2i& px, int ds, int col0) {
 
 }  // namespace
 
-std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& o, const cv::Mat& mask) {
+std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& o, const cv::Mat& mask, int top_k) {
+  if (top_k <= 0) top_k = o.top_k;
   if (logits.empty() || logits.type() != CV_32FC1) throw InputError("planner: the map must be a non-empty CV_32FC1 image");
   if (!mask.empty() && (mask.size() != logits.size() || mask.type() != CV_8UC1))
     throw InputError(fmt::format("planner: mask is {}x{}, the map {}x{}", mask.rows, mask.cols, logits.rows, logits.cols));
@@ -52,10 +55,13 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
       all.push_back({Eigen::Vector2i(r, c), p});
       best = std::max(best, p);
     }
-  std::sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.probability > b.probability; });
+  // Ranked by logit: the probabilities of a confident map tie at 1.0f.
+  std::stable_sort(all.begin(), all.end(), [&](const Candidate& a, const Candidate& b) {
+    return logits.at<float>(a.pixel.x(), a.pixel.y()) > logits.at<float>(b.pixel.x(), b.pixel.y());
+  });
   size_t keep = all.size();
-  if (o.top_k > 0) {
-    keep = std::min(keep, static_cast<size_t>(o.top_k));
+  if (top_k > 0) {
+    keep = std::min(keep, static_cast<size_t>(top_k));
   } else {
     const float floor = static_cast<float>(o.threshold_fraction) * best;
     keep = static_cast<size_t>(std::find_if(all.begin(), all.end(), [&](const Candidate& c) { return c.probability < floor; }) - all.begin());
@@ -133,6 +139,47 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
   return out;
 }
 
+namespace {
+
+// The whole object against the region around the chosen place: the object's cells (the raised
+// connected region under the pick) and the kit cells within the object's reach of the place go
+// through EstimatePose; its rigid fit decides the turn and where the pick point lands.
+void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::KitDescriptorSet& kit_set, const perception::Heightmap& full,
+                     const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
+  const int half = ws.half_cols();
+  const perception::Heightmap object = perception::ObjectHalf(full, ws);
+  const int pr = static_cast<int>(plan.pick_rc.x()), pc = static_cast<int>(plan.pick_rc.y()) - half;
+  if (pr < 0 || pr >= object.rows() || pc < 0 || pc >= object.cols()) return;
+  const cv::Mat raised = object.height > o.pose_fit_min_height;
+  cv::Mat labels;
+  cv::connectedComponents(raised, labels, 8, CV_32S);
+  const int label = labels.at<int32_t>(pr, pc);
+  if (label == 0) return;  // the pick is not on a raised object
+  const cv::Mat object_mask = labels == label;
+  double reach = 0;
+  for (int r = 0; r < object_mask.rows; ++r)
+    for (int c = 0; c < object_mask.cols; ++c)
+      if (object_mask.at<uint8_t>(r, c)) reach = std::max(reach, std::hypot(r + 0.5 - plan.pick_rc.x(), c + 0.5 + half - plan.pick_rc.y()));
+  reach += o.pose_fit_margin;
+  cv::Mat region = cv::Mat::zeros(ws.rows(), half, CV_8UC1);
+  cv::circle(region, cv::Point(static_cast<int>(plan.place_rc.y()), static_cast<int>(plan.place_rc.x())), static_cast<int>(std::ceil(reach)),
+             cv::Scalar(255), cv::FILLED);
+  PoseEstimateOptions po;
+  po.ransac.inlier_threshold = ds * ws.pixel_size() * 1.5;
+  const PoseEstimate e = EstimatePose(obj_desc, kit_set, object_mask, region, full, ws, ds, po);
+  plan.pose_fit_inliers = e.fit.inliers;
+  plan.pose_fit_matches = e.matches;
+  if (!e.valid) return;
+  plan.rotation = e.rotation;
+  plan.theta = geometry::WrapAngle(e.fit.angle);
+  plan.place_rc = ws.CellOf(e.fit.Apply(plan.p_W.head<2>()));
+  plan.place_rc.x() = std::clamp(plan.place_rc.x(), 0.0, ws.rows() - 1e-6);
+  plan.place_rc.y() = std::clamp(plan.place_rc.y(), 0.0, half - 1e-6);
+  plan.pose_fitted = true;
+}
+
+}  // namespace
+
 Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o) {
   if (full.rows() != ws.rows() || full.cols() != ws.cols())
     throw InputError(fmt::format("planner: heightmap is {}x{}, the workspace grid {}x{}", full.rows(), full.cols(), ws.rows(), ws.cols()));
@@ -141,7 +188,16 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   Plan plan;
   plan.suction_logits = model.SuctionLogits(object);
   plan.place_logits = model.PlaceLogits(kit);
-  plan.picks = SelectCandidates(plan.suction_logits, o, o.pick_mask);
+  cv::Mat pick_mask = o.pick_mask;
+  if (o.pick_min_height > 0) {
+    // Only raised pixels (a heightmap cue): the suction map alone, saturated over much of the
+    // half, lets the matching choose a pick on the bare table.
+    cv::Mat channels[2];
+    cv::split(nn::NetworkInput(object, ds), channels);
+    const cv::Mat raised = channels[1] > o.pick_min_height;
+    pick_mask = pick_mask.empty() ? raised : (pick_mask & raised);
+  }
+  plan.picks = SelectCandidates(plan.suction_logits, o, pick_mask, o.pick_top_k);
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
   const nn::DescriptorMap obj_desc = model.ObjectDescriptors(object);
   const nn::KitDescriptorSet kit_set = model.KitDescriptors(kit);
@@ -150,39 +206,13 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   if (m.pick < 0) return plan;
   plan.valid = true;
   plan.rotation = plan.pair_rotation = m.rotation;
-  if (o.consensus_radius > 0) {
-    const Eigen::Vector2i pick = plan.picks[m.pick].pixel, place = plan.places[m.place].pixel;
-    const int R = static_cast<int>(kit_set.rotations.size());
-    double best = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < R; ++k) {
-      const nn::DescriptorMap& kit_k = kit_set.rotations[k];
-      const Eigen::Vector2d c = nn::RotatePoint(kit_set.window.ToWindow(place.cast<double>() + Eigen::Vector2d(0.5, 0.5)),
-                                                nn::RotationAngle(k, R), kit_k.rows, kit_k.cols);
-      const Eigen::Vector2i centre(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())));
-      double sum = 0;
-      int n = 0;
-      for (int dr = -o.consensus_radius; dr <= o.consensus_radius; dr += 2)
-        for (int dc = -o.consensus_radius; dc <= o.consensus_radius; dc += 2) {
-          const Eigen::Vector2i a = pick + Eigen::Vector2i(dr, dc), b = centre + Eigen::Vector2i(dr, dc);
-          if (a.x() < 0 || a.x() >= obj_desc.rows || a.y() < 0 || a.y() >= obj_desc.cols) continue;
-          if (object_input.at<cv::Vec2f>(a.x(), a.y())[1] <= nn::kKitMinHeight) continue;  // not on an object
-          if (b.x() < 0 || b.x() >= kit_k.rows || b.y() < 0 || b.y() >= kit_k.cols) continue;
-          sum += (Eigen::Map<const Eigen::VectorXf>(obj_desc.at(a.x(), a.y()), obj_desc.dim) -
-                  Eigen::Map<const Eigen::VectorXf>(kit_k.at(b.x(), b.y()), kit_k.dim)).norm();
-          ++n;
-        }
-      if (n > 0 && sum / n < best) {
-        best = sum / n;
-        plan.rotation = k;
-      }
-    }
-  }
   plan.distance = m.distance;
   plan.theta = -nn::RotationAngle(plan.rotation, model.info().network.rotations);
   if (plan.theta < -M_PI) plan.theta += 2 * M_PI;
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
+  if (o.pose_fit) RefineByPoseFit(plan, obj_desc, kit_set, full, ws, ds, o);
   plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
   return plan;
 }
@@ -198,6 +228,7 @@ Json Plan::ToJson() const {
   j["theta_deg"] = theta * 180 / M_PI;
   j["rotation_index"] = rotation;
   j["pair_rotation_index"] = pair_rotation;
+  j["pose_fit"] = {{"applied", pose_fitted}, {"matches", pose_fit_matches}, {"inliers", pose_fit_inliers}};
   j["distance"] = distance;
   j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
   j["place_probability"] = places.empty() ? 0.0 : places.front().probability;

@@ -22,20 +22,28 @@ struct PlannerOptions {
   /// Candidates: every pixel whose probability is at least this fraction of the map's maximum
   /// (the original implementation's rule, 0.1) ...
   double threshold_fraction = 0.1;
-  /// ... or, when > 0, the top_k pixels by probability (the paper's wording).
+  /// ... or, when > 0, the top k pixels by logit (the paper's wording), for picks and for places.
   int top_k = 0;
+  /// When > 0, the picks alone: the top k of the suction map (places keep the rule above). The
+  /// suction map of a trained network is confident over much of each object, and every pick
+  /// candidate can win the matching, edges included; 30 sealed every time on tape-runner.
+  int pick_top_k = 30;
   /// At most this many candidates per map, the most probable (bounds the cost).
   int max_candidates = 400;
   /// Pair distance over a patch: the mean descriptor distance of the pixels at offsets
   /// {-r, 0, r}^2 (network pixels) around the pick and, in the rotation's frame, the place, so that
   /// one chance coincidence of two descriptors cannot win (0: single pixels, as in the paper).
   int patch_radius = 6;
-  /// Then the turn of the chosen pair is re-decided by consensus: for every rotation, the mean
-  /// distance over the object's pixels (height above the table) within this radius of the pick
-  /// (network pixels, every second pixel), each compared with its partner in that rotation's kit
-  /// image; 0 (default) keeps the pair's own rotation. On black-floss (20 trials) radii 8-20
-  /// changed nothing: the descriptors agree with the pair's turn over the whole object.
-  int consensus_radius = 0;
+  /// Then the whole object decides (EstimatePose): the raised region under the pick against the
+  /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place; the
+  /// consensus rotation and the rigid fit give theta and where the pick point lands (q). False
+  /// (default): the best pair alone decides, as in the paper. On 20 trials it changed black-floss
+  /// from 0.25 to 0.35 and fruits from 0.44 to 0.41 (docs/RESULTS.md): no clear effect.
+  bool pose_fit = false;
+  double pose_fit_margin = 4;          ///< cells.
+  double pose_fit_min_height = 0.003;  ///< metres: object cells for the fit.
+  /// Picks only where the object half is raised above this (metres, network pixel means; 0: off).
+  double pick_min_height = 0.003;
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
   /// may be.
   cv::Mat pick_mask, place_mask;
@@ -58,7 +66,8 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius = 0);
 
 /// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.
-std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& options, const cv::Mat& mask);
+/// `top_k` > 0 overrides options.top_k.
+std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& options, const cv::Mat& mask, int top_k = 0);
 
 struct Plan {
   bool valid = false;                 ///< false when a map had no candidate.
@@ -66,7 +75,9 @@ struct Plan {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero(), q_W = Eigen::Vector3d::Zero();  ///< metres; z from the heightmap.
   double theta = 0;                   ///< the suction tool's turn (radians): minus the kit rotation.
   int rotation = -1;
-  int pair_rotation = -1;             ///< the rotation of the best pair before the consensus.
+  int pair_rotation = -1;             ///< the rotation of the best pair, before the pose fit.
+  bool pose_fitted = false;           ///< the pose fit decided theta and q.
+  int pose_fit_matches = 0, pose_fit_inliers = 0;
   double distance = 0;
   std::vector<Candidate> picks, places;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.

@@ -89,6 +89,20 @@ TEST(Planner, CandidatesFollowTheThresholdTopKAndMask) {
   c = SelectCandidates(logits, o, mask);
   ASSERT_FALSE(c.empty());
   EXPECT_EQ(c[0].pixel, Eigen::Vector2i(2, 3));
+  // An explicit k (the picks' own) overrides the options' rule.
+  c = SelectCandidates(logits, o, cv::Mat(), 1);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].pixel, Eigen::Vector2i(1, 1));
+}
+
+TEST(Planner, ConfidentMapsAreRankedByLogitNotBySaturatedProbability) {
+  cv::Mat logits(1, 4, CV_32FC1, cv::Scalar(-20.0f));
+  logits.at<float>(0, 0) = 25;  // both read 1.0f as probabilities
+  logits.at<float>(0, 2) = 40;
+  PlannerOptions o;
+  const auto c = SelectCandidates(logits, o, cv::Mat(), 1);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].pixel, Eigen::Vector2i(0, 2));
 }
 
 }  // namespace
