@@ -117,13 +117,33 @@ for f in scene/preview.png assembly/step_00_plan.png assembly/step_00_maps.png m
 done
 
 # Planning on logged files (as on a real cell) and the success protocol.
-check "plan on a captured heightmap" $bin plan --model "$tmp/demo/model" --heightmap "$tmp/render" --out "$tmp/plan" --json
+check "scene render, loose objects" $bin scene render --kit tape-runner --seed 4 --out "$tmp/loose"
+check "plan on a captured heightmap" $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --out "$tmp/plan" --json
 for key in '"theta_deg"' '"p_W_mm"' '"rotation_index"'; do contains "plan --json" "$tmp/out" "$key"; done
 [ -s "$tmp/plan/plan.png" ] || { echo "FAIL: plan did not write plan.png"; failures=$((failures + 1)); }
+fails_with "plan with nothing to pick (all objects seated)" "the planner found no candidate" \
+  $bin plan --model "$tmp/demo/model" --heightmap "$tmp/render"
 fails_with "plan with a missing model" "$tmp/nomodel/model.json: no such file" $bin plan --model "$tmp/nomodel" --heightmap "$tmp/render"
 check "eval success" $bin eval success --model "$tmp/demo/model" --kit tape-runner --trials 1 --json
 for key in '"success_rate"' '"per_object"' '"trials": 1' '"commit"' '"paper_success_rate": 0.9'; do contains "eval success --json" "$tmp/out" "$key"; done
 for cmd in plan "eval success"; do check "--help of '$cmd'" $bin $cmd --help; done
+
+# Pose accuracy (Table I) and the descriptor pictures, small.
+check "eval add-auc" $bin eval add-auc --model "$tmp/demo/model" --kit tape-runner --sequences 2 --out "$tmp/add" --json
+for key in '"form2fit"' '"orb_pe"' '"auc"' '"mean"' '"commit"' '"paper"'; do contains "eval add-auc --json" "$tmp/out" "$key"; done
+for f in add_auc.json add_curves.png tape-runner/steps.json tape-runner/data/manifest.json; do
+  [ -s "$tmp/add/$f" ] || { echo "FAIL: eval add-auc did not write $f"; failures=$((failures + 1)); }
+done
+fails_with "add-auc with one model for two kits of two models" "--model: give one model or one per kit" \
+  $bin eval add-auc --model "$tmp/demo/model,$tmp/demo/model,$tmp/demo/model" --kit tape-runner,black-floss --out "$tmp/add2"
+fails_with "add-auc with no sequences" "--sequences: must be >= 1" $bin eval add-auc --model "$tmp/demo/model" --kit tape-runner --sequences 0 --out "$tmp/add3"
+check "eval tsne" $bin eval tsne --model "$tmp/demo/model" --kit tape-runner --turns 2 --max-points 200 --out "$tmp/tsne" --json
+contains "eval tsne --json" "$tmp/out" '"kl_divergence"'
+for f in tsne.png tsne_points.csv tsne.json; do
+  [ -s "$tmp/tsne/$f" ] || { echo "FAIL: eval tsne did not write $f"; failures=$((failures + 1)); }
+done
+fails_with "tsne with a missing model" "$tmp/nomodel/model.json: no such file" $bin eval tsne --model "$tmp/nomodel" --kit tape-runner --out "$tmp/tsne2"
+for cmd in "eval add-auc" "eval tsne"; do check "--help of '$cmd'" $bin $cmd --help; done
 
 if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi
 echo "cli_test: all checks passed"

@@ -262,8 +262,8 @@ cv::Mat DrawAddCurves(const Json& result) {
   }
   cv::rectangle(img, to_px(0, 1), to_px(kAddMaxThreshold, 0), axis, 1);
   cv::putText(img, "ADD threshold (cm)", cv::Point(left + pw / 2 - 70, H - 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1, cv::LINE_AA);
-  cv::putText(img, "accuracy", cv::Point(8, top - 12), cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1, cv::LINE_AA);
-  cv::putText(img, "ADD accuracy-threshold curves (solid: Form2Fit, dashed: ORB-PE)", cv::Point(left, 24), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+  cv::putText(img, "accuracy", cv::Point(8, top - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, axis, 1, cv::LINE_AA);
+  cv::putText(img, "ADD accuracy-threshold curves (solid: Form2Fit, dashed: ORB-PE)", cv::Point(left + 40, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5,
               axis, 1, cv::LINE_AA);
   const std::vector<cv::Scalar> colours = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}, {189, 103, 148}, {75, 86, 140}};
   const std::vector<double> t = result.at("thresholds_m").get<std::vector<double>>();
