@@ -1,0 +1,34 @@
+#include "form2fit/eval/assembly.h"
+
+#include <gtest/gtest.h>
+
+#include "form2fit/sim/trials.h"
+
+namespace form2fit::eval {
+namespace {
+
+// End to end on the simplest kit (one tape runner): the shipped cpu-profile model, trained by the
+// project's own commands (docs/RESULTS.md), assembles under the paper's protocol (random kit and
+// object poses, flips are failures) far better than the random policy under the same protocol.
+TEST(EvalSuccess, TheShippedTapeRunnerModelAssemblesBetterThanRandom) {
+  const std::filesystem::path dir = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "models" / "tape-runner";
+  const nn::Model model = nn::Model::Load(dir);
+  const std::vector<sim::KitModel> kits = sim::LoadKits("tape-runner");
+  SuccessOptions opt;
+  opt.trials = 8;
+  opt.seed = 1;
+  const Json learned = EvalSuccess(kits, model, dir.string(), opt);
+  sim::TrialOptions to;
+  to.trials = 8;
+  to.seed = 1;
+  const Json random = sim::RunTrials(kits, "random", to);
+  const double ours = learned.at("success_rate").get<double>(), chance = random.at("success_rate").get<double>();
+  EXPECT_GE(ours, 0.375) << "8 trials, seed 1: 0.625 measured at 7e6f6fc";
+  EXPECT_GT(ours, chance + 0.25);
+  EXPECT_EQ(learned.at("trials").get<int>(), 8);
+  EXPECT_TRUE(learned.contains("commit"));
+  EXPECT_TRUE(learned.contains("config"));
+}
+
+}  // namespace
+}  // namespace form2fit::eval
