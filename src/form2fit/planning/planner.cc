@@ -1,7 +1,5 @@
 #include "form2fit/planning/planner.h"
 
-#include "form2fit/planning/pose_estimate.h"
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,6 +9,7 @@
 
 #include "form2fit/common/error.h"
 #include "form2fit/nn/inputs.h"
+#include "form2fit/planning/pose_estimate.h"
 
 namespace form2fit::planning {
 
@@ -201,7 +200,6 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
   const nn::DescriptorMap obj_desc = model.ObjectDescriptors(object);
   const nn::KitDescriptorSet kit_set = model.KitDescriptors(kit);
-  const cv::Mat object_input = nn::NetworkInput(object, ds);
   const MatchResult m = MatchCandidates(obj_desc, kit_set, plan.picks, plan.places, o.patch_radius);
   if (m.pick < 0) return plan;
   plan.valid = true;
