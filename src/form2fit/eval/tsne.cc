@@ -42,6 +42,16 @@ void ConditionalRow(const Eigen::VectorXd& d2, int i, double perplexity, Eigen::
   }
 }
 
+// Student-t kernel of the embedding: w_ij = 1 / (1 + |y_i - y_j|^2), zero diagonal; returns sum w.
+double StudentKernel(const Eigen::MatrixXd& Y, Eigen::MatrixXd& W) {
+  const Eigen::VectorXd ysq = Y.rowwise().squaredNorm();
+  W = (-2.0 * Y * Y.transpose()).colwise() + ysq;
+  W.rowwise() += ysq.transpose();
+  W = (1.0 + W.array()).inverse().matrix();
+  W.diagonal().setZero();
+  return W.sum();
+}
+
 }  // namespace
 
 TsneResult Tsne(const Eigen::MatrixXd& X, const TsneOptions& opt) {
@@ -75,13 +85,8 @@ TsneResult Tsne(const Eigen::MatrixXd& X, const TsneOptions& opt) {
   for (int it = 0; it < opt.iterations; ++it) {
     const bool early = it < opt.exaggeration_iterations;
     const double exaggeration = early ? opt.exaggeration : 1.0, momentum = early ? 0.5 : 0.8;
-    // Student-t kernel w_ij = 1 / (1 + |y_i - y_j|^2); q_ij = w_ij / sum w.
-    const Eigen::VectorXd ysq = Y.rowwise().squaredNorm();
-    W = (-2.0 * Y * Y.transpose()).colwise() + ysq;
-    W.rowwise() += ysq.transpose();
-    W = (1.0 + W.array()).inverse().matrix();
-    W.diagonal().setZero();
-    const double wsum = W.sum();
+    // q_ij = w_ij / sum w.
+    const double wsum = StudentKernel(Y, W);
     // dC/dy_i = 4 sum_j (p_ij - q_ij) w_ij (y_i - y_j) = 4 (diag(M 1) - M) Y with M = (P - Q) o W.
     const Eigen::MatrixXd M = ((exaggeration * P).array() - W.array() / wsum).matrix().cwiseProduct(W);
     G = 4.0 * (M.rowwise().sum().asDiagonal() * Y - M * Y);
@@ -97,12 +102,7 @@ TsneResult Tsne(const Eigen::MatrixXd& X, const TsneOptions& opt) {
   }
   TsneResult out;
   out.embedding = Y;
-  const Eigen::VectorXd ysq = Y.rowwise().squaredNorm();
-  W = (-2.0 * Y * Y.transpose()).colwise() + ysq;
-  W.rowwise() += ysq.transpose();
-  W = (1.0 + W.array()).inverse().matrix();
-  W.diagonal().setZero();
-  const double wsum = W.sum();
+  const double wsum = StudentKernel(Y, W);
   double kl = 0;
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
