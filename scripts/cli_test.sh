@@ -143,6 +143,7 @@ for f in tsne.png tsne_points.csv tsne.json; do
   [ -s "$tmp/tsne/$f" ] || { echo "FAIL: eval tsne did not write $f"; failures=$((failures + 1)); }
 done
 fails_with "tsne with a missing model" "$tmp/nomodel/model.json: no such file" $bin eval tsne --model "$tmp/nomodel" --kit tape-runner --out "$tmp/tsne2"
+fails_with "tsne with no turns" "--turns: must be >= 1" $bin eval tsne --model "$tmp/demo/model" --kit tape-runner --turns 0 --out "$tmp/tsne3"
 for cmd in "eval add-auc" "eval tsne"; do check "--help of '$cmd'" $bin $cmd --help; done
 
 if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi

@@ -38,7 +38,8 @@ struct Panel {
 Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const std::vector<sim::KitModel>& kits, const fs::path& out,
                     const TsneFigureOptions& opt) {
   if (!model.Has("matching")) throw InputError(fmt::format("{}: the model has no matching network", model_dir));
-  if (opt.rotations < 1) throw InputError(fmt::format("eval tsne: --rotations: must be >= 1, got {}", opt.rotations));
+  if (opt.rotations < 1) throw InputError(fmt::format("eval tsne: --turns: must be >= 1, got {}", opt.rotations));
+  if (opt.max_points < 10) throw InputError(fmt::format("eval tsne: --max-points: must be >= 10, got {}", opt.max_points));
   const geometry::Workspace ws;
   const int ds = model.info().network.downsample;
   Rng rng = MakeRng(opt.seed, 0x75E1);
