@@ -130,7 +130,7 @@ for cmd in plan "eval success"; do check "--help of '$cmd'" $bin $cmd --help; do
 
 # Pose accuracy (Table I) and the descriptor pictures, small.
 check "eval add-auc" $bin eval add-auc --model "$tmp/demo/model" --kit tape-runner --sequences 2 --out "$tmp/add" --json
-for key in '"form2fit"' '"orb_pe"' '"auc"' '"mean"' '"commit"' '"paper"'; do contains "eval add-auc --json" "$tmp/out" "$key"; done
+for key in '"form2fit"' '"orb_pe"' '"auc"' '"flips"' '"mean"' '"commit"' '"paper"'; do contains "eval add-auc --json" "$tmp/out" "$key"; done
 for f in add_auc.json add_curves.png tape-runner/steps.json tape-runner/data/manifest.json; do
   [ -s "$tmp/add/$f" ] || { echo "FAIL: eval add-auc did not write $f"; failures=$((failures + 1)); }
 done

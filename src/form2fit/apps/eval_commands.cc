@@ -128,14 +128,16 @@ void AddAucCommand(const EvalFlags& f) {
     return;
   }
   fmt::print("## eval add-auc ({} test sequences per kit, seed {}, commit {})\n\n", f.sequences, f.test_seed, r["commit"].get<std::string>());
-  fmt::print("| kit | steps | Form2Fit AUC | ORB-PE AUC | Form2Fit median ADD | ORB-PE median ADD | paper Form2Fit / ORB-PE |\n|---|---|---|---|---|---|---|\n");
+  fmt::print("| kit | steps | Form2Fit AUC | ORB-PE AUC | Form2Fit median ADD | ORB-PE median ADD | flips Form2Fit / ORB-PE | paper Form2Fit / ORB-PE |\n"
+             "|---|---|---|---|---|---|---|---|\n");
   auto mm = [](const Json& j) { return j.is_null() ? std::string("-") : fmt::format("{:.1f} mm", j.get<double>()); };
   for (const auto& [name, kj] : r["kits"].items()) {
     const std::string paper = kj.contains("paper") ? fmt::format("{:.3f} / {:.3f}", kj["paper"]["form2fit"].get<double>(), kj["paper"]["orb_pe"].get<double>()) : "-";
-    fmt::print("| {} | {} | {:.3f} | {:.3f} | {} | {} | {} |\n", name, kj["steps"].get<int>(), kj["form2fit"]["auc"].get<double>(),
-               kj["orb_pe"]["auc"].get<double>(), mm(kj["form2fit"]["add_median_mm"]), mm(kj["orb_pe"]["add_median_mm"]), paper);
+    fmt::print("| {} | {} | {:.3f} | {:.3f} | {} | {} | {} / {} | {} |\n", name, kj["steps"].get<int>(), kj["form2fit"]["auc"].get<double>(),
+               kj["orb_pe"]["auc"].get<double>(), mm(kj["form2fit"]["add_median_mm"]), mm(kj["orb_pe"]["add_median_mm"]),
+               kj["form2fit"]["flips"].get<int>(), kj["orb_pe"]["flips"].get<int>(), paper);
   }
-  fmt::print("| **mean** | | **{:.3f}** | **{:.3f}** | | | 0.094 / 0.089 |\n\n", r["mean"]["form2fit"].get<double>(), r["mean"]["orb_pe"].get<double>());
+  fmt::print("| **mean** | | **{:.3f}** | **{:.3f}** | | | | 0.094 / 0.089 |\n\n", r["mean"]["form2fit"].get<double>(), r["mean"]["orb_pe"].get<double>());
   fmt::print("AUC up to 10 cm, unnormalised (perfect: 0.100). Written: {}/add_auc.json, {}/add_curves.png, {}/KIT/steps.json\n", f.out, f.out, f.out);
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
@@ -77,8 +78,16 @@ Canonical MakeCanonical(const sim::KitModel& kit, int object_type, const g::Work
   return views;
 }
 
+/// Turn error above this (degrees, modulo the object's symmetry) counts as a flip.
+constexpr double kFlipDeg = 150;
+
 struct MethodStats {
   std::vector<double> errors;
+  int flips = 0;  ///< estimates turned by more than kFlipDeg from the truth.
+  void Add(double error, const std::optional<g::RigidTransform>& X_est, const g::RigidTransform& X_true, int symmetry) {
+    errors.push_back(error);
+    if (X_est && g::YawErrorModuloSymmetry(g::YawOf(*X_est), g::YawOf(X_true), symmetry) * 180 / M_PI > kFlipDeg) ++flips;
+  }
   Json Summary(const std::vector<double>& thresholds) const {
     std::vector<double> valid;
     for (double e : errors)
@@ -89,6 +98,7 @@ struct MethodStats {
     return {{"auc", AreaUnderCurve(errors)},
             {"valid", errors.empty() ? 0.0 : double(valid.size()) / double(errors.size())},
             {"add_median_mm", sorted.empty() || !std::isfinite(sorted[sorted.size() / 2]) ? Json() : Json(sorted[sorted.size() / 2] * 1e3)},
+            {"flips", flips},
             {"accuracy", AccuracyCurve(errors, thresholds)}};
   }
 };
@@ -182,7 +192,9 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
       planning::PoseEstimateOptions po = opt.pose;
       po.ransac.seed = MakeRng(opt.seed, uint64_t(seq) * 100 + uint64_t(step))();
       const planning::PoseEstimate e = planning::EstimatePose(model, after, s.labels.object_mask, s.labels.hole_mask, ws, po);
-      const double e_f2f = e.valid ? AddError(points[t->second], e.change * X_after, X_before, type.symmetry) : kInf;
+      std::optional<g::RigidTransform> X_f2f;
+      if (e.valid) X_f2f = e.change * X_after;
+      const double e_f2f = X_f2f ? AddError(points[t->second], *X_f2f, X_before, type.symmetry) : kInf;
 
       // ORB-PE: the observed object against the canonical view, whose way into the slot is known
       // (here: the object's true seat, so the baseline's prior is exact).
@@ -197,13 +209,15 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
         if (mv.valid && (!m.valid || mv.fit.inliers > m.fit.inliers)) m = mv, best_view = &v;
       }
       double e_orb = kInf;
+      std::optional<g::RigidTransform> X_orb;
       if (m.valid) {
         const CanonicalView& c = *best_view;
         const g::RigidTransform observed_to_canonical = planning::LiftToSpace(m.fit, 0.0);  // both rest on the table
-        e_orb = AddError(points[t->second], X_before * c.X_WC.inverse() * observed_to_canonical * X_after, X_before, type.symmetry);
+        X_orb = X_before * c.X_WC.inverse() * observed_to_canonical * X_after;
+        e_orb = AddError(points[t->second], *X_orb, X_before, type.symmetry);
       }
-      f2f.errors.push_back(e_f2f);
-      orb.errors.push_back(e_orb);
+      f2f.Add(e_f2f, X_f2f, X_before, type.symmetry);
+      orb.Add(e_orb, X_orb, X_before, type.symmetry);
       steps.push_back({{"sequence", seq},
                        {"step", step},
                        {"object", name},

@@ -39,7 +39,8 @@ struct KitUnderTest {
 };
 
 /// Runs the benchmark. The JSON has "kits" (per kit: "form2fit" and "orb_pe", each with "auc",
-/// "valid" (fraction with an estimate), "add_median_mm", "accuracy" (at "thresholds_m"); "steps";
+/// "valid" (fraction with an estimate), "add_median_mm", "flips" (estimates turned by more than
+/// 150 degrees, modulo the object's symmetry), "accuracy" (at "thresholds_m"); "steps";
 /// the paper's figures), "mean" ({"form2fit", "orb_pe"} AUC over kits), the configuration, seeds
 /// and commit. `progress(done, total)` after each step.
 /// @throws InputError on a model without a matching network or an unreadable test set.
