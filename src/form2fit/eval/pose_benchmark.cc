@@ -27,8 +27,6 @@ namespace fs = std::filesystem;
 namespace g = geometry;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-/// Heights above this (metres) are the canonical object on the empty object half.
-constexpr double kCanonicalMinHeight = 0.002;
 
 std::vector<double> Thresholds() {
   std::vector<double> t;
@@ -67,7 +65,7 @@ CanonicalView MakeCanonicalView(const sim::KitModel& kit, int object_type, doubl
   CanonicalView c;
   const perception::Heightmap full = RenderObjectAlone(kit, object_type, g::Pose2{half.center().x(), half.center().y(), yaw}, opt.camera, &c.X_WC);
   const perception::Heightmap obj = perception::ObjectHalf(full, ws);
-  c.view = MakeOrbView(obj, obj.height > kCanonicalMinHeight, ws, opt.orb);
+  c.view = MakeOrbView(obj, obj.height > kAloneObjectMinHeight, ws, opt.orb);
   return c;
 }
 

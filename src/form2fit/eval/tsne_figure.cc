@@ -20,9 +20,6 @@ namespace form2fit::eval {
 namespace {
 namespace fs = std::filesystem;
 
-/// Heights above this (metres) are the object alone on the object half.
-constexpr double kObjectMinHeight = 0.002;
-
 struct Panel {
   std::string kit, object;
   int turn = 0;
@@ -62,7 +59,7 @@ Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const 
         cv::Mat channels[2];
         cv::split(input, channels);
         channels[0].convertTo(p.gray, CV_8UC1, 255.0);
-        const cv::Mat mask = nn::DownsampleMask(obj.height > kObjectMinHeight, ds);
+        const cv::Mat mask = nn::DownsampleMask(obj.height > kAloneObjectMinHeight, ds);
         const nn::DescriptorMap d = model.ObjectDescriptors(obj);
         Eigen::Vector2d sum = Eigen::Vector2d::Zero();
         p.first = descriptors.size();

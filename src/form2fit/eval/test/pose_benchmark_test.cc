@@ -19,7 +19,7 @@ TEST(OrbPose, RecoversTheTurnAndShiftBetweenTwoViewsOfTheFlossBox) {
   geometry::RigidTransform X_a, X_b;
   const perception::Heightmap a = perception::ObjectHalf(RenderObjectAlone(kit, 0, {0.2, 0.0, 0.3}, {}, &X_a), ws);
   const perception::Heightmap b = perception::ObjectHalf(RenderObjectAlone(kit, 0, {0.28, 0.08, 2.0}, {}, &X_b), ws);
-  const OrbView va = MakeOrbView(a, a.height > 0.002, ws), vb = MakeOrbView(b, b.height > 0.002, ws);
+  const OrbView va = MakeOrbView(a, a.height > kAloneObjectMinHeight, ws), vb = MakeOrbView(b, b.height > kAloneObjectMinHeight, ws);
   ASSERT_GT(vb.keypoints.size(), 20u);
   const OrbMatch m = MatchOrb(vb, va);
   ASSERT_TRUE(m.valid);
