@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/statistics.h"
 #include "form2fit/perception/image_io.h"
 
 namespace form2fit::data {
@@ -324,12 +325,6 @@ std::string JoinProblems(const std::vector<std::string>& problems) {
   std::string all;
   for (size_t i = 0; i < problems.size(); ++i) all += (i ? "; " : "") + problems[i];
   return all;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
 }
 
 /// The affine map of AugmentKitHalf in OpenCV pixel coordinates (x = col, y = row, pixel centres

@@ -87,14 +87,11 @@ struct MethodStats {
     if (X_est && g::YawErrorModuloSymmetry(g::YawOf(*X_est), g::YawOf(X_true), symmetry) * 180 / M_PI > kFlipDeg) ++flips;
   }
   Json Summary(const std::vector<double>& thresholds) const {
-    std::vector<double> valid;
-    for (double e : errors)
-      if (std::isfinite(e)) valid.push_back(e);
-    std::sort(valid.begin(), valid.end());
+    const auto valid = std::count_if(errors.begin(), errors.end(), [](double e) { return std::isfinite(e); });
     std::vector<double> sorted = errors;
     std::sort(sorted.begin(), sorted.end());
     return {{"auc", AreaUnderCurve(errors)},
-            {"valid", errors.empty() ? 0.0 : double(valid.size()) / double(errors.size())},
+            {"valid", errors.empty() ? 0.0 : double(valid) / double(errors.size())},
             {"add_median_mm", sorted.empty() || !std::isfinite(sorted[sorted.size() / 2]) ? Json() : Json(sorted[sorted.size() / 2] * 1e3)},
             {"flips", flips},
             {"accuracy", AccuracyCurve(errors, thresholds)}};
@@ -139,6 +136,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
 
   // 1. The test sets (collection is quick next to the networks).
   std::vector<fs::path> data_dirs;
+  std::vector<data::DatasetReader> readers;
   for (const auto& k : kits) {
     const fs::path dir = opt.out / k.kit.name / "data";
     collect::CollectorOptions co;
@@ -149,9 +147,10 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     co.resume = fs::exists(dir / "manifest.json");
     collect::Collect(k.kit, dir, co);
     data_dirs.push_back(dir);
+    readers.emplace_back(dir);
   }
   int total = 0, done = 0;
-  for (const auto& d : data_dirs) total += static_cast<int>(data::DatasetReader(d).Steps().size());
+  for (const auto& r : readers) total += static_cast<int>(r.Steps().size());
 
   Json out;
   out["kits"] = Json::object();
@@ -165,7 +164,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     std::map<int, Canonical> canonical;
     std::map<int, std::vector<Eigen::Vector3d>> points;
 
-    const data::DatasetReader reader(data_dirs[ki]);
+    const data::DatasetReader& reader = readers[ki];
     MethodStats f2f, orb;
     Json steps = Json::array();
     for (const auto& [seq, step] : reader.Steps()) {

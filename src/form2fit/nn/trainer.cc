@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/statistics.h"
 #include "form2fit/common/progress.h"
 #include "form2fit/common/random.h"
 #include "form2fit/common/version.h"
@@ -76,13 +77,6 @@ torch::Tensor DescriptorRows(const torch::Tensor& desc) {
 torch::Tensor Gather(const torch::Tensor& rows, const std::vector<int64_t>& index) {
   const torch::Tensor i = torch::tensor(index, torch::kInt64).to(rows.device());
   return rows.index_select(0, i);
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
 Json Ratio(int hits, int n) { return n > 0 ? Json(static_cast<double>(hits) / n) : Json(nullptr); }

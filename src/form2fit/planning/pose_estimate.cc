@@ -9,19 +9,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/statistics.h"
 #include "form2fit/common/random.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/planning/planner.h"
 
 namespace form2fit::planning {
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-  return v[mid];
-}
 
 // Heights of the cells of `mask` (a half's grid, columns from col0 of the full grid).
 std::vector<double> HeightsUnder(const cv::Mat& mask, const perception::Heightmap& full, int col0) {
@@ -221,7 +215,8 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
   cv::dilate(object_mask, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
   cv::dilate(object_mask, ring, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
   ring = grown & ~ring;
-  out.dz = Median(HeightsUnder(hole_mask, full, 0)) - Median(HeightsUnder(ring, full, half));
+  const std::vector<double> floor = HeightsUnder(hole_mask, full, 0), around = HeightsUnder(ring, full, half);
+  out.dz = (floor.empty() ? 0.0 : Median(floor)) - (around.empty() ? 0.0 : Median(around));
   out.change = LiftToSpace(out.fit, out.dz);
   out.valid = true;
   return out;
