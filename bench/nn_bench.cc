@@ -3,11 +3,11 @@
 // Run: build/form2fit_bench --benchmark_filter=Net   (threads: all cores unless F2F_THREADS is set)
 
 #include <cstdlib>
-#include <thread>
 
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
+#include "form2fit/nn/model.h"
 #include "form2fit/nn/networks.h"
 
 namespace form2fit::nn {
@@ -15,9 +15,10 @@ namespace {
 
 const char* const kProfiles[] = {"cpu", "paper"};
 
-void SetThreads() {
+/// F2F_THREADS=N pins the thread count; otherwise as the CLI (model.h SetThreads).
+void UseBenchThreads() {
   const char* env = std::getenv("F2F_THREADS");
-  torch::set_num_threads(env ? std::atoi(env) : static_cast<int>(std::thread::hardware_concurrency()));
+  SetThreads(env ? std::atoi(env) : 0);
 }
 
 NetworkOptions Options(const benchmark::State& state) {
@@ -38,7 +39,7 @@ void Label(benchmark::State& state, const NetworkOptions& o, int images) {
 
 /// One optimiser step of a map network (suction or place) on a batch of kit halves.
 void BM_NetMapTrainStep(benchmark::State& state) {
-  SetThreads();
+  UseBenchThreads();
   const NetworkOptions o = Options(state);
   const int batch = static_cast<int>(state.range(2));
   Fcn net = MakeMapNetwork(o);
@@ -56,7 +57,7 @@ void BM_NetMapTrainStep(benchmark::State& state) {
 /// One optimiser step of the matching network: the object half and the kit half at
 /// rotations_per_sample rotations (the cpu profile trains on 4 of the 20).
 void BM_NetMatchingTrainStep(benchmark::State& state) {
-  SetThreads();
+  UseBenchThreads();
   const NetworkOptions o = Options(state);
   const int images = static_cast<int>(state.range(2));
   Fcn net = MakeMatchingNetwork(o);
@@ -74,7 +75,7 @@ void BM_NetMatchingTrainStep(benchmark::State& state) {
 /// What one plan needs: suction and place maps and the descriptors of the object half and of the
 /// kit half at all 20 rotations (inference, no gradients).
 void BM_NetPlanForward(benchmark::State& state) {
-  SetThreads();
+  UseBenchThreads();
   const NetworkOptions o = Options(state);
   Fcn map = MakeMapNetwork(o), match = MakeMatchingNetwork(o);
   map->eval();

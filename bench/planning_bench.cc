@@ -60,6 +60,7 @@ namespace {
 /// its objects loose, then the planner with its defaults. Run on a free machine:
 /// build/form2fit_bench --benchmark_filter=FullPlan
 void BM_FullPlan(benchmark::State& state) {
+  nn::SetThreads();  // as the CLI does
   const std::string kit_name = state.range(0) == 0 ? "fruits" : "tape-runner";
   const nn::Model model = nn::Model::Load(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "models" / kit_name);
   const geometry::Workspace ws;

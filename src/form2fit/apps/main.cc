@@ -9,6 +9,7 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/common/error.h"
+#include "form2fit/nn/model.h"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   form2fit::apps::AddTrainCommands(app);
   form2fit::apps::AddEvalCommands(app);
   form2fit::apps::AddDemoCommand(app);
+  form2fit::nn::SetThreads();  // every core for inference; train --threads overrides
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

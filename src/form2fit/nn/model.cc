@@ -1,5 +1,8 @@
 #include "form2fit/nn/model.h"
 
+#include <cstdlib>
+#include <thread>
+
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
@@ -155,6 +158,15 @@ double Model::UpdateSuction(const perception::Heightmap& kit_half, const std::ve
   net->eval();
   ++m.online_updates;
   return loss.item<double>();
+}
+
+int SetThreads(int threads) {
+  if (threads <= 0) {
+    const char* env = std::getenv("OMP_NUM_THREADS");
+    threads = env && std::atoi(env) > 0 ? std::atoi(env) : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  }
+  torch::set_num_threads(threads);
+  return torch::get_num_threads();
 }
 
 void Model::Save(const fs::path& dir) const {

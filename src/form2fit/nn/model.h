@@ -87,4 +87,10 @@ class Model {
   std::unique_ptr<Impl> impl_;
 };
 
+/// Sets libtorch's intra-op threads for everything that follows (process-wide): `threads` > 0
+/// exactly, 0 = OMP_NUM_THREADS when set, else every core. libtorch's own default used one of
+/// this machine's two cores: one full plan took 282 ms on fruits against 149 ms with both
+/// (docs/BENCHMARKS.md). Returns the number now in use.
+int SetThreads(int threads = 0);
+
 }  // namespace form2fit::nn

@@ -6,7 +6,6 @@
 #include <fstream>
 #include <numeric>
 #include <sstream>
-#include <thread>
 
 #include <fmt/format.h>
 
@@ -391,7 +390,7 @@ Json DataSummary(const TrainingSet& set) {
 Json Train(const TrainConfig& cfg) {
   const std::string commit = SourceCommit();  // the source this run started from
   const torch::Device device = DeviceOf(cfg.train.device);
-  torch::set_num_threads(cfg.train.threads > 0 ? cfg.train.threads : std::max(1u, std::thread::hardware_concurrency()));
+  SetThreads(cfg.train.threads);
   if (cfg.train.nets.empty()) throw InputError("--nets: no network to train");
   for (const auto& n : cfg.train.nets) NetIndex(n);
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
