@@ -27,7 +27,7 @@ struct EvalFlags {
   double threshold = 0.1, kit_yaw_deg = 120;
   int patch = 6;
   uint64_t seed = 0, test_seed = 1000;
-  bool novel = false, json = false, no_intervene = false, pose_fit = false;
+  bool novel = false, json = false, no_intervene = false, pose_fit = planning::PlannerOptions{}.pose_fit;
 };
 
 void PlanCommand(const EvalFlags& f) {
@@ -170,7 +170,8 @@ void AddEvalCommands(CLI::App& app) {
   plan->add_option("--pick-top-k", f->pick_top_k, "Keep the k best pick candidates (places by the rule above; 0: the rule for picks too)")->capture_default_str();
   plan->add_option("--threshold", f->threshold, "Candidates: pixels above this fraction of the map's maximum")->capture_default_str();
   plan->add_option("--patch-radius", f->patch, "Pair distance over offsets {-r,0,r}^2 network pixels (0: single pixels)")->capture_default_str();
-  plan->add_flag("--pose-fit", f->pose_fit, "Let a whole-object pose fit (as eval add-auc) decide theta and q after the best pair is found");
+  plan->add_flag("--pose-fit,!--no-pose-fit", f->pose_fit,
+                 "A whole-object pose fit against the hole near the best pair decides theta and q (default; --no-pose-fit: the paper's best pair alone)");
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -188,7 +189,8 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--threshold", f->threshold, "Planner: candidates above this fraction of each map's maximum")->capture_default_str();
   success->add_option("--patch-radius", f->patch, "Planner: pair distance over offsets {-r,0,r}^2 network pixels (0: single pixels)")
       ->capture_default_str();
-  success->add_flag("--pose-fit", f->pose_fit, "Planner: a whole-object pose fit (as eval add-auc) decides theta and q after the best pair");
+  success->add_flag("--pose-fit,!--no-pose-fit", f->pose_fit,
+                    "Planner: a whole-object pose fit against the hole decides theta and q (default; --no-pose-fit: the paper's best pair alone)");
   success->add_option("--kit-yaw-range", f->kit_yaw_deg, "Kit yaw drawn within +- this (degrees; the paper: 120)")->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
   success->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");

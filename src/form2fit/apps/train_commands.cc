@@ -15,7 +15,7 @@ namespace {
 struct TrainFlags {
   std::string init;
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
-  int steps = 0, batch = 0, threads = 0, valid_every = 0;
+  int steps = 0, batch = 0, threads = 0, valid_every = 0, flip_non_matches = -1;
   unsigned long long seed = 1;
   double learning_rate = 0;
   bool resume = false, json = false;
@@ -38,7 +38,9 @@ void PrintMetrics(const Json& per_net) {
     for (const auto& [k, x] : v.items())
       if (x.is_number_float()) line += fmt::format(" {} {:.3f}", k, x.get<double>());
       else if (x.is_null()) line += fmt::format(" {} -", k);
-    if (m.contains("seconds")) line += fmt::format("  ({:.0f} s, {:.1f} img/s)", m["seconds"].get<double>(), m["images_per_s"].get<double>());
+    if (m.contains("from_init")) line += fmt::format("  (unchanged from {})", m["from_init"].get<std::string>());
+    else if (m.contains("seconds") && m.contains("images_per_s"))
+      line += fmt::format("  ({:.0f} s, {:.1f} img/s)", m["seconds"].get<double>(), m["images_per_s"].get<double>());
     fmt::print("{}\n", line);
   }
 }
@@ -57,6 +59,7 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train.seed = f.seed;
   cfg.train.device = f.device;
   cfg.train.threads = f.threads;
+  if (f.flip_non_matches >= 0) cfg.train.loss.flip_non_matches = f.flip_non_matches;
   cfg.resume = f.resume;
   cfg.init = f.init;
   const Json model = nn::Train(cfg);
@@ -99,6 +102,9 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--seed", f->seed, "Random seed (initialisation, sampling, augmentation)")->capture_default_str();
   train->add_option("--device", f->device, "cpu, or cuda with a CUDA libtorch")->capture_default_str();
   train->add_option("--threads", f->threads, "libtorch threads (default: all cores)");
+  train->add_option("--flip-non-matches", f->flip_non_matches,
+                    "Matching: flip non-matches per pair (the object turned half a turn in its hole; default: the profile's)")
+      ->check(CLI::Range(0, 100000));
   train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile)");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_flag("--json", f->json, "Print model.json");

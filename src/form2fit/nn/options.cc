@@ -37,10 +37,12 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
     t.steps = 20000;
     t.batch = 4;
     t.loss.rotations_per_sample = 20;
+    t.loss.flip_non_matches = 512;
   } else {
     t.steps = 600;
     t.batch = 4;
     t.loss.rotations_per_sample = 4;
+    t.loss.flip_non_matches = 512;  // black-floss: flips 13/20 -> 0/20 in closed loop (docs/RESULTS.md)
   }
   return t;
 }
@@ -60,7 +62,8 @@ Json ToJson(const LossOptions& o) {
           {"non_matches", o.non_matches},
           {"non_match_weight", o.non_match_weight},
           {"hard_negatives", o.hard_negatives},
-          {"rotations_per_sample", o.rotations_per_sample}};
+          {"rotations_per_sample", o.rotations_per_sample},
+          {"flip_non_matches", o.flip_non_matches}};
 }
 
 Json ToJson(const TrainOptions& o) {
@@ -115,6 +118,7 @@ LossOptions LossOptionsFromJson(const JsonField& f) {
   o.non_match_weight = f.At("non_match_weight").NumberIn(0, 1e6);
   o.hard_negatives = f.At("hard_negatives").Bool();
   o.rotations_per_sample = f.At("rotations_per_sample").Integer();
+  if (f.Has("flip_non_matches")) o.flip_non_matches = f.At("flip_non_matches").Integer();  // absent before 2026-12-16
   return o;
 }
 

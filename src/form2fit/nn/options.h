@@ -33,6 +33,13 @@ struct LossOptions {
   double non_match_weight = 1.0;  ///< weight of the non-match term.
   bool hard_negatives = true;     ///< average the non-match term over violating pairs only.
   int rotations_per_sample = 20;  ///< kit rotations forwarded per training pair (true one included).
+  /// Flip non-matches per pair, on top of `non_matches`: the object pixel against the kit pixel
+  /// where it lands when the object sits in its hole turned half a turn (the partner reflected
+  /// through the hole's centre), in the half-turned kit image. This is the planner's flipped
+  /// candidate exactly, the commonest failure on near-symmetric objects. It assumes the objects
+  /// are not symmetric under a half turn (true of every training kit: their flips are failures).
+  /// Both profiles use 512; 0 (none) is what model.json files written before 2026-12-16 mean.
+  int flip_non_matches = 0;
 };
 
 /// The training run.

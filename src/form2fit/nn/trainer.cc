@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <numeric>
+#include <set>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -32,7 +33,8 @@ const std::vector<std::string> kNetOrder = {"suction", "place", "matching"};
 const std::vector<std::string> kMetricColumns = {"top1",           "top1_kit",          "top1_object",
                                                  "top1_strict",    "rotation_exact",    "rotation_within_one",
                                                  "rotation_exact_consensus", "rotation_within_one_consensus",
-                                                 "match_error_mm_median"};
+                                                 "match_error_mm_median", "flip_resolved",
+                                                 "flip_resolved_consensus", "plan_rotation_within_one", "plan_flipped"};
 
 using Clock = std::chrono::steady_clock;
 
@@ -120,6 +122,13 @@ Json ValidateMaps(Fcn& net, const std::vector<const MapSample*>& samples, bool p
   return m;
 }
 
+/// The centre of a pair's hole: the mean of the correspondences' kit ends (kit-half rc).
+Eigen::Vector2d HoleCentre(const MatchSample& s) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const auto& c : s.correspondences) sum += c.first;
+  return s.correspondences.empty() ? sum : Eigen::Vector2d(sum / static_cast<double>(s.correspondences.size()));
+}
+
 int CircularDistance(int a, int b, int n) {
   const int d = std::abs(a - b) % n;
   return std::min(d, n - d);
@@ -133,6 +142,7 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
   std::vector<double> angles(R);
   for (int k = 0; k < R; ++k) angles[k] = RotationAngle(k, R);
   int exact = 0, within = 0, pixels = 0, exact_c = 0, within_c = 0, pairs = 0;
+  int flip_resolved = 0, flip_pixels = 0, flip_resolved_c = 0, flip_pairs = 0, plan_within = 0, plan_flipped = 0, plan_pairs = 0, plan_any_within = 0;
   std::vector<double> errors_mm;
   Rng rng = MakeRng(seed, 0);
   for (const MatchSample* s : samples) {
@@ -142,7 +152,10 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
     const torch::Tensor obj_rows = DescriptorRows(net(Prepare(InputTensor({s->object}), norm, o, device))).to(torch::kCPU).contiguous();
     const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, CropKitWindow(s->kit, win)));
     const torch::Tensor kit_rows = DescriptorRows(net(Prepare(RotateImages(raw_kit, angles), norm, o, device))).to(torch::kCPU).contiguous();
-    const int truth = NearestRotation(s->theta, R);
+    const int truth = NearestRotation(s->theta, R), flip = (truth + R / 2) % R;
+    const Eigen::Vector2d hole_centre = HoleCentre(*s);
+    double flip_true_sum = 0, flip_false_sum = 0;
+    int flip_counted = 0;
     // Up to 100 correspondences spread over the pair.
     const size_t n = s->correspondences.size();
     const size_t stride = std::max<size_t>(1, n / 100);
@@ -163,11 +176,63 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
         ++counted[k];
         if (k == truth) error_queries.emplace_back(Flat(0, orow, ocol, h, w), Flat(k, kr, kc, S, S));
       }
+      // The flipped candidate (the training's flip non-match): the partner reflected through the
+      // hole's centre, in the half-turned image.
+      int fr, fc;
+      if (R % 2 == 0 && std::isfinite(d[truth]) &&
+          PixelOf(RotatePoint(win.ToWindow(ToNetworkRc(2 * hole_centre - kit_rc, ds)), angles[flip], S, S), S, S, fr, fc)) {
+        const double d_flip = (a - kit_rows[Flat(flip, fr, fc, S, S)]).pow(2).sum().sqrt().item<double>();
+        flip_resolved += d[truth] < d_flip;
+        ++flip_pixels;
+        flip_true_sum += d[truth];
+        flip_false_sum += d_flip;
+        ++flip_counted;
+      }
       const int best = static_cast<int>(std::min_element(d.begin(), d.end()) - d.begin());
       if (!std::isfinite(d[best])) continue;
       exact += best == truth;
       within += CircularDistance(best, truth, R) <= 1;
       ++pixels;
+    }
+    if (flip_counted > 0) {
+      flip_resolved_c += flip_true_sum < flip_false_sum;
+      ++flip_pairs;
+    }
+    // The planner's question on this pair: of every (object pixel, hole pixel, rotation), which
+    // is nearest? Picks: up to 30 object pixels spread over the object; places: every hole pixel
+    // (the correspondences' kit ends); single pixels (the planner's patch_radius 0).
+    {
+      std::vector<int64_t> pick_rows, place_rows;
+      std::set<std::pair<int, int>> holes;
+      const size_t pick_stride = std::max<size_t>(1, n / 30);
+      for (size_t i = 0; i < n; ++i) {
+        const auto& [kit_rc, object_rc] = s->correspondences[i];
+        int orow, ocol, hr, hc;
+        if (i % pick_stride == 0 && PixelOf(ToNetworkRc(object_rc, ds), h, w, orow, ocol)) pick_rows.push_back(Flat(0, orow, ocol, h, w));
+        if (PixelOf(ToNetworkRc(kit_rc, ds), 1 << 20, 1 << 20, hr, hc)) holes.emplace(hr, hc);
+      }
+      double best = std::numeric_limits<double>::infinity(), best_any = best;
+      int best_k = -1, best_any_k = -1;
+      for (int k = 0; k < R && !pick_rows.empty(); ++k) {
+        const torch::Tensor window = kit_rows.slice(0, Flat(k, 0, 0, S, S), Flat(k + 1, 0, 0, S, S));
+        const double d_any = torch::cdist(Gather(obj_rows, pick_rows), window).min().item<double>();
+        if (d_any < best_any) best_any = d_any, best_any_k = k;
+        place_rows.clear();
+        for (const auto& [hr, hc] : holes) {
+          int kr, kc;
+          if (PixelOf(RotatePoint(win.ToWindow(Eigen::Vector2d(hr + 0.5, hc + 0.5)), angles[k], S, S), S, S, kr, kc))
+            place_rows.push_back(Flat(k, kr, kc, S, S));
+        }
+        if (place_rows.empty()) continue;
+        const double d = torch::cdist(Gather(obj_rows, pick_rows), Gather(kit_rows, place_rows)).min().item<double>();
+        if (d < best) best = d, best_k = k;
+      }
+      if (best_k >= 0) {
+        plan_within += CircularDistance(best_k, truth, R) <= 1;
+        plan_flipped += CircularDistance(best_k, truth, R) >= R / 2 - 1;
+        ++plan_pairs;
+      }
+      if (best_any_k >= 0) plan_any_within += CircularDistance(best_any_k, truth, R) <= 1;
     }
     // Consensus over the pair: the rotation with the lowest mean distance.
     int best_c = -1;
@@ -200,7 +265,12 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
           {"rotation_within_one", Ratio(within, pixels)},
           {"rotation_exact_consensus", Ratio(exact_c, pairs)},
           {"rotation_within_one_consensus", Ratio(within_c, pairs)},
-          {"match_error_mm_median", std::isfinite(median) ? Json(median) : Json(nullptr)}};
+          {"match_error_mm_median", std::isfinite(median) ? Json(median) : Json(nullptr)},
+          {"flip_resolved", Ratio(flip_resolved, flip_pixels)},
+          {"flip_resolved_consensus", Ratio(flip_resolved_c, flip_pairs)},
+          {"plan_rotation_within_one", Ratio(plan_within, plan_pairs)},
+          {"plan_flipped", Ratio(plan_flipped, plan_pairs)},
+          {"plan_any_place_rotation_within_one", Ratio(plan_any_within, plan_pairs)}};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -292,6 +362,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   for (int b = 0; b < B; ++b) {
     const MatchSample& s = batch[b];
     if (s.correspondences.empty()) continue;
+    const Eigen::Vector2d hole_centre = HoleCentre(s);
     auto kit_image = [&](int slot) { return static_cast<int64_t>(B + b * K + slot); };
     auto kit_pixel = [&](const Eigen::Vector2d& kit_rc, int slot, int& r, int& c) {
       return PixelOf(RotatePoint(windows[b].ToWindow(ToNetworkRc(kit_rc, o.downsample)), RotationAngle(subsets[b][slot], R), S, S), S, S, r, c);
@@ -339,6 +410,16 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       }
       na.push_back(Flat(b, orr, oc, h, w));
       nb.push_back(Flat(kit_image(slot), kr, kc, h, w));
+    }
+    // Flip non-matches: the partner reflected through the hole's centre, in the half-turned
+    // image (slot 1 whenever it was forwarded: the subset above puts it second).
+    const bool flip_forwarded = K > 1 && subsets[b][1] == (subsets[b][0] + R / 2) % R && R % 2 == 0;
+    for (int i = 0; flip_forwarded && i < lo.flip_non_matches; ++i) {
+      const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
+      int orr, oc, kr, kc;
+      if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(2 * hole_centre - kit_rc, 1, kr, kc)) continue;
+      na.push_back(Flat(b, orr, oc, h, w));
+      nb.push_back(Flat(kit_image(1), kr, kc, h, w));
     }
   }
   const torch::Tensor empty = torch::zeros({0, obj_rows.size(1)}, obj_rows.options());
@@ -569,6 +650,22 @@ Json Train(const TrainConfig& cfg) {
     }
   }
 
+  // Fine-tuning some networks: the others come along unchanged from --init (same normalisation),
+  // so the result is a whole model.
+  if (!cfg.init.empty()) {
+    const ModelInfo init = ReadModelInfo(cfg.init);
+    const Json& init_per_net = init.json["training"]["per_net"];
+    for (const std::string& name : init.nets) {
+      if (state["finished"].contains(name)) continue;
+      const fs::path tmp = cfg.out / (name + ".pt.tmp");
+      fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
+      fs::rename(tmp, cfg.out / (name + ".pt"));
+      Json entry = init_per_net.is_object() && init_per_net.contains(name) ? init_per_net[name] : Json::object();
+      entry["from_init"] = cfg.init.string();
+      entry["seconds"] = 0.0;  // no training time in this run
+      state["finished"][name] = entry;
+    }
+  }
   double total_seconds = 0;
   std::vector<std::string> nets;
   for (const std::string& name : kNetOrder)

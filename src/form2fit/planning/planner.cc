@@ -140,6 +140,27 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
 
 namespace {
 
+/// The cells (kit half, heightmap grid) of network-pixel candidates.
+cv::Mat PlaceCellMask(const std::vector<Candidate>& places, int ds, int rows, int cols) {
+  cv::Mat mask = cv::Mat::zeros(rows, cols, CV_8UC1);
+  for (const auto& c : places) cv::rectangle(mask, cv::Rect(c.pixel.y() * ds, c.pixel.x() * ds, ds, ds), cv::Scalar(255), cv::FILLED);
+  return mask;
+}
+
+/// Kit-half cells at least `recess` metres below the kit's top: the 90th percentile of the heights
+/// of the raised cells (nn::kKitMinHeight), i.e. the plate's surface. All cells when nothing is
+/// raised.
+cv::Mat RecessedCells(const perception::Heightmap& kit, double recess) {
+  std::vector<float> heights;
+  for (int r = 0; r < kit.rows(); ++r)
+    for (int c = 0; c < kit.cols(); ++c)
+      if (const float h = kit.height.at<float>(r, c); h > nn::kKitMinHeight) heights.push_back(h);
+  if (heights.empty()) return cv::Mat(kit.rows(), kit.cols(), CV_8UC1, cv::Scalar(255));
+  const auto top = heights.begin() + static_cast<std::ptrdiff_t>(heights.size() * 9 / 10);
+  std::nth_element(heights.begin(), top, heights.end());
+  return kit.height < *top - recess;
+}
+
 // The whole object against the region around the chosen place: the object's cells (the raised
 // connected region under the pick) and the kit cells within the object's reach of the place go
 // through EstimatePose; its rigid fit decides the turn and where the pick point lands.
@@ -163,6 +184,9 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
   cv::Mat region = cv::Mat::zeros(ws.rows(), half, CV_8UC1);
   cv::circle(region, cv::Point(static_cast<int>(plan.place_rc.y()), static_cast<int>(plan.place_rc.x())), static_cast<int>(std::ceil(reach)),
              cv::Scalar(255), cv::FILLED);
+  // Only where the object can go: place candidates (the place network's answer) that are
+  // recessed below the kit's top (a heightmap cue: not the rim around a hole).
+  region &= PlaceCellMask(plan.places, ds, ws.rows(), half) & RecessedCells(perception::KitHalf(full, ws), o.pose_fit_recess);
   PoseEstimateOptions po;
   po.ransac.inlier_threshold = ds * ws.pixel_size() * 1.5;
   const PoseEstimate e = EstimatePose(obj_desc, kit_set, object_mask, region, full, ws, ds, po);

@@ -35,12 +35,15 @@ struct PlannerOptions {
   /// one chance coincidence of two descriptors cannot win (0: single pixels, as in the paper).
   int patch_radius = 6;
   /// Then the whole object decides (EstimatePose): the raised region under the pick against the
-  /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place; the
-  /// consensus rotation and the rigid fit give theta and where the pick point lands (q). False
-  /// (default): the best pair alone decides, as in the paper. On 20 trials it changed black-floss
-  /// from 0.25 to 0.35 and fruits from 0.44 to 0.41 (docs/RESULTS.md): no clear effect.
-  bool pose_fit = false;
+  /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place that are
+  /// place candidates and lie pose_fit_recess below the kit's top (the hole, not its rim); the
+  /// consensus rotation and the rigid fit give theta and where the pick point lands (q). With the
+  /// region so restricted it raised tape-runner from 0.65 to 0.95 and black-floss from 0.25 to
+  /// 0.55 (20 trials, docs/RESULTS.md). false: the best pair alone decides, as in the paper
+  /// (`--no-pose-fit`).
+  bool pose_fit = true;
   double pose_fit_margin = 4;          ///< cells.
+  double pose_fit_recess = 0.003;      ///< metres below the kit's top that count as hole.
   double pose_fit_min_height = 0.003;  ///< metres: object cells for the fit.
   /// Picks only where the object half is raised above this (metres, network pixel means; 0: off).
   double pick_min_height = 0.003;

@@ -23,11 +23,18 @@ TEST(EvalSuccess, TheShippedTapeRunnerModelAssemblesBetterThanRandom) {
   to.seed = 1;
   const Json random = sim::RunTrials(kits, "random", to);
   const double ours = learned.at("success_rate").get<double>(), chance = random.at("success_rate").get<double>();
-  EXPECT_GE(ours, 0.375) << "8 trials, seed 1: 0.625 measured at 7e6f6fc";
+  EXPECT_GE(ours, 0.375) << "8 trials, seed 1: 1.00 measured on 2026-12-16 (0.625 with the paper's planner)";
   EXPECT_GT(ours, chance + 0.25);
   EXPECT_EQ(learned.at("trials").get<int>(), 8);
   EXPECT_TRUE(learned.contains("commit"));
   EXPECT_TRUE(learned.contains("config"));
+
+  // The whole-object pose fit against the hole (the default) turns the tape runner right where the
+  // best pair alone (the paper's planner) leaves it off by a bin or two.
+  SuccessOptions paper = opt;
+  paper.assembly.planner.pose_fit = false;
+  const double best_pair = EvalSuccess(kits, model, dir.string(), paper).at("success_rate").get<double>();
+  EXPECT_GE(ours, best_pair + 0.25) << "8 trials, seed 1: 1.00 with the pose fit, 0.625 without";
 }
 
 }  // namespace

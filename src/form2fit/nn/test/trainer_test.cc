@@ -196,6 +196,29 @@ TEST_F(SyntheticData, TrainWritesAModelThatLoadsAndResumeAfterAKillGivesTheSameM
   EXPECT_TRUE(torch::allclose(Fingerprint(dir.path() / "whole"), Fingerprint(dir.path() / "killed"), 1e-4, 1e-5));
 }
 
+std::string FileBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
+  TempDir dir("nn_init");
+  Train(TinyConfig(data(), dir.path() / "base"));
+  TrainConfig tune = TinyConfig(data(), dir.path() / "tuned");
+  tune.init = dir.path() / "base";
+  tune.train.nets = {"matching"};
+  tune.train.steps = 3;
+  tune.train.loss.flip_non_matches = 16;
+  const Json model = Train(tune);
+  EXPECT_EQ(model["nets"], Json({"suction", "place", "matching"}));
+  EXPECT_EQ(model["training"]["per_net"]["suction"]["from_init"], (dir.path() / "base").string());
+  EXPECT_TRUE(model["training"]["per_net"]["matching"]["valid"]["flip_resolved"].is_number());
+  EXPECT_EQ(model["training"]["options"]["loss"]["flip_non_matches"], 16);
+  for (const char* net : {"suction.pt", "place.pt"}) EXPECT_EQ(FileBytes(dir.path() / "base" / net), FileBytes(dir.path() / "tuned" / net)) << net;
+  EXPECT_NE(FileBytes(dir.path() / "base" / "matching.pt"), FileBytes(dir.path() / "tuned" / "matching.pt"));
+  EXPECT_NO_THROW(Model::Load(dir.path() / "tuned"));
+}
+
 TEST_F(SyntheticData, ResumeWithOtherOptionsNamesTheCheckpointField) {
   TempDir dir("nn_resume_opts");
   TrainConfig killed = TinyConfig(data(), dir.path() / "m");
