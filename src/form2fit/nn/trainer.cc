@@ -34,7 +34,8 @@ const std::vector<std::string> kMetricColumns = {"top1",           "top1_kit",  
                                                  "top1_strict",    "rotation_exact",    "rotation_within_one",
                                                  "rotation_exact_consensus", "rotation_within_one_consensus",
                                                  "match_error_mm_median", "flip_resolved",
-                                                 "flip_resolved_consensus", "plan_rotation_within_one", "plan_flipped"};
+                                                 "flip_resolved_consensus", "plan_rotation_within_one", "plan_flipped",
+                                                 "plan_any_place_rotation_within_one"};
 
 using Clock = std::chrono::steady_clock;
 
