@@ -161,9 +161,10 @@ cv::Mat RecessedCells(const perception::Heightmap& kit, double recess) {
   return kit.height < *top - recess;
 }
 
-// The whole object against the region around the chosen place: the object's cells (the raised
-// connected region under the pick) and the kit cells within the object's reach of the place go
-// through EstimatePose; its rigid fit decides the turn and where the pick point lands.
+// The whole object against the hole at the chosen place: the object's cells (the raised
+// connected region under the pick) and the kit cells within the object's reach of the place that
+// are recessed place candidates go through EstimatePose; its rigid fit decides the turn and where
+// the pick point lands.
 void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::KitDescriptorSet& kit_set, const perception::Heightmap& full,
                      const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
   const int half = ws.half_cols();
