@@ -208,15 +208,17 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
       const size_t pick_stride = std::max<size_t>(1, n / 30);
       for (size_t i = 0; i < n; ++i) {
         const auto& [kit_rc, object_rc] = s->correspondences[i];
-        int orow, ocol, hr, hc;
+        int orow, ocol;
         if (i % pick_stride == 0 && PixelOf(ToNetworkRc(object_rc, ds), h, w, orow, ocol)) pick_rows.push_back(Flat(0, orow, ocol, h, w));
-        if (PixelOf(ToNetworkRc(kit_rc, ds), 1 << 20, 1 << 20, hr, hc)) holes.emplace(hr, hc);
+        const Eigen::Vector2d hole = ToNetworkRc(kit_rc, ds);
+        holes.emplace(static_cast<int>(std::floor(hole.x())), static_cast<int>(std::floor(hole.y())));
       }
+      const torch::Tensor picks = pick_rows.empty() ? torch::Tensor() : Gather(obj_rows, pick_rows);
       double best = std::numeric_limits<double>::infinity(), best_any = best;
       int best_k = -1, best_any_k = -1;
       for (int k = 0; k < R && !pick_rows.empty(); ++k) {
         const torch::Tensor window = kit_rows.slice(0, Flat(k, 0, 0, S, S), Flat(k + 1, 0, 0, S, S));
-        const double d_any = torch::cdist(Gather(obj_rows, pick_rows), window).min().item<double>();
+        const double d_any = torch::cdist(picks, window).min().item<double>();
         if (d_any < best_any) best_any = d_any, best_any_k = k;
         place_rows.clear();
         for (const auto& [hr, hc] : holes) {
@@ -225,7 +227,7 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
             place_rows.push_back(Flat(k, kr, kc, S, S));
         }
         if (place_rows.empty()) continue;
-        const double d = torch::cdist(Gather(obj_rows, pick_rows), Gather(kit_rows, place_rows)).min().item<double>();
+        const double d = torch::cdist(picks, Gather(kit_rows, place_rows)).min().item<double>();
         if (d < best) best = d, best_k = k;
       }
       if (best_k >= 0) {
@@ -655,13 +657,13 @@ Json Train(const TrainConfig& cfg) {
   // so the result is a whole model.
   if (!cfg.init.empty()) {
     const ModelInfo init = ReadModelInfo(cfg.init);
-    const Json& init_per_net = init.json["training"]["per_net"];
+    const Json per_net = init.json.contains("training") ? init.json["training"].value("per_net", Json::object()) : Json::object();
     for (const std::string& name : init.nets) {
       if (state["finished"].contains(name)) continue;
       const fs::path tmp = cfg.out / (name + ".pt.tmp");
       fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
       fs::rename(tmp, cfg.out / (name + ".pt"));
-      Json entry = init_per_net.is_object() && init_per_net.contains(name) ? init_per_net[name] : Json::object();
+      Json entry = per_net.is_object() && per_net.contains(name) ? per_net[name] : Json::object();
       entry["from_init"] = cfg.init.string();
       entry["seconds"] = 0.0;  // no training time in this run
       state["finished"][name] = entry;
