@@ -10,6 +10,7 @@
 #include "form2fit/common/error.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/planning/pose_estimate.h"
+#include "form2fit/planning/shape_fit.h"
 
 namespace form2fit::planning {
 
@@ -147,36 +148,26 @@ cv::Mat PlaceCellMask(const std::vector<Candidate>& places, int ds, int rows, in
   return mask;
 }
 
-/// Kit-half cells at least `recess` metres below the kit's top: the 90th percentile of the heights
-/// of the raised cells (nn::kKitMinHeight), i.e. the plate's surface. All cells when nothing is
-/// raised.
-cv::Mat RecessedCells(const perception::Heightmap& kit, double recess) {
-  std::vector<float> heights;
-  for (int r = 0; r < kit.rows(); ++r)
-    for (int c = 0; c < kit.cols(); ++c)
-      if (const float h = kit.height.at<float>(r, c); h > nn::kKitMinHeight) heights.push_back(h);
-  if (heights.empty()) return cv::Mat(kit.rows(), kit.cols(), CV_8UC1, cv::Scalar(255));
-  const auto top = heights.begin() + static_cast<std::ptrdiff_t>(heights.size() * 9 / 10);
-  std::nth_element(heights.begin(), top, heights.end());
-  return kit.height < *top - recess;
-}
-
 // The whole object against the hole at the chosen place: the object's cells (the raised
 // connected region under the pick) and the kit cells within the object's reach of the place that
 // are recessed place candidates go through EstimatePose; its rigid fit decides the turn and where
 // the pick point lands.
-void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::KitDescriptorSet& kit_set, const perception::Heightmap& full,
-                     const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
-  const int half = ws.half_cols();
-  const perception::Heightmap object = perception::ObjectHalf(full, ws);
-  const int pr = static_cast<int>(plan.pick_rc.x()), pc = static_cast<int>(plan.pick_rc.y()) - half;
-  if (pr < 0 || pr >= object.rows() || pc < 0 || pc >= object.cols()) return;
-  const cv::Mat raised = object.height > o.pose_fit_min_height;
+/// The object under the pick: the raised connected region of the object half (its grid) that
+/// holds the pick cell; empty when the pick is not on a raised object.
+cv::Mat ObjectUnderPick(const perception::Heightmap& object, const Eigen::Vector2d& pick_rc, int half, double min_height) {
+  const int pr = static_cast<int>(pick_rc.x()), pc = static_cast<int>(pick_rc.y()) - half;
+  if (pr < 0 || pr >= object.rows() || pc < 0 || pc >= object.cols()) return {};
+  const cv::Mat raised = object.height > min_height;
   cv::Mat labels;
   cv::connectedComponents(raised, labels, 8, CV_32S);
   const int label = labels.at<int32_t>(pr, pc);
-  if (label == 0) return;  // the pick is not on a raised object
-  const cv::Mat object_mask = labels == label;
+  if (label == 0) return {};
+  return labels == label;
+}
+
+void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::KitDescriptorSet& kit_set, const perception::Heightmap& full,
+                     const cv::Mat& object_mask, const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
+  const int half = ws.half_cols();
   double reach = 0;
   for (int r = 0; r < object_mask.rows; ++r)
     for (int c = 0; c < object_mask.cols; ++c)
@@ -235,7 +226,22 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
-  if (o.pose_fit) RefineByPoseFit(plan, obj_desc, kit_set, full, ws, ds, o);
+  const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
+  if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, object_mask, ws, ds, o);
+  if (o.shape_fit && !object_mask.empty()) {
+    std::vector<Eigen::Vector2d> footprint;
+    for (int r = 0; r < object_mask.rows; ++r)
+      for (int c = 0; c < object_mask.cols; ++c)
+        if (object_mask.at<uint8_t>(r, c)) footprint.push_back(ws.CellCenter(r, c + ws.half_cols()));
+    const Eigen::Vector2d q = ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5);
+    plan.shape_fit = FitShape(footprint, plan.p_W.head<2>(), plan.theta, q, kit, ws, o.shape);
+    if (plan.shape_fit.valid) {
+      plan.theta = plan.shape_fit.theta;
+      plan.place_rc = ws.CellOf(plan.shape_fit.q);
+      plan.place_rc.x() = std::clamp(plan.place_rc.x(), 0.0, ws.rows() - 1e-6);
+      plan.place_rc.y() = std::clamp(plan.place_rc.y(), 0.0, ws.half_cols() - 1e-6);
+    }
+  }
   plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
   return plan;
 }
@@ -252,6 +258,7 @@ Json Plan::ToJson() const {
   j["rotation_index"] = rotation;
   j["pair_rotation_index"] = pair_rotation;
   j["pose_fit"] = {{"applied", pose_fitted}, {"matches", pose_fit_matches}, {"inliers", pose_fit_inliers}};
+  j["shape_fit"] = shape_fit.ToJson();
   j["distance"] = distance;
   j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
   j["place_probability"] = places.empty() ? 0.0 : places.front().probability;

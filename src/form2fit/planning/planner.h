@@ -15,6 +15,7 @@
 #include "form2fit/geometry/workspace.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
+#include "form2fit/planning/shape_fit.h"
 
 namespace form2fit::planning {
 
@@ -45,6 +46,11 @@ struct PlannerOptions {
   double pose_fit_margin = 4;          ///< cells.
   double pose_fit_recess = 0.003;      ///< metres below the kit's top that count as hole.
   double pose_fit_min_height = 0.003;  ///< metres: object cells for the fit.
+  /// Last, the shape's own finish (FitShape): the footprint nudged to sit deepest in the kit's
+  /// recess, within `shape` limits of the plan, and the half turn when the outline clearly fits
+  /// better so (`--no-shape-fit`: off).
+  bool shape_fit = true;
+  ShapeFitOptions shape;
   /// Picks only where the object half is raised above this (metres, network pixel means; 0: off).
   double pick_min_height = 0.003;
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
@@ -81,6 +87,7 @@ struct Plan {
   int pair_rotation = -1;             ///< the rotation of the best pair, before the pose fit.
   bool pose_fitted = false;           ///< the pose fit decided theta and q.
   int pose_fit_matches = 0, pose_fit_inliers = 0;
+  ShapeFit shape_fit;                 ///< the geometric finish (valid when applied).
   double distance = 0;
   std::vector<Candidate> picks, places;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.

@@ -1,0 +1,202 @@
+#include "form2fit/planning/shape_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/common/statistics.h"
+#include "form2fit/geometry/transform.h"
+#include "form2fit/nn/inputs.h"
+
+namespace form2fit::planning {
+
+namespace {
+
+/// Depth given to points that leave the kit half (metres): well outside any recess.
+constexpr double kOffGridDepth = -0.02;
+/// The kit's top is read on its outermost band of cells, this wide: the plate's edge, which no
+/// placed object covers.
+constexpr int kTopBandCells = 3;
+/// Footprints with more points than this are thinned for the coarse search.
+constexpr size_t kCoarsePoints = 400;
+
+/// The recess field sampled bilinearly at continuous cell coordinates (row, col) of cell corners.
+double Sample(const cv::Mat& field, double row, double col) {
+  // Values live at cell centres.
+  const double r = row - 0.5, c = col - 0.5;
+  const int r0 = static_cast<int>(std::floor(r)), c0 = static_cast<int>(std::floor(c));
+  if (r0 < 0 || c0 < 0 || r0 + 1 >= field.rows || c0 + 1 >= field.cols) return kOffGridDepth;
+  const double fr = r - r0, fc = c - c0;
+  const float* a = field.ptr<float>(r0);
+  const float* b = field.ptr<float>(r0 + 1);
+  return (1 - fr) * ((1 - fc) * a[c0] + fc * a[c0 + 1]) + fr * ((1 - fc) * b[c0] + fc * b[c0 + 1]);
+}
+
+struct Pose {
+  double turn = 0;                                  ///< radians, absolute tool turn.
+  Eigen::Vector2d q = Eigen::Vector2d::Zero();      ///< W, metres.
+  double score = -1e9;
+};
+
+class Scorer {
+ public:
+  Scorer(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const cv::Mat& recess, const geometry::Workspace& ws,
+         double saturation)
+      : recess_(recess), ws_(ws), saturation_(saturation) {
+    for (const auto& w : footprint) arms_.push_back(w - p);
+    const size_t stride = std::max<size_t>(1, arms_.size() / kCoarsePoints);
+    for (size_t i = 0; i < arms_.size(); i += stride) coarse_.push_back(arms_[i]);
+  }
+
+  /// The best pose over a grid of turns and shifts around `centre`.
+  Pose Search(const Pose& centre, double turn_range, double turn_step, double shift_range, double shift_step, bool coarse) const {
+    const std::vector<Eigen::Vector2d>& arms = coarse ? coarse_ : arms_;
+    const int nt = static_cast<int>(std::round(turn_range / turn_step)), ns = static_cast<int>(std::round(shift_range / shift_step));
+    const double px = ws_.pixel_size();
+    Pose best;
+    std::vector<Eigen::Vector2d> cells(arms.size());
+    for (int it = -nt; it <= nt; ++it) {
+      const double turn = centre.turn + it * turn_step;
+      const Eigen::Rotation2Dd R(turn);
+      for (size_t i = 0; i < arms.size(); ++i) cells[i] = ws_.CellOf(centre.q + R * arms[i]);
+      for (int iy = -ns; iy <= ns; ++iy)
+        for (int ix = -ns; ix <= ns; ++ix) {
+          // A shift in W of (ix, iy) steps is (iy, ix) steps in (row, col).
+          const double dr = iy * shift_step / px, dc = ix * shift_step / px;
+          double sum = 0;
+          for (const auto& c : cells) sum += std::min(Sample(recess_, c.x() + dr, c.y() + dc), saturation_);
+          // The smallest change wins a tie.
+          const double change = std::hypot(ix * shift_step, iy * shift_step) + std::abs(it * turn_step) * 0.01;
+          const double score = sum / static_cast<double>(cells.size()) - 1e-4 * change;
+          if (score > best.score) best = {turn, centre.q + Eigen::Vector2d(ix * shift_step, iy * shift_step), score};
+        }
+    }
+    return best;
+  }
+
+  double Score(const Pose& pose) const { return Search(pose, 0, 1, 0, 1, false).score; }
+
+  /// Coarse grid over the whole range, then a fine one around its best.
+  Pose Fit(const Pose& start, const ShapeFitOptions& o) const {
+    constexpr double kCoarseTurn = 1.5 * M_PI / 180, kCoarseShift = 0.001;
+    const Pose coarse = Search(start, o.max_turn, kCoarseTurn, o.max_shift, kCoarseShift, true);
+    return Search(coarse, kCoarseTurn, kCoarseTurn / 3, kCoarseShift, kCoarseShift / 3, false);
+  }
+
+  Eigen::Vector2d Centroid() const {
+    Eigen::Vector2d m = Eigen::Vector2d::Zero();
+    for (const auto& a : arms_) m += a;
+    return m / static_cast<double>(std::max<size_t>(1, arms_.size()));
+  }
+
+ private:
+  const cv::Mat& recess_;
+  const geometry::Workspace& ws_;
+  double saturation_;
+  std::vector<Eigen::Vector2d> arms_, coarse_;  ///< footprint points minus the pick point.
+};
+
+}  // namespace
+
+double KitTopHeight(const perception::Heightmap& kit) {
+  const cv::Mat raised = kit.height > nn::kKitMinHeight;
+  // The kit's outer silhouette (holes filled), then its outermost band of cells.
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(raised.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (contours.empty()) return std::numeric_limits<double>::quiet_NaN();
+  cv::Mat silhouette = cv::Mat::zeros(raised.size(), CV_8UC1), inner;
+  cv::drawContours(silhouette, contours, -1, cv::Scalar(255), cv::FILLED);
+  cv::erode(silhouette, inner, cv::Mat(), cv::Point(-1, -1), kTopBandCells);
+  const cv::Mat band = silhouette & ~inner & raised;
+  std::vector<double> heights;
+  for (int r = 0; r < band.rows; ++r)
+    for (int c = 0; c < band.cols; ++c)
+      if (band.at<uint8_t>(r, c)) heights.push_back(kit.height.at<float>(r, c));
+  if (heights.empty()) return std::numeric_limits<double>::quiet_NaN();
+  return Median(heights);
+}
+
+cv::Mat RecessedCells(const perception::Heightmap& kit, double recess) {
+  const double top = KitTopHeight(kit);
+  if (!std::isfinite(top)) return cv::Mat(kit.rows(), kit.cols(), CV_8UC1, cv::Scalar(255));
+  return kit.height < top - recess;
+}
+
+cv::Mat HoleDistance(const perception::Heightmap& kit, double level, double pixel_size) {
+  cv::Mat field(kit.rows(), kit.cols(), CV_32FC1, cv::Scalar(kOffGridDepth));
+  const cv::Mat low = kit.height < level;
+  // Low regions that reach the border are the table around the kit, not a hole in it.
+  cv::Mat labels;
+  const int n = cv::connectedComponents(low, labels, 4, CV_32S);
+  std::vector<bool> table(n, false);
+  for (int r = 0; r < labels.rows; ++r) table[labels.at<int32_t>(r, 0)] = table[labels.at<int32_t>(r, labels.cols - 1)] = true;
+  for (int c = 0; c < labels.cols; ++c) table[labels.at<int32_t>(0, c)] = table[labels.at<int32_t>(labels.rows - 1, c)] = true;
+  cv::Mat hole = cv::Mat::zeros(low.size(), CV_8UC1);
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c)
+      if (const int l = labels.at<int32_t>(r, c); l > 0 && !table[l]) hole.at<uint8_t>(r, c) = 255;
+  if (cv::countNonZero(hole) == 0) return field;
+  cv::Mat inside, outside;
+  cv::distanceTransform(hole, inside, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  cv::distanceTransform(~hole, outside, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  // Distances to the nearest cell centre of the other kind; the edge lies half a cell nearer.
+  for (int r = 0; r < field.rows; ++r)
+    for (int c = 0; c < field.cols; ++c)
+      field.at<float>(r, c) = static_cast<float>(
+          pixel_size * (hole.at<uint8_t>(r, c) ? inside.at<float>(r, c) - 0.5 : -(outside.at<float>(r, c) - 0.5)));
+  return field;
+}
+
+ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, double theta, const Eigen::Vector2d& q,
+                  const perception::Heightmap& kit, const geometry::Workspace& ws, const ShapeFitOptions& o) {
+  ShapeFit out;
+  if (footprint.empty()) return out;
+  // The floor the plan aims at: a low quantile of the kit heights under the planned footprint.
+  std::vector<double> under;
+  const Eigen::Rotation2Dd R(theta);
+  for (const auto& w : footprint) {
+    const Eigen::Vector2d rc = ws.CellOf(q + R * (w - p));
+    const int r = static_cast<int>(std::floor(rc.x())), c = static_cast<int>(std::floor(rc.y()));
+    if (r >= 0 && r < kit.rows() && c >= 0 && c < kit.cols()) under.push_back(kit.height.at<float>(r, c));
+  }
+  if (under.size() < footprint.size() / 2) return out;  // the plan leaves the kit half
+  const auto at = under.begin() + static_cast<std::ptrdiff_t>(o.floor_quantile * (under.size() - 1));
+  std::nth_element(under.begin(), at, under.end());
+  out.floor = *at;
+  const cv::Mat recess = HoleDistance(kit, out.floor + o.floor_tolerance, ws.pixel_size());
+  double deepest = 0;
+  cv::minMaxLoc(recess, nullptr, &deepest);
+  if (deepest <= 0) return out;
+  const Scorer scorer(footprint, p, recess, ws, o.saturation);
+  const Pose planned{theta, q};
+  out.planned_score = scorer.Score(planned);
+  Pose best = scorer.Fit(planned, o);
+  if (o.try_flip) {
+    // The half turn about the footprint's centroid, so the body lands where it was planned to.
+    const Eigen::Vector2d arm = Eigen::Rotation2Dd(theta) * scorer.Centroid();
+    const Pose flipped = scorer.Fit({theta + M_PI, q + 2 * arm}, o);
+    out.flip_score = flipped.score;
+    if (flipped.score > best.score + o.flip_margin) {
+      best = flipped;
+      out.flipped = true;
+    }
+  }
+  out.valid = true;
+  out.theta = geometry::WrapAngle(best.turn);
+  out.q = best.q;
+  out.score = best.score;
+  return out;
+}
+
+Json ShapeFit::ToJson() const {
+  return {{"applied", valid},
+          {"floor_mm", floor * 1e3},
+          {"score_mm", score * 1e3},
+          {"planned_score_mm", planned_score * 1e3},
+          {"flip_score_mm", flip_score * 1e3},
+          {"flipped", flipped}};
+}
+
+}  // namespace form2fit::planning

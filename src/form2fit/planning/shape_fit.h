@@ -1,0 +1,66 @@
+#pragma once
+/// A geometric finish for a planned placement: the object's footprint (its raised cells seen from
+/// above, on the object half) is moved by the planned action and nudged, in shift and turn, to sit
+/// as deep inside the kit's recess as it can, at full heightmap resolution. The descriptors choose
+/// the hole and the turn to within a network pixel and a rotation bin; a cavity's wall clearance
+/// is a millimetre or two, so the last step is the shape's own (not in the paper, which places
+/// at the network's resolution; `--no-shape-fit` turns it off). Optionally it also tries the half
+/// turn and takes it only when the shape clearly fits better that way round: geometry decides the
+/// flip only where the outline tells.
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/json.h"
+#include "form2fit/geometry/workspace.h"
+#include "form2fit/perception/heightmap.h"
+
+namespace form2fit::planning {
+
+struct ShapeFitOptions {
+  double max_shift = 0.008;            ///< metres, each way in x and y.
+  double max_turn = 12 * M_PI / 180;   ///< radians, each way.
+  /// Depth inside the recess (metres) beyond which a footprint point counts as fully inside: the
+  /// score is the mean of min(depth, saturation), so the walls, not the middle, decide.
+  double saturation = 0.004;
+  /// The hole: the kit cells at most floor_tolerance above its floor, the floor_quantile of the
+  /// kit heights under the planned footprint (so a layered kit's lower hole is not merged with
+  /// the upper cavity around it).
+  double floor_quantile = 0.25;
+  double floor_tolerance = 0.003;
+  /// Also try the half turn; take it when its score beats the planned one by flip_margin metres.
+  bool try_flip = true;
+  double flip_margin = 0.0005;
+};
+
+/// The height of a kit's top surface on its half of the heightmap: the median over the outermost
+/// band of its raised cells (nn::kKitMinHeight), the plate's edge, which objects placed in the kit
+/// do not cover. NaN when nothing is raised.
+double KitTopHeight(const perception::Heightmap& kit_half);
+/// Kit-half cells at least `recess` metres below the kit's top (all cells when nothing is raised).
+cv::Mat RecessedCells(const perception::Heightmap& kit_half, double recess);
+/// A hole as a field over the kit half: signed distance (metres) to the edge of the cells below
+/// `level` that the kit encloses (low regions that reach the half's border are the table),
+/// positive inside, CV_32FC1 on the kit half's grid.
+cv::Mat HoleDistance(const perception::Heightmap& kit_half, double level, double pixel_size);
+
+struct ShapeFit {
+  bool valid = false;        ///< false when the footprint or the recess is empty.
+  double theta = 0;          ///< the tool's turn (radians), refined.
+  Eigen::Vector2d q = Eigen::Vector2d::Zero();  ///< where the pick point lands (W, metres), refined.
+  double score = 0, planned_score = 0, flip_score = 0;  ///< mean saturated depth (metres).
+  bool flipped = false;      ///< the half turn won.
+  double floor = 0;          ///< metres: the floor of the hole aimed at.
+  Json ToJson() const;
+};
+
+/// The best action near (theta, q) for a footprint picked at p: object point w lands at
+/// q + R(theta) (w - p). `footprint` are W points (metres), `kit_half` the kit half of `ws`'s
+/// heightmap. Grid search over shift and turn, then a finer one around the best. Invalid (no
+/// change) when the plan leaves the kit half or aims at no enclosed hole.
+ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, double theta, const Eigen::Vector2d& q,
+                  const perception::Heightmap& kit_half, const geometry::Workspace& ws, const ShapeFitOptions& options = {});
+
+}  // namespace form2fit::planning

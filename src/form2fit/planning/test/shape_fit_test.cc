@@ -1,0 +1,171 @@
+#include "form2fit/planning/shape_fit.h"
+
+#include <cmath>
+#include <functional>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "form2fit/geometry/transform.h"
+
+namespace form2fit::planning {
+namespace {
+
+using Outline = std::vector<Eigen::Vector2d>;  ///< metres, object frame.
+
+constexpr double kDeg = M_PI / 180;
+
+Outline Rectangle(double w, double h, double g = 0) {
+  w += 2 * g;
+  h += 2 * g;
+  return {{-w / 2, -h / 2}, {w / 2, -h / 2}, {w / 2, h / 2}, {-w / 2, h / 2}};
+}
+
+/// A T grown by g on every side: a bar along x on top (+y) and a stem down -y; not symmetric
+/// under a half turn.
+Outline Tee(double g = 0) {
+  return {{-0.03 - g, 0.01 - g}, {-0.0075 - g, 0.01 - g}, {-0.0075 - g, -0.03 - g}, {0.0075 + g, -0.03 - g},
+          {0.0075 + g, 0.01 - g},  {0.03 + g, 0.01 - g},     {0.03 + g, 0.025 + g},     {-0.03 - g, 0.025 + g}};
+}
+
+Outline Place(const Outline& o, double x, double y, double yaw) {
+  Outline out;
+  for (const auto& p : o) out.push_back(Eigen::Rotation2Dd(yaw) * p + Eigen::Vector2d(x, y));
+  return out;
+}
+
+/// Cells of the full grid whose centres lie inside the (W) outline, as a mask.
+cv::Mat Raster(const Outline& o, const geometry::Workspace& ws) {
+  std::vector<cv::Point2f> poly;
+  for (const auto& p : o) {
+    const Eigen::Vector2d rc = ws.CellOf(p);
+    poly.emplace_back(static_cast<float>(rc.y()), static_cast<float>(rc.x()));
+  }
+  cv::Mat mask = cv::Mat::zeros(ws.rows(), ws.cols(), CV_8UC1);
+  for (int r = 0; r < ws.rows(); ++r)
+    for (int c = 0; c < ws.cols(); ++c)
+      if (cv::pointPolygonTest(poly, cv::Point2f(c + 0.5f, r + 0.5f), false) > 0) mask.at<uint8_t>(r, c) = 255;
+  return mask;
+}
+
+Outline Rect(double g) { return Rectangle(0.06, 0.03, g); }
+
+struct Cell {
+  geometry::Workspace ws;
+  perception::Heightmap full;
+  Cell() {
+    full.gray = cv::Mat::zeros(ws.rows(), ws.cols(), CV_8UC1);
+    full.height = cv::Mat::zeros(ws.rows(), ws.cols(), CV_32FC1);
+  }
+  void Fill(const Outline& o, double height) { full.height.setTo(cv::Scalar(height), Raster(o, ws)); }
+  perception::Heightmap Kit() const { return perception::KitHalf(full, ws); }
+  std::vector<Eigen::Vector2d> Footprint(const Outline& o) const {
+    std::vector<Eigen::Vector2d> out;
+    const cv::Mat m = Raster(o, ws);
+    for (int r = 0; r < m.rows; ++r)
+      for (int c = 0; c < m.cols; ++c)
+        if (m.at<uint8_t>(r, c)) out.push_back(ws.CellCenter(r, c));
+    return out;
+  }
+};
+
+// A kit plate (top 20 mm) on the kit half with one hole (floor 10 mm) of `shape` + 1.5 mm at
+// (hx, hy, hyaw); the object lies on the object half at (ox, oy, oyaw), picked at its origin.
+struct OneHole : Cell {
+  double hx = -0.23, hy = 0.01, hyaw = 30 * kDeg, ox = 0.2, oy = -0.05, oyaw = -70 * kDeg;
+  Outline shape;
+  /// `grown(g)`: the outline grown by g on every side.
+  explicit OneHole(const std::function<Outline(double)>& grown) : shape(grown(0)) {
+    Fill(Place(Rectangle(0.16, 0.12), -0.23, 0, 0), 0.020);
+    Fill(Place(grown(0.0015), hx, hy, hyaw), 0.010);
+  }
+  std::vector<Eigen::Vector2d> Object() const { return Footprint(Place(shape, ox, oy, oyaw)); }
+  Eigen::Vector2d p() const { return {ox, oy}; }
+  Eigen::Vector2d q() const { return {hx, hy}; }
+  double theta() const { return hyaw - oyaw; }
+};
+
+TEST(ShapeFit, NudgesAnOffsetPlanIntoItsHole) {
+  const OneHole cell(Rect);
+  const ShapeFit f = FitShape(cell.Object(), cell.p(), cell.theta() + 8 * kDeg, cell.q() + Eigen::Vector2d(0.003, -0.002), cell.Kit(), cell.ws);
+  ASSERT_TRUE(f.valid);
+  EXPECT_FALSE(f.flipped);
+  EXPECT_NEAR(f.floor, 0.010, 1e-6);
+  EXPECT_LT((f.q - cell.q()).norm(), 0.001);
+  EXPECT_LT(std::abs(geometry::WrapAngle(f.theta - cell.theta())), 1.5 * kDeg);
+  EXPECT_GT(f.score, f.planned_score);
+}
+
+TEST(ShapeFit, ARectangleTurnedNinetyDegreesDoesNotFit) {
+  const OneHole cell(Rect);
+  const ShapeFit aligned = FitShape(cell.Object(), cell.p(), cell.theta(), cell.q(), cell.Kit(), cell.ws);
+  const ShapeFit turned = FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws);
+  ASSERT_TRUE(aligned.valid && turned.valid);
+  EXPECT_GT(aligned.planned_score, 0);  // every footprint point inside the hole
+  EXPECT_LT(turned.planned_score, 0);   // the ends stand on the plate
+  // Twelve degrees either way cannot make it fit.
+  EXPECT_LT(turned.score, 0);
+  EXPECT_GT(std::abs(geometry::WrapAngle(turned.theta - cell.theta())), 60 * kDeg);
+}
+
+TEST(ShapeFit, TakesTheHalfTurnWhenTheOutlineTellsAndOnlyThen) {
+  const OneHole tee([](double g) { return Tee(g); });
+  const ShapeFit f = FitShape(tee.Object(), tee.p(), tee.theta() + M_PI + 5 * kDeg, tee.q(), tee.Kit(), tee.ws);
+  ASSERT_TRUE(f.valid);
+  EXPECT_TRUE(f.flipped);
+  EXPECT_LT(std::abs(geometry::WrapAngle(f.theta - tee.theta())), 1.5 * kDeg);
+  EXPECT_LT((f.q - tee.q()).norm(), 0.0015);  // within the hole's clearance
+
+  ShapeFitOptions no_flip;
+  no_flip.try_flip = false;
+  EXPECT_FALSE(FitShape(tee.Object(), tee.p(), tee.theta() + M_PI, tee.q(), tee.Kit(), tee.ws, no_flip).flipped);
+
+  // A rectangle fits both ways round: the plan's way stays.
+  const OneHole rect(Rect);
+  const ShapeFit g = FitShape(rect.Object(), rect.p(), rect.theta() + M_PI + 5 * kDeg, rect.q(), rect.Kit(), rect.ws);
+  ASSERT_TRUE(g.valid);
+  EXPECT_FALSE(g.flipped);
+  EXPECT_LT(std::abs(geometry::WrapAngle(g.theta - rect.theta() - M_PI)), 1.5 * kDeg);
+}
+
+TEST(ShapeFit, AimsAtTheLowerHoleOfALayeredKit) {
+  // A wide upper cavity (floor 15 mm in a 30 mm plate) with the object's own hole (floor 5 mm)
+  // off its centre: the fit must seat the object in the lower hole, not centre it in the cavity.
+  Cell cell;
+  cell.Fill(Place(Rectangle(0.2, 0.16), -0.23, 0, 0), 0.030);
+  cell.Fill(Place(Rectangle(0.12, 0.08), -0.23, 0, 0), 0.015);
+  const Eigen::Vector2d hole(-0.23 + 0.025, 0.015);
+  cell.Fill(Place(Rectangle(0.06, 0.03, 0.0015), hole.x(), hole.y(), 0), 0.005);
+  const Outline object = Place(Rectangle(0.06, 0.03), 0.2, 0.0, 0);
+  const ShapeFit f = FitShape(cell.Footprint(object), {0.2, 0.0}, 4 * kDeg, hole + Eigen::Vector2d(-0.003, 0.002), cell.Kit(), cell.ws);
+  ASSERT_TRUE(f.valid);
+  EXPECT_NEAR(f.floor, 0.005, 1e-6);
+  EXPECT_LT((f.q - hole).norm(), 0.001);
+  EXPECT_LT(std::abs(f.theta), 1.5 * kDeg);
+}
+
+TEST(ShapeFit, TheTableIsNoHole) {
+  const OneHole cell(Rect);
+  // Aimed at the bare table beside the kit: nothing enclosed, no change.
+  EXPECT_FALSE(FitShape(cell.Object(), cell.p(), 0, Eigen::Vector2d(-0.40, 0.25), cell.Kit(), cell.ws).valid);
+  // Off the kit half altogether.
+  EXPECT_FALSE(FitShape(cell.Object(), cell.p(), 0, Eigen::Vector2d(0.1, 0.0), cell.Kit(), cell.ws).valid);
+}
+
+TEST(KitTop, IsThePlatesEdgeNotTheObjectsStandingInIt) {
+  Cell cell;
+  cell.Fill(Place(Rectangle(0.16, 0.12), -0.23, 0, 0), 0.020);
+  // Objects seated in the kit, standing 15 mm proud, over a third of its area.
+  for (double x : {-0.27, -0.23, -0.19}) cell.Fill(Place(Rectangle(0.03, 0.09), x, 0, 0), 0.035);
+  EXPECT_NEAR(KitTopHeight(cell.Kit()), 0.020, 1e-6);
+  EXPECT_TRUE(std::isnan(KitTopHeight(Cell().Kit())));
+  // Recessed cells: below the top by 3 mm; the tall objects are not.
+  const cv::Mat recessed = RecessedCells(cell.Kit(), 0.003);
+  const Eigen::Vector2d on_object = cell.ws.CellOf({-0.23, 0.0}), on_plate = cell.ws.CellOf({-0.23, 0.055});
+  EXPECT_EQ(recessed.at<uint8_t>(int(on_object.x()), int(on_object.y())), 0);
+  EXPECT_EQ(recessed.at<uint8_t>(int(on_plate.x()), int(on_plate.y())), 0);
+}
+
+}  // namespace
+}  // namespace form2fit::planning
