@@ -28,7 +28,9 @@ struct EvalFlags {
   int patch = 6;
   uint64_t seed = 0, test_seed = 1000;
   bool novel = false, json = false, no_intervene = false, pose_fit = planning::PlannerOptions{}.pose_fit;
-  bool shape_fit = planning::PlannerOptions{}.shape_fit, shape_flip = planning::ShapeFitOptions{}.try_flip;
+  bool shape_fit = planning::PlannerOptions{}.shape_fit;
+  int shape_turns = planning::ShapeFitOptions{}.turns;
+  double shape_margin_mm = planning::ShapeFitOptions{}.turn_margin * 1e3;
 };
 
 void PlanCommand(const EvalFlags& f) {
@@ -44,7 +46,8 @@ void PlanCommand(const EvalFlags& f) {
   po.patch_radius = f.patch;
   po.pose_fit = f.pose_fit;
   po.shape_fit = f.shape_fit;
-  po.shape.try_flip = f.shape_flip;
+  po.shape.turns = f.shape_turns;
+  po.shape.turn_margin = f.shape_margin_mm * 1e-3;
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
   Json j = plan.ToJson();
   j["model"] = f.model;
@@ -86,7 +89,8 @@ void SuccessCommand(const EvalFlags& f) {
   opt.assembly.planner.patch_radius = f.patch;
   opt.assembly.planner.pose_fit = f.pose_fit;
   opt.assembly.planner.shape_fit = f.shape_fit;
-  opt.assembly.planner.shape.try_flip = f.shape_flip;
+  opt.assembly.planner.shape.turns = f.shape_turns;
+  opt.assembly.planner.shape.turn_margin = f.shape_margin_mm * 1e-3;
   if (!f.pictures.empty()) opt.assembly.pictures = f.pictures;
   Progress bar("trials", f.trials);
   Json r = eval::EvalSuccess(kits, model, f.model, opt, [&](int done, int, double rate) { bar.Update(done, fmt::format("success {:.2f}", rate)); });
@@ -179,8 +183,10 @@ void AddEvalCommands(CLI::App& app) {
                  "A whole-object pose fit against the hole near the best pair decides theta and q (default; --no-pose-fit: the paper's best pair alone)");
   plan->add_flag("--shape-fit,!--no-shape-fit", f->shape_fit,
                  "Finish: the object's footprint nudged (shift, turn) to sit deepest in the kit's recess (default; not in the paper)");
-  plan->add_flag("--shape-flip,!--no-shape-flip", f->shape_flip,
-                 "The finish may also take the half turn when the outline clearly fits better so (default)");
+  plan->add_option("--shape-margin-mm", f->shape_margin_mm, "Another turn must fit better by this much (mean depth, mm)")->capture_default_str();
+  plan->add_option("--shape-turns", f->shape_turns,
+                   "The finish also tries the other of N evenly spaced turns, taken when the outline clearly fits better so (2: the half turn; 1: none)")
+      ->capture_default_str();
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -202,8 +208,11 @@ void AddEvalCommands(CLI::App& app) {
                     "Planner: a whole-object pose fit against the hole decides theta and q (default; --no-pose-fit: the paper's best pair alone)");
   success->add_flag("--shape-fit,!--no-shape-fit", f->shape_fit,
                     "Planner finish: the object's footprint nudged (shift, turn) to sit deepest in the kit's recess (default; not in the paper)");
-  success->add_flag("--shape-flip,!--no-shape-flip", f->shape_flip,
-                    "Planner finish: may also take the half turn when the outline clearly fits better so (default)");
+  success->add_option("--shape-margin-mm", f->shape_margin_mm, "Planner finish: another turn must fit better by this much (mean depth, mm)")
+      ->capture_default_str();
+  success->add_option("--shape-turns", f->shape_turns,
+                      "Planner finish: also tries the other of N evenly spaced turns, taken when the outline clearly fits better so (2: the half turn; 1: none)")
+      ->capture_default_str();
   success->add_option("--kit-yaw-range", f->kit_yaw_deg, "Kit yaw drawn within +- this (degrees; the paper: 120)")->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
   success->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");

@@ -19,8 +19,10 @@ constexpr double kOffGridDepth = -0.02;
 /// The kit's top is read on its outermost band of cells, this wide: the plate's edge, which no
 /// placed object covers.
 constexpr int kTopBandCells = 3;
-/// Footprints with more points than this are thinned for the coarse search.
-constexpr size_t kCoarsePoints = 400;
+/// The coarsest search grid (radians, metres), on which the other turns are screened too.
+constexpr double kScreenTurn = 3 * M_PI / 180, kScreenShift = 0.002;
+/// The coarser search levels use the footprint thinned to about this many points.
+constexpr size_t kSparsePoints = 150, kMediumPoints = 400;
 
 /// The recess field sampled bilinearly at continuous cell coordinates (row, col) of cell corners.
 double Sample(const cv::Mat& field, double row, double col) {
@@ -46,13 +48,17 @@ class Scorer {
          double saturation)
       : recess_(recess), ws_(ws), saturation_(saturation) {
     for (const auto& w : footprint) arms_.push_back(w - p);
-    const size_t stride = std::max<size_t>(1, arms_.size() / kCoarsePoints);
-    for (size_t i = 0; i < arms_.size(); i += stride) coarse_.push_back(arms_[i]);
+    for (const auto& [n, thinned] : {std::pair{kSparsePoints, &sparse_}, std::pair{kMediumPoints, &medium_}}) {
+      const size_t stride = std::max<size_t>(1, arms_.size() / n);
+      for (size_t i = 0; i < arms_.size(); i += stride) thinned->push_back(arms_[i]);
+    }
   }
 
-  /// The best pose over a grid of turns and shifts around `centre`.
-  Pose Search(const Pose& centre, double turn_range, double turn_step, double shift_range, double shift_step, bool coarse) const {
-    const std::vector<Eigen::Vector2d>& arms = coarse ? coarse_ : arms_;
+  enum class Points { kSparse, kMedium, kAll };
+
+  /// The best pose over a grid of turns and shifts around `centre`, on the footprint as thinned.
+  Pose Search(const Pose& centre, double turn_range, double turn_step, double shift_range, double shift_step, Points points) const {
+    const std::vector<Eigen::Vector2d>& arms = points == Points::kSparse ? sparse_ : points == Points::kMedium ? medium_ : arms_;
     const int nt = static_cast<int>(std::round(turn_range / turn_step)), ns = static_cast<int>(std::round(shift_range / shift_step));
     const double px = ws_.pixel_size();
     Pose best;
@@ -76,13 +82,14 @@ class Scorer {
     return best;
   }
 
-  double Score(const Pose& pose) const { return Search(pose, 0, 1, 0, 1, false).score; }
+  double Score(const Pose& pose) const { return Search(pose, 0, 1, 0, 1, Points::kAll).score; }
 
-  /// Coarse grid over the whole range, then a fine one around its best.
+  /// Three levels, each a grid around the last one's best at a third of its step: turns of 3, 1
+  /// and 1/3 degrees, shifts of 2, 2/3 and 2/9 mm, on more footprint points each time.
   Pose Fit(const Pose& start, const ShapeFitOptions& o) const {
-    constexpr double kCoarseTurn = 1.5 * M_PI / 180, kCoarseShift = 0.001;
-    const Pose coarse = Search(start, o.max_turn, kCoarseTurn, o.max_shift, kCoarseShift, true);
-    return Search(coarse, kCoarseTurn, kCoarseTurn / 3, kCoarseShift, kCoarseShift / 3, false);
+    const Pose a = Search(start, o.max_turn, kScreenTurn, o.max_shift, kScreenShift, Points::kSparse);
+    const Pose b = Search(a, kScreenTurn, kScreenTurn / 3, kScreenShift, kScreenShift / 3, Points::kMedium);
+    return Search(b, kScreenTurn / 3, kScreenTurn / 9, kScreenShift / 3, kScreenShift / 9, Points::kAll);
   }
 
   Eigen::Vector2d Centroid() const {
@@ -95,7 +102,7 @@ class Scorer {
   const cv::Mat& recess_;
   const geometry::Workspace& ws_;
   double saturation_;
-  std::vector<Eigen::Vector2d> arms_, coarse_;  ///< footprint points minus the pick point.
+  std::vector<Eigen::Vector2d> arms_, sparse_, medium_;  ///< footprint points minus the pick point; thinned.
 };
 
 }  // namespace
@@ -173,14 +180,28 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   const Pose planned{theta, q};
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
-  if (o.try_flip) {
-    // The half turn about the footprint's centroid, so the body lands where it was planned to.
-    const Eigen::Vector2d arm = Eigen::Rotation2Dd(theta) * scorer.Centroid();
-    const Pose flipped = scorer.Fit({theta + M_PI, q + 2 * arm}, o);
-    out.flip_score = flipped.score;
-    if (flipped.score > best.score + o.flip_margin) {
-      best = flipped;
-      out.flipped = true;
+  if (o.turns > 1) {
+    // The other turns, each about the footprint's centroid so that the body lands where it was
+    // planned to; each screened coarsely over its share of the circle, the best refined.
+    const Eigen::Vector2d body = q + Eigen::Rotation2Dd(theta) * scorer.Centroid();
+    const double share = std::min(o.max_turn, M_PI / o.turns);
+    Pose alternative;
+    double alternative_turn = 0;
+    for (int k = 1; k < o.turns; ++k) {
+      const double turn = 2 * M_PI * k / o.turns;
+      const Pose start{theta + turn, body - Eigen::Rotation2Dd(theta + turn) * scorer.Centroid()};
+      const Pose screened = scorer.Search(start, share, kScreenTurn, 2 * kScreenShift, kScreenShift, Scorer::Points::kSparse);
+      if (screened.score > alternative.score) {
+        alternative = screened;
+        alternative_turn = turn;
+      }
+    }
+    alternative = scorer.Fit(alternative, o);
+    out.alternative_turn = geometry::WrapAngle(alternative_turn);
+    out.alternative_score = alternative.score;
+    if (alternative.score > best.score + o.turn_margin) {
+      best = alternative;
+      out.turned = true;
     }
   }
   out.valid = true;
@@ -195,8 +216,9 @@ Json ShapeFit::ToJson() const {
           {"floor_mm", floor * 1e3},
           {"score_mm", score * 1e3},
           {"planned_score_mm", planned_score * 1e3},
-          {"flip_score_mm", flip_score * 1e3},
-          {"flipped", flipped}};
+          {"alternative_turn_deg", alternative_turn * 180 / M_PI},
+          {"alternative_score_mm", alternative_score * 1e3},
+          {"turned", turned}};
 }
 
 }  // namespace form2fit::planning

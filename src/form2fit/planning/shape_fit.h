@@ -4,9 +4,9 @@
 /// as deep inside the kit's recess as it can, at full heightmap resolution. The descriptors choose
 /// the hole and the turn to within a network pixel and a rotation bin; a cavity's wall clearance
 /// is a millimetre or two, so the last step is the shape's own (not in the paper, which places
-/// at the network's resolution; `--no-shape-fit` turns it off). Optionally it also tries the half
-/// turn and takes it only when the shape clearly fits better that way round: geometry decides the
-/// flip only where the outline tells.
+/// at the network's resolution; `--no-shape-fit` turns it off). Optionally it also tries other
+/// turns (the half turn, or all of N) and takes one only when the shape clearly fits better that
+/// way round: geometry overrules the descriptors' turn only where the outline tells.
 
 #include <vector>
 
@@ -30,9 +30,12 @@ struct ShapeFitOptions {
   /// the upper cavity around it).
   double floor_quantile = 0.25;
   double floor_tolerance = 0.003;
-  /// Also try the half turn; take it when its score beats the planned one by flip_margin metres.
-  bool try_flip = true;
-  double flip_margin = 0.0005;
+  /// Also try the other of `turns` evenly spaced turns (2: the half turn; 1: none) and take the
+  /// best of them when its score beats the planned one's by turn_margin metres. 20 turns at
+  /// 0.15 mm took fruits from 0.69 to 0.74 and zoo-animals from 0.95 to 0.99 (half turn at
+  /// 0.5 mm; 20 trials, docs/RESULTS.md); an outline that fits both ways ties and keeps the plan's.
+  int turns = 20;
+  double turn_margin = 0.00015;
 };
 
 /// The height of a kit's top surface on its half of the heightmap: the median over the outermost
@@ -50,8 +53,9 @@ struct ShapeFit {
   bool valid = false;        ///< false when the footprint or the recess is empty.
   double theta = 0;          ///< the tool's turn (radians), refined.
   Eigen::Vector2d q = Eigen::Vector2d::Zero();  ///< where the pick point lands (W, metres), refined.
-  double score = 0, planned_score = 0, flip_score = 0;  ///< mean saturated depth (metres).
-  bool flipped = false;      ///< the half turn won.
+  double score = 0, planned_score = 0;  ///< mean saturated depth (metres).
+  double alternative_turn = 0, alternative_score = 0;  ///< the best other turn (radians, added to the plan's) and its score.
+  bool turned = false;       ///< the other turn won.
   double floor = 0;          ///< metres: the floor of the hole aimed at.
   Json ToJson() const;
 };

@@ -29,12 +29,29 @@ TEST(EvalSuccess, TheShippedTapeRunnerModelAssemblesBetterThanRandom) {
   EXPECT_TRUE(learned.contains("commit"));
   EXPECT_TRUE(learned.contains("config"));
 
-  // The whole-object pose fit against the hole (the default) turns the tape runner right where the
-  // best pair alone (the paper's planner) leaves it off by a bin or two.
+  // The whole-object pose fit against the hole and the shape fit (the defaults) turn the tape
+  // runner right where the best pair alone (the paper's planner) leaves it off by a bin or two.
   SuccessOptions paper = opt;
   paper.assembly.planner.pose_fit = false;
+  paper.assembly.planner.shape_fit = false;
   const double best_pair = EvalSuccess(kits, model, dir.string(), paper).at("success_rate").get<double>();
-  EXPECT_GE(ours, best_pair + 0.25) << "8 trials, seed 1: 1.00 with the pose fit, 0.625 without";
+  EXPECT_GE(ours, best_pair + 0.25) << "8 trials, seed 1: 1.00 with the pose and shape fits, 0.625 without";
+}
+
+// The shape fit seats the floss box where the descriptors' pose, right to a network pixel and a
+// rotation bin, leaves it on the rim (a 1.5 mm clearance).
+TEST(EvalSuccess, TheShapeFitSeatsWhatThePoseFitLeavesOnTheRim) {
+  const std::filesystem::path dir = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "models" / "black-floss";
+  const nn::Model model = nn::Model::Load(dir);
+  const std::vector<sim::KitModel> kits = sim::LoadKits("black-floss");
+  SuccessOptions opt;
+  opt.trials = 8;
+  opt.seed = 1;
+  const double ours = EvalSuccess(kits, model, dir.string(), opt).at("success_rate").get<double>();
+  SuccessOptions pose_only = opt;
+  pose_only.assembly.planner.shape_fit = false;
+  const double without = EvalSuccess(kits, model, dir.string(), pose_only).at("success_rate").get<double>();
+  EXPECT_GE(ours, without + 0.25) << "8 trials, seed 1: 1.00 with the shape fit, 0.625 without (2026-12-16)";
 }
 
 }  // namespace

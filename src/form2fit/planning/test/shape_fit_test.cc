@@ -90,42 +90,51 @@ TEST(ShapeFit, NudgesAnOffsetPlanIntoItsHole) {
   const OneHole cell(Rect);
   const ShapeFit f = FitShape(cell.Object(), cell.p(), cell.theta() + 8 * kDeg, cell.q() + Eigen::Vector2d(0.003, -0.002), cell.Kit(), cell.ws);
   ASSERT_TRUE(f.valid);
-  EXPECT_FALSE(f.flipped);
+  EXPECT_FALSE(f.turned);
   EXPECT_NEAR(f.floor, 0.010, 1e-6);
   EXPECT_LT((f.q - cell.q()).norm(), 0.001);
   EXPECT_LT(std::abs(geometry::WrapAngle(f.theta - cell.theta())), 1.5 * kDeg);
   EXPECT_GT(f.score, f.planned_score);
 }
 
-TEST(ShapeFit, ARectangleTurnedNinetyDegreesDoesNotFit) {
+TEST(ShapeFit, ARectangleTurnedNinetyDegreesDoesNotFitButTheOtherTurnsFindIt) {
   const OneHole cell(Rect);
-  const ShapeFit aligned = FitShape(cell.Object(), cell.p(), cell.theta(), cell.q(), cell.Kit(), cell.ws);
-  const ShapeFit turned = FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws);
+  ShapeFitOptions local;
+  local.turns = 1;
+  const ShapeFit aligned = FitShape(cell.Object(), cell.p(), cell.theta(), cell.q(), cell.Kit(), cell.ws, local);
+  const ShapeFit turned = FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws, local);
   ASSERT_TRUE(aligned.valid && turned.valid);
   EXPECT_GT(aligned.planned_score, 0);  // every footprint point inside the hole
   EXPECT_LT(turned.planned_score, 0);   // the ends stand on the plate
   // Twelve degrees either way cannot make it fit.
   EXPECT_LT(turned.score, 0);
   EXPECT_GT(std::abs(geometry::WrapAngle(turned.theta - cell.theta())), 60 * kDeg);
+  // Trying the other turns (the default) finds one of the two that fit, and the body stays put.
+  const ShapeFit found = FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws);
+  ASSERT_TRUE(found.valid);
+  EXPECT_TRUE(found.turned);
+  EXPECT_GT(found.score, 0);
+  EXPECT_LT(std::abs(std::remainder(found.theta - cell.theta(), M_PI)), 1.5 * kDeg);
+  EXPECT_LT((found.q - cell.q()).norm(), 0.001);
 }
 
 TEST(ShapeFit, TakesTheHalfTurnWhenTheOutlineTellsAndOnlyThen) {
   const OneHole tee([](double g) { return Tee(g); });
   const ShapeFit f = FitShape(tee.Object(), tee.p(), tee.theta() + M_PI + 5 * kDeg, tee.q(), tee.Kit(), tee.ws);
   ASSERT_TRUE(f.valid);
-  EXPECT_TRUE(f.flipped);
+  EXPECT_TRUE(f.turned);
   EXPECT_LT(std::abs(geometry::WrapAngle(f.theta - tee.theta())), 1.5 * kDeg);
   EXPECT_LT((f.q - tee.q()).norm(), 0.0015);  // within the hole's clearance
 
   ShapeFitOptions no_flip;
-  no_flip.try_flip = false;
-  EXPECT_FALSE(FitShape(tee.Object(), tee.p(), tee.theta() + M_PI, tee.q(), tee.Kit(), tee.ws, no_flip).flipped);
+  no_flip.turns = 1;
+  EXPECT_FALSE(FitShape(tee.Object(), tee.p(), tee.theta() + M_PI, tee.q(), tee.Kit(), tee.ws, no_flip).turned);
 
   // A rectangle fits both ways round: the plan's way stays.
   const OneHole rect(Rect);
   const ShapeFit g = FitShape(rect.Object(), rect.p(), rect.theta() + M_PI + 5 * kDeg, rect.q(), rect.Kit(), rect.ws);
   ASSERT_TRUE(g.valid);
-  EXPECT_FALSE(g.flipped);
+  EXPECT_FALSE(g.turned);
   EXPECT_LT(std::abs(geometry::WrapAngle(g.theta - rect.theta() - M_PI)), 1.5 * kDeg);
 }
 

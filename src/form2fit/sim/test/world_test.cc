@@ -98,6 +98,35 @@ TEST(Deodorants, UpperSlotsCannotBeFilledFirst) {
   EXPECT_DOUBLE_EQ(SuccessRate(out.verdicts), 1.0);
 }
 
+TEST(Deodorants, AFlippedDeodorantDoesNotSeat) {
+  // The cap end is domed and the base flat, so the paper's rule (a 180-degree flip is a failure)
+  // is a physical fact here and not a coin toss on the markings.
+  const auto kits = LoadKits("deodorants");
+  SceneOptions opt;
+  opt.random_kit_pose = false;
+  for (const bool flip : {false, true}) {
+    Rng rng = MakeRng(3);
+    World world(SampleScene(kits, geometry::Workspace(), opt, rng));
+    world.Settle();
+    SuctionTool tool(world);
+    robot::PickPlaceAction a = OracleAction(world, 0, 0, 1);  // a lower slot
+    if (flip) {
+      // Half a turn more, about the slot's centre c: q' = c + R(pi) (q - c).
+      const geometry::Pose2 X_WH = SlotPoseW(world.scene(), 0, 1);
+      a.theta += M_PI;
+      a.q_W.head<2>() = 2 * Eigen::Vector2d(X_WH.x, X_WH.y) - a.q_W.head<2>();
+    }
+    ASSERT_TRUE(tool.Execute(a).suction_sealed);
+    const auto v = JudgeAll(world)[0];
+    if (flip) {
+      EXPECT_FALSE(v.success);
+      EXPECT_GT(v.seat_error, JudgeOptions{}.max_seat_error) << "a flipped deodorant rests on the cavity's wall";
+    } else {
+      EXPECT_TRUE(v.success) << "xy " << v.xy_error << " yaw " << v.yaw_error << " seat " << v.seat_error;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace form2fit::sim
 
