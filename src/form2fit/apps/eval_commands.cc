@@ -123,6 +123,9 @@ void AddAucCommand(const EvalFlags& f) {
   opt.seed = f.test_seed;
   opt.workers = f.workers;
   opt.out = f.out;
+  opt.shape_fit = f.shape_fit;
+  opt.shape.turns = f.shape_turns;
+  opt.shape.turn_margin = f.shape_margin_mm * 1e-3;
   std::unique_ptr<Progress> bar;
   const Json r = eval::EvalAddAuc(under_test, opt, [&](int done, int total) {
     if (!bar) bar = std::make_unique<Progress>("steps", total);
@@ -147,6 +150,13 @@ void AddAucCommand(const EvalFlags& f) {
                kj["form2fit"]["flips"].get<int>(), kj["orb_pe"]["flips"].get<int>(), paper);
   }
   fmt::print("| **mean** | | **{:.3f}** | **{:.3f}** | | | | 0.094 / 0.089 |\n\n", r["mean"]["form2fit"].get<double>(), r["mean"]["orb_pe"].get<double>());
+  if (r["mean"].contains("form2fit_shape_fit")) {
+    fmt::print("Form2Fit finished by the planner's shape fit (not in the paper):");
+    for (const auto& [name, kj] : r["kits"].items())
+      fmt::print(" {} {:.3f} (median {}, {} flips);", name, kj["form2fit_shape_fit"]["auc"].get<double>(), mm(kj["form2fit_shape_fit"]["add_median_mm"]),
+                 kj["form2fit_shape_fit"]["flips"].get<int>());
+    fmt::print(" mean {:.3f}\n\n", r["mean"]["form2fit_shape_fit"].get<double>());
+  }
   fmt::print("AUC up to 10 cm, unnormalised (perfect: 0.100). Written: {}/add_auc.json, {}/add_curves.png, {}/KIT/steps.json\n", f.out, f.out, f.out);
 }
 
@@ -228,6 +238,9 @@ void AddEvalCommands(CLI::App& app) {
   add->add_option("--sequences", f->sequences, "Test sequences per kit (collected by disassembly)")->capture_default_str();
   add->add_option("--seed", f->test_seed, "Seed of the test collection (keep it apart from the training data's)")->capture_default_str();
   add->add_option("--workers", f->workers, "Collection workers")->capture_default_str();
+  add->add_flag("--shape-fit,!--no-shape-fit", f->shape_fit,
+                "Also report Form2Fit's estimate finished by the planner's shape fit (default; a third method, not in the paper)");
+  add->add_option("--shape-turns", f->shape_turns, "Shape fit: the other of N evenly spaced turns are tried too (1: none)")->capture_default_str();
   add->add_flag("--json", f->json, "Print JSON");
   add->callback([f] { AddAucCommand(*f); });
 

@@ -154,7 +154,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
 
   Json out;
   out["kits"] = Json::object();
-  double sum_f2f = 0, sum_orb = 0;
+  double sum_f2f = 0, sum_orb = 0, sum_shape = 0;
   for (size_t ki = 0; ki < kits.size(); ++ki) {
     const sim::KitModel& kit = kits[ki].kit;
     const nn::Model model = nn::Model::Load(kits[ki].model);
@@ -165,7 +165,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     std::map<int, std::vector<Eigen::Vector3d>> points;
 
     const data::DatasetReader& reader = readers[ki];
-    MethodStats f2f, orb;
+    MethodStats f2f, orb, shaped;
     Json steps = Json::array();
     for (const auto& [seq, step] : reader.Steps()) {
       const data::StepSample s = reader.ReadStep(seq, step);
@@ -192,6 +192,27 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
       std::optional<g::RigidTransform> X_f2f;
       if (e.valid) X_f2f = e.change * X_after;
       const double e_f2f = X_f2f ? AddError(points[t->second], *X_f2f, X_before, type.symmetry) : kInf;
+      // The same, finished by the planner's shape fit: the footprint nudged into the empty hole.
+      std::optional<g::RigidTransform> X_shape = X_f2f;
+      planning::ShapeFit shape;
+      if (opt.shape_fit && e.valid) {
+        std::vector<Eigen::Vector2d> footprint;
+        const int half = ws.half_cols();
+        for (int r = 0; r < s.labels.object_mask.rows; ++r)
+          for (int c = 0; c < s.labels.object_mask.cols; ++c)
+            if (s.labels.object_mask.at<uint8_t>(r, c)) footprint.push_back(ws.CellCenter(r, c + half));
+        Eigen::Vector2d p = Eigen::Vector2d::Zero();
+        for (const auto& w : footprint) p += w;
+        p /= double(std::max<size_t>(1, footprint.size()));
+        shape = planning::FitShape(footprint, p, e.fit.angle, e.fit.Apply(p), perception::KitHalf(after, ws), ws, opt.shape);
+        if (shape.valid) {
+          planning::RigidFit2 fit = e.fit;
+          fit.angle = shape.theta;
+          fit.t = shape.q - Eigen::Rotation2Dd(shape.theta) * p;
+          X_shape = planning::LiftToSpace(fit, e.dz) * X_after;
+        }
+      }
+      const double e_shape = X_shape ? AddError(points[t->second], *X_shape, X_before, type.symmetry) : kInf;
 
       // ORB-PE: the observed object against the canonical view, whose way into the slot is known
       // (here: the object's true seat, so the baseline's prior is exact).
@@ -215,10 +236,13 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
       }
       f2f.Add(e_f2f, X_f2f, X_before, type.symmetry);
       orb.Add(e_orb, X_orb, X_before, type.symmetry);
+      shaped.Add(e_shape, X_shape, X_before, type.symmetry);
       steps.push_back({{"sequence", seq},
                        {"step", step},
                        {"object", name},
                        {"form2fit_add_mm", ErrorJson(e_f2f)},
+                       {"form2fit_shape_fit_add_mm", ErrorJson(e_shape)},
+                       {"shape_fit", shape.ToJson()},
                        {"orb_pe_add_mm", ErrorJson(e_orb)},
                        {"form2fit", e.ToJson()},
                        {"orb_pe",
@@ -233,6 +257,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     Json kj;
     kj["form2fit"] = f2f.Summary(thresholds);
     kj["orb_pe"] = orb.Summary(thresholds);
+    if (opt.shape_fit) kj["form2fit_shape_fit"] = shaped.Summary(thresholds);
     kj["steps"] = static_cast<int>(steps.size());
     kj["model"] = kits[ki].model.string();
     kj["data"] = data_dirs[ki].string();
@@ -240,9 +265,11 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     WriteJsonFile(opt.out / kit.name / "steps.json", steps);
     sum_f2f += kj["form2fit"]["auc"].get<double>();
     sum_orb += kj["orb_pe"]["auc"].get<double>();
+    if (opt.shape_fit) sum_shape += kj["form2fit_shape_fit"]["auc"].get<double>();
     out["kits"][kit.name] = kj;
   }
   out["mean"] = {{"form2fit", sum_f2f / double(kits.size())}, {"orb_pe", sum_orb / double(kits.size())}};
+  if (opt.shape_fit) out["mean"]["form2fit_shape_fit"] = sum_shape / double(kits.size());
   out["paper_mean"] = {{"form2fit", 0.094}, {"orb_pe", 0.089}};
   out["thresholds_m"] = thresholds;
   out["config"] = {{"sequences", opt.sequences},
@@ -253,6 +280,8 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
                    {"orb_upsample", opt.orb.upsample},
                    {"orb_canonical_views", opt.orb.canonical_views},
                    {"orb_ransac_threshold_mm", opt.orb.ransac.inlier_threshold * 1e3},
+                   {"shape_fit", opt.shape_fit},
+                   {"shape_turns", opt.shape.turns},
                    {"symmetry", "ADD over the object's declared rotational symmetries (kit file 'symmetry')"}};
   out["commit"] = SourceCommit();
   return out;
@@ -274,22 +303,25 @@ cv::Mat DrawAddCurves(const Json& result) {
   cv::rectangle(img, to_px(0, 1), to_px(kAddMaxThreshold, 0), axis, 1);
   cv::putText(img, "ADD threshold (cm)", cv::Point(left + pw / 2 - 70, H - 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1, cv::LINE_AA);
   cv::putText(img, "accuracy", cv::Point(8, top - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, axis, 1, cv::LINE_AA);
-  cv::putText(img, "ADD accuracy-threshold curves (solid: Form2Fit, dashed: ORB-PE)", cv::Point(left + 40, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              axis, 1, cv::LINE_AA);
+  cv::putText(img, "ADD accuracy (solid: Form2Fit, dashed: ORB-PE, thin: Form2Fit + shape fit)", cv::Point(left + 10, 18), cv::FONT_HERSHEY_SIMPLEX,
+              0.45, axis, 1, cv::LINE_AA);
   const std::vector<cv::Scalar> colours = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}, {189, 103, 148}, {75, 86, 140}};
   const std::vector<double> t = result.at("thresholds_m").get<std::vector<double>>();
   int row = 0;
   size_t k = 0;
   for (const auto& [name, kj] : result.at("kits").items()) {
     const cv::Scalar colour = colours[k++ % colours.size()];
-    for (const char* method : {"form2fit", "orb_pe"}) {
+    for (const char* method : {"form2fit", "orb_pe", "form2fit_shape_fit"}) {
+      if (!kj.contains(method)) continue;
       const std::vector<double> a = kj.at(method).at("accuracy").get<std::vector<double>>();
-      const bool dashed = std::string(method) == "orb_pe";
+      const std::string m = method;
+      const bool dashed = m == "orb_pe";
+      const int width = m == "form2fit" ? 2 : 1;
       for (size_t i = 1; i < a.size() && i < t.size(); ++i)
-        if (!dashed || i % 2) cv::line(img, to_px(t[i - 1], a[i - 1]), to_px(t[i], a[i]), colour, 2, cv::LINE_AA);
+        if (!dashed || i % 2) cv::line(img, to_px(t[i - 1], a[i - 1]), to_px(t[i], a[i]), colour, width, cv::LINE_AA);
       const int y = top + 14 + 18 * row++;
-      cv::line(img, cv::Point(W - right + 12, y - 4), cv::Point(W - right + 36, y - 4), colour, dashed ? 1 : 2, cv::LINE_AA);
-      cv::putText(img, fmt::format("{} {} {:.3f}", name, dashed ? "ORB" : "F2F", kj.at(method).at("auc").get<double>()),
+      cv::line(img, cv::Point(W - right + 12, y - 4), cv::Point(W - right + 36, y - 4), colour, width, cv::LINE_AA);
+      cv::putText(img, fmt::format("{} {} {:.3f}", name, dashed ? "ORB" : m == "form2fit" ? "F2F" : "F2F+sf", kj.at(method).at("auc").get<double>()),
                   cv::Point(W - right + 40, y), cv::FONT_HERSHEY_SIMPLEX, 0.38, axis, 1, cv::LINE_AA);
     }
   }

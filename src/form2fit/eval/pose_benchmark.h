@@ -15,6 +15,7 @@
 #include "form2fit/eval/orb_pose.h"
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/planning/pose_estimate.h"
+#include "form2fit/planning/shape_fit.h"
 #include "form2fit/sim/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
 
@@ -28,6 +29,10 @@ struct AddAucOptions {
   /// OUT/KIT/steps.json: every step's errors and estimates.
   std::filesystem::path out;
   planning::PoseEstimateOptions pose;
+  /// Also report Form2Fit's estimate finished by the planner's shape fit (planning/shape_fit: the
+  /// object's footprint nudged into the empty hole), as a third method "form2fit_shape_fit".
+  bool shape_fit = true;
+  planning::ShapeFitOptions shape;
   OrbOptions orb;
   sim::SimCameraOptions camera;
 };
@@ -38,10 +43,11 @@ struct KitUnderTest {
   std::filesystem::path model;
 };
 
-/// Runs the benchmark. The JSON has "kits" (per kit: "form2fit" and "orb_pe", each with "auc",
+/// Runs the benchmark. The JSON has "kits" (per kit: "form2fit" and "orb_pe", and
+/// "form2fit_shape_fit" when options.shape_fit, each with "auc",
 /// "valid" (fraction with an estimate), "add_median_mm", "flips" (estimates turned by more than
 /// 150 degrees, modulo the object's symmetry), "accuracy" (at "thresholds_m"); "steps";
-/// the paper's figures), "mean" ({"form2fit", "orb_pe"} AUC over kits), the configuration, seeds
+/// the paper's figures), "mean" (AUC over kits per method), the configuration, seeds
 /// and commit. `progress(done, total)` after each step.
 /// @throws InputError on a model without a matching network or an unreadable test set.
 Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& options,

@@ -228,11 +228,11 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
   const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
   if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, object_mask, ws, ds, o);
-  if (o.shape_fit && !object_mask.empty()) {
-    std::vector<Eigen::Vector2d> footprint;
-    for (int r = 0; r < object_mask.rows; ++r)
-      for (int c = 0; c < object_mask.cols; ++c)
-        if (object_mask.at<uint8_t>(r, c)) footprint.push_back(ws.CellCenter(r, c + ws.half_cols()));
+  std::vector<Eigen::Vector2d> footprint;
+  for (int r = 0; r < object_mask.rows; ++r)
+    for (int c = 0; c < object_mask.cols; ++c)
+      if (object_mask.at<uint8_t>(r, c)) footprint.push_back(ws.CellCenter(r, c + ws.half_cols()));
+  if (o.shape_fit && !footprint.empty()) {
     const Eigen::Vector2d q = ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5);
     plan.shape_fit = FitShape(footprint, plan.p_W.head<2>(), plan.theta, q, kit, ws, o.shape);
     if (plan.shape_fit.valid) {
@@ -243,6 +243,9 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     }
   }
   plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
+  const Eigen::Rotation2Dd R(plan.theta);
+  const Eigen::Vector2d q = ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5);
+  for (const auto& w : footprint) plan.landing_rc.push_back(ws.CellOf(q + R * (w - plan.p_W.head<2>())));
   return plan;
 }
 
@@ -276,6 +279,18 @@ cv::Mat DrawPlan(const Plan& plan, const perception::Heightmap& full, const geom
     cv::circle(bgr, to_px(CellOfPixel(c.pixel, ds, ws.half_cols())), 1, {0, 160, 255}, cv::FILLED);
   for (const auto& c : plan.places) cv::circle(bgr, to_px(CellOfPixel(c.pixel, ds, 0)), 1, {255, 160, 0}, cv::FILLED);
   if (plan.valid) {
+    // The landing footprint's outline.
+    cv::Mat landing = cv::Mat::zeros(full.rows(), full.cols(), CV_8UC1);
+    for (const auto& rc : plan.landing_rc) {
+      const int r = static_cast<int>(rc.x()), c = static_cast<int>(rc.y());
+      if (r >= 0 && r < landing.rows && c >= 0 && c < landing.cols) landing.at<uint8_t>(r, c) = 255;
+    }
+    cv::morphologyEx(landing, landing, cv::MORPH_CLOSE, cv::Mat());
+    std::vector<std::vector<cv::Point>> outline;
+    cv::findContours(landing, outline, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    for (auto& contour : outline)
+      for (auto& pt : contour) pt = pt * kScale + cv::Point(kScale / 2, kScale / 2);
+    cv::polylines(bgr, outline, true, {0, 220, 0}, 1, cv::LINE_AA);
     const cv::Point p = to_px(plan.pick_rc), q = to_px(plan.place_rc);
     cv::circle(bgr, p, 6 * kScale / 2, {0, 0, 255}, 2);
     cv::drawMarker(bgr, q, {0, 255, 0}, cv::MARKER_CROSS, 8 * kScale, 2);

@@ -88,6 +88,9 @@ struct Plan {
   bool pose_fitted = false;           ///< the pose fit decided theta and q.
   int pose_fit_matches = 0, pose_fit_inliers = 0;
   ShapeFit shape_fit;                 ///< the geometric finish (valid when applied).
+  /// Where the object's footprint (its raised cells under the pick) lands under the final action:
+  /// full-grid (row, col) cell centres on the kit half; drawn by DrawPlan.
+  std::vector<Eigen::Vector2d> landing_rc;
   double distance = 0;
   std::vector<Candidate> picks, places;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.
@@ -99,7 +102,7 @@ struct Plan {
 Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& options = {});
 
 /// A picture of a plan: the full gray heightmap with the candidates, the pick (circle), the place
-/// (cross) and the object's outline direction drawn, BGR 8-bit.
+/// (cross), the turn's direction and where the object's footprint lands (green), BGR 8-bit.
 cv::Mat DrawPlan(const Plan& plan, const perception::Heightmap& full, const geometry::Workspace& ws, int downsample);
 /// The suction (object half) and place (kit half) probability maps side by side as a heat map.
 cv::Mat DrawMaps(const Plan& plan, const geometry::Workspace& ws);

@@ -45,8 +45,8 @@ struct Pose {
 class Scorer {
  public:
   Scorer(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const cv::Mat& recess, const geometry::Workspace& ws,
-         double saturation)
-      : recess_(recess), ws_(ws), saturation_(saturation) {
+         double saturation, double outside_weight)
+      : recess_(recess), ws_(ws), saturation_(saturation), outside_weight_(outside_weight) {
     for (const auto& w : footprint) arms_.push_back(w - p);
     for (const auto& [n, thinned] : {std::pair{kSparsePoints, &sparse_}, std::pair{kMediumPoints, &medium_}}) {
       const size_t stride = std::max<size_t>(1, arms_.size() / n);
@@ -72,7 +72,10 @@ class Scorer {
           // A shift in W of (ix, iy) steps is (iy, ix) steps in (row, col).
           const double dr = iy * shift_step / px, dc = ix * shift_step / px;
           double sum = 0;
-          for (const auto& c : cells) sum += std::min(Sample(recess_, c.x() + dr, c.y() + dc), saturation_);
+          for (const auto& c : cells) {
+            const double d = Sample(recess_, c.x() + dr, c.y() + dc);
+            sum += d >= 0 ? std::min(d, saturation_) : outside_weight_ * d;
+          }
           // The smallest change wins a tie.
           const double change = std::hypot(ix * shift_step, iy * shift_step) + std::abs(it * turn_step) * 0.01;
           const double score = sum / static_cast<double>(cells.size()) - 1e-4 * change;
@@ -101,7 +104,7 @@ class Scorer {
  private:
   const cv::Mat& recess_;
   const geometry::Workspace& ws_;
-  double saturation_;
+  double saturation_, outside_weight_;
   std::vector<Eigen::Vector2d> arms_, sparse_, medium_;  ///< footprint points minus the pick point; thinned.
 };
 
@@ -160,7 +163,7 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
                   const perception::Heightmap& kit, const geometry::Workspace& ws, const ShapeFitOptions& o) {
   ShapeFit out;
   if (footprint.empty()) return out;
-  // The floor the plan aims at: a low quantile of the kit heights under the planned footprint.
+  // The floor the plan aims at: a quantile of the kit heights under the planned footprint.
   std::vector<double> under;
   const Eigen::Rotation2Dd R(theta);
   for (const auto& w : footprint) {
@@ -176,7 +179,7 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   double deepest = 0;
   cv::minMaxLoc(recess, nullptr, &deepest);
   if (deepest <= 0) return out;
-  const Scorer scorer(footprint, p, recess, ws, o.saturation);
+  const Scorer scorer(footprint, p, recess, ws, o.saturation, o.outside_weight);
   const Pose planned{theta, q};
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);

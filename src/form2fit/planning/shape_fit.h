@@ -22,13 +22,17 @@ namespace form2fit::planning {
 struct ShapeFitOptions {
   double max_shift = 0.008;            ///< metres, each way in x and y.
   double max_turn = 12 * M_PI / 180;   ///< radians, each way.
-  /// Depth inside the recess (metres) beyond which a footprint point counts as fully inside: the
-  /// score is the mean of min(depth, saturation), so the walls, not the middle, decide.
+  /// Depth inside the hole (metres) beyond which a footprint point counts as fully inside: the
+  /// score is the mean over the footprint of min(depth, saturation) inside and outside_weight x
+  /// depth (negative) outside, so the walls, not the middle, decide, and a corner on the rim
+  /// (which keeps the object from seating) costs more than a margin gains.
   double saturation = 0.004;
+  double outside_weight = 4;
   /// The hole: the kit cells at most floor_tolerance above its floor, the floor_quantile of the
-  /// kit heights under the planned footprint (so a layered kit's lower hole is not merged with
-  /// the upper cavity around it).
-  double floor_quantile = 0.25;
+  /// kit heights under the planned footprint: what the object will rest on (a layered kit's lower
+  /// hole stays apart from the cavity above it; an upper slot's floor is the tops of the objects
+  /// it rests on).
+  double floor_quantile = 0.5;
   double floor_tolerance = 0.003;
   /// Also try the other of `turns` evenly spaced turns (2: the half turn; 1: none) and take the
   /// best of them when its score beats the planned one's by turn_margin metres. 20 turns at
