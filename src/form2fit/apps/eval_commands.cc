@@ -31,6 +31,7 @@ struct EvalFlags {
   bool shape_fit = planning::PlannerOptions{}.shape_fit;
   int shape_turns = planning::ShapeFitOptions{}.turns;
   double shape_margin_mm = planning::ShapeFitOptions{}.turn_margin * 1e3;
+  double flat_radius_mm = planning::PlannerOptions{}.pick_flat_radius * 1e3;
 };
 
 void PlanCommand(const EvalFlags& f) {
@@ -46,6 +47,7 @@ void PlanCommand(const EvalFlags& f) {
   po.patch_radius = f.patch;
   po.pose_fit = f.pose_fit;
   po.shape_fit = f.shape_fit;
+  po.pick_flat_radius = f.flat_radius_mm * 1e-3;
   po.shape.turns = f.shape_turns;
   po.shape.turn_margin = f.shape_margin_mm * 1e-3;
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
@@ -89,6 +91,7 @@ void SuccessCommand(const EvalFlags& f) {
   opt.assembly.planner.patch_radius = f.patch;
   opt.assembly.planner.pose_fit = f.pose_fit;
   opt.assembly.planner.shape_fit = f.shape_fit;
+  opt.assembly.planner.pick_flat_radius = f.flat_radius_mm * 1e-3;
   opt.assembly.planner.shape.turns = f.shape_turns;
   opt.assembly.planner.shape.turn_margin = f.shape_margin_mm * 1e-3;
   if (!f.pictures.empty()) opt.assembly.pictures = f.pictures;
@@ -193,6 +196,7 @@ void AddEvalCommands(CLI::App& app) {
                  "A whole-object pose fit against the hole near the best pair decides theta and q (default; --no-pose-fit: the paper's best pair alone)");
   plan->add_flag("--shape-fit,!--no-shape-fit", f->shape_fit,
                  "Finish: the object's footprint nudged (shift, turn) to sit deepest in the kit's recess (default; not in the paper)");
+  plan->add_option("--pick-flat-radius-mm", f->flat_radius_mm, "Picks only where the top is flat over this radius (0: off)")->capture_default_str();
   plan->add_option("--shape-margin-mm", f->shape_margin_mm, "Another turn must fit better by this much (mean depth, mm)")->capture_default_str();
   plan->add_option("--shape-turns", f->shape_turns,
                    "The finish also tries the other of N evenly spaced turns, taken when the outline clearly fits better so (2: the half turn; 1: none)")
@@ -218,6 +222,8 @@ void AddEvalCommands(CLI::App& app) {
                     "Planner: a whole-object pose fit against the hole decides theta and q (default; --no-pose-fit: the paper's best pair alone)");
   success->add_flag("--shape-fit,!--no-shape-fit", f->shape_fit,
                     "Planner finish: the object's footprint nudged (shift, turn) to sit deepest in the kit's recess (default; not in the paper)");
+  success->add_option("--pick-flat-radius-mm", f->flat_radius_mm, "Planner: picks only where the top is flat over this radius (0: off)")
+      ->capture_default_str();
   success->add_option("--shape-margin-mm", f->shape_margin_mm, "Planner finish: another turn must fit better by this much (mean depth, mm)")
       ->capture_default_str();
   success->add_option("--shape-turns", f->shape_turns,

@@ -53,6 +53,11 @@ struct PlannerOptions {
   ShapeFitOptions shape;
   /// Picks only where the object half is raised above this (metres, network pixel means; 0: off).
   double pick_min_height = 0.003;
+  /// Picks only where the object's top is flat over a disc of this radius (metres; 0: off): the
+  /// heights under it span less than pick_flatness, a heightmap cue for where a suction cup seals
+  /// (the cell's cup: 4 mm radius, 2 mm). Ignored when no candidate would be left.
+  double pick_flat_radius = 0.006;
+  double pick_flatness = 0.0015;
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
   /// may be.
   cv::Mat pick_mask, place_mask;
