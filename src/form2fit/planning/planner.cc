@@ -71,6 +71,19 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
   return all;
 }
 
+cv::Mat FlatPickPixels(const perception::Heightmap& object, int ds, double pixel_size, double radius, double flatness, double min_height) {
+  const int r = std::max(1, static_cast<int>(std::lround(radius / pixel_size)));
+  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+  cv::Mat highest, lowest;
+  cv::dilate(object.height, highest, disc);
+  cv::erode(object.height, lowest, disc);
+  const cv::Mat flat = ((highest - lowest) < flatness) & (lowest > min_height);
+  cv::Mat out = cv::Mat::zeros(object.rows() / ds, object.cols() / ds, CV_8UC1);
+  for (int pr = 0; pr < out.rows; ++pr)
+    for (int pc = 0; pc < out.cols; ++pc) out.at<uint8_t>(pr, pc) = flat.at<uint8_t>(pr * ds + ds / 2, pc * ds + ds / 2);
+  return out;
+}
+
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius) {
   MatchResult out;
@@ -152,21 +165,6 @@ cv::Mat PlaceCellMask(const std::vector<Candidate>& places, int ds, int rows, in
 // connected region under the pick) and the kit cells within the object's reach of the place that
 // are recessed place candidates go through EstimatePose; its rigid fit decides the turn and where
 // the pick point lands.
-/// Network pixels of the object half whose centre cell lies on a flat raised top: over a disc of
-/// `radius` metres the heights span less than `flatness`, and all are above `min_height`.
-cv::Mat FlatPickPixels(const perception::Heightmap& object, int ds, double pixel_size, double radius, double flatness, double min_height) {
-  const int r = std::max(1, static_cast<int>(std::lround(radius / pixel_size)));
-  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
-  cv::Mat highest, lowest;
-  cv::dilate(object.height, highest, disc);
-  cv::erode(object.height, lowest, disc);
-  const cv::Mat flat = ((highest - lowest) < flatness) & (lowest > min_height);
-  cv::Mat out = cv::Mat::zeros(object.rows() / ds, object.cols() / ds, CV_8UC1);
-  for (int pr = 0; pr < out.rows; ++pr)
-    for (int pc = 0; pc < out.cols; ++pc) out.at<uint8_t>(pr, pc) = flat.at<uint8_t>(pr * ds + ds / 2, pc * ds + ds / 2);
-  return out;
-}
-
 /// The object under the pick: the raised connected region of the object half (its grid) that
 /// holds the pick cell; empty when the pick is not on a raised object.
 cv::Mat ObjectUnderPick(const perception::Heightmap& object, const Eigen::Vector2d& pick_rc, int half, double min_height) {

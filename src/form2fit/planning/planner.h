@@ -83,6 +83,11 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
 /// `top_k` > 0 overrides options.top_k.
 std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& options, const cv::Mat& mask, int top_k = 0);
 
+/// Network pixels (CV_8UC1, 255: yes) of a half whose centre cell lies on a flat raised top: over
+/// a disc of `radius` metres around it the heights span less than `flatness`, and all are above
+/// `min_height` (the pick cue of PlannerOptions::pick_flat_radius).
+cv::Mat FlatPickPixels(const perception::Heightmap& half, int downsample, double pixel_size, double radius, double flatness, double min_height);
+
 struct Plan {
   bool valid = false;                 ///< false when a map had no candidate.
   Eigen::Vector2d pick_rc, place_rc;  ///< full heightmap grid, continuous (row, col): object half, kit half.

@@ -105,5 +105,23 @@ TEST(Planner, ConfidentMapsAreRankedByLogitNotBySaturatedProbability) {
   EXPECT_EQ(c[0].pixel, Eigen::Vector2i(0, 2));
 }
 
+TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
+  // A 40 x 40 mm box (20 mm tall) and a 4 mm wide ridge (20 mm tall) on the table, 2 mm cells,
+  // network pixels of 2 cells: a cup of 6 mm radius seals on the box's middle only.
+  perception::Heightmap half;
+  half.gray = cv::Mat::zeros(60, 60, CV_8UC1);
+  half.height = cv::Mat::zeros(60, 60, CV_32FC1);
+  half.height(cv::Rect(10, 10, 20, 20)).setTo(0.02);
+  half.height(cv::Rect(44, 5, 2, 50)).setTo(0.02);
+  const cv::Mat flat = FlatPickPixels(half, 2, 0.002, 0.006, 0.0015, 0.003);
+  ASSERT_EQ(flat.rows, 30);
+  EXPECT_EQ(flat.at<uint8_t>(10, 10), 255);  // cell (21, 21): the box's middle
+  EXPECT_EQ(flat.at<uint8_t>(5, 10), 0);     // cell (11, 21): one cell inside the box's edge
+  EXPECT_EQ(flat.at<uint8_t>(15, 22), 0);    // cell (31, 45): on the ridge
+  EXPECT_EQ(flat.at<uint8_t>(25, 5), 0);     // the table
+  // The flat cells are the box shrunk by the cup: 2 mm cells, 6 mm radius, 3 cells each side.
+  EXPECT_EQ(cv::countNonZero(flat), 7 * 7);
+}
+
 }  // namespace
 }  // namespace form2fit::planning
