@@ -183,28 +183,43 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   const Pose planned{theta, q};
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
-  if (o.turns > 1) {
+  // A footprint deep inside the hole everywhere (an upper layer's wide cavity) learns nothing
+  // from the walls: the descriptors' turn stands.
+  if (o.turns > 1 && best.score < o.informative * o.saturation) {
     // The other turns, each about the footprint's centroid so that the body lands where it was
-    // planned to; each screened coarsely over its share of the circle, the best refined.
+    // planned to; each screened coarsely over its share of the circle. The best of them and the
+    // half turn are refined; one is taken when it beats the plan's by its margin.
     const Eigen::Vector2d body = q + Eigen::Rotation2Dd(theta) * scorer.Centroid();
     const double share = std::min(o.max_turn, M_PI / o.turns);
-    Pose alternative;
-    double alternative_turn = 0;
+    auto start_at = [&](double turn) { return Pose{theta + turn, body - Eigen::Rotation2Dd(theta + turn) * scorer.Centroid()}; };
+    Pose other;
+    double other_turn = 0;
+    const bool has_half = o.turns % 2 == 0;
     for (int k = 1; k < o.turns; ++k) {
+      if (has_half && 2 * k == o.turns) continue;
       const double turn = 2 * M_PI * k / o.turns;
-      const Pose start{theta + turn, body - Eigen::Rotation2Dd(theta + turn) * scorer.Centroid()};
-      const Pose screened = scorer.Search(start, share, kScreenTurn, 2 * kScreenShift, kScreenShift, Scorer::Points::kSparse);
-      if (screened.score > alternative.score) {
-        alternative = screened;
-        alternative_turn = turn;
-      }
+      const Pose screened = scorer.Search(start_at(turn), share, kScreenTurn, 2 * kScreenShift, kScreenShift, Scorer::Points::kSparse);
+      if (screened.score > other.score) other = screened, other_turn = turn;
     }
-    alternative = scorer.Fit(alternative, o);
-    out.alternative_turn = geometry::WrapAngle(alternative_turn);
-    out.alternative_score = alternative.score;
-    if (alternative.score > best.score + o.turn_margin) {
-      best = alternative;
-      out.turned = true;
+    struct Option {
+      Pose pose;
+      double turn, margin;
+    };
+    std::vector<Option> options;
+    if (o.turns > 2) options.push_back({scorer.Fit(other, o), other_turn, o.turn_margin});
+    if (has_half) options.push_back({scorer.Fit(start_at(M_PI), o), M_PI, o.half_turn_margin});
+    double gain = 0;
+    for (size_t i = 0; i < options.size(); ++i) {
+      const Option& x = options[i];
+      if (i == 0 || x.pose.score > out.alternative_score) {
+        out.alternative_turn = geometry::WrapAngle(x.turn);
+        out.alternative_score = x.pose.score;
+      }
+      if (const double g = x.pose.score - x.margin - best.score; g > gain) {
+        gain = g;
+        best = x.pose;
+        out.turned = true;
+      }
     }
   }
   out.valid = true;

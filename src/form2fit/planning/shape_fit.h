@@ -40,6 +40,14 @@ struct ShapeFitOptions {
   /// 0.5 mm; 20 trials, docs/RESULTS.md); an outline that fits both ways ties and keeps the plan's.
   int turns = 20;
   double turn_margin = 0.00015;
+  /// The half turn (turns even) is refined on its own and needs only this margin: a
+  /// near-symmetric outline (the lemon) fits its true way round a few hundredths of a millimetre
+  /// better, consistently, while its markings, which the descriptors would need, are not in the
+  /// hole.
+  double half_turn_margin = 0;
+  /// Other turns are tried only when the plan's fit scores below this fraction of `saturation`:
+  /// a hole that does not hold the footprint tightly does not tell turns apart.
+  double informative = 0.95;
 };
 
 /// The height of a kit's top surface on its half of the heightmap: the median over the outermost
