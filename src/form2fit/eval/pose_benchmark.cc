@@ -288,7 +288,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
 }
 
 cv::Mat DrawAddCurves(const Json& result) {
-  const int W = 720, H = 480, left = 70, right = 190, top = 40, bottom = 60;
+  const int W = 800, H = 480, left = 70, right = 250, top = 40, bottom = 60;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   const int pw = W - left - right, ph = H - top - bottom;
   auto to_px = [&](double t, double a) { return cv::Point(left + int(std::lround(t / kAddMaxThreshold * pw)), top + int(std::lround((1 - a) * ph))); };
@@ -320,7 +320,11 @@ cv::Mat DrawAddCurves(const Json& result) {
       for (size_t i = 1; i < a.size() && i < t.size(); ++i)
         if (!dashed || i % 2) cv::line(img, to_px(t[i - 1], a[i - 1]), to_px(t[i], a[i]), colour, width, cv::LINE_AA);
       const int y = top + 14 + 18 * row++;
-      cv::line(img, cv::Point(W - right + 12, y - 4), cv::Point(W - right + 36, y - 4), colour, width, cv::LINE_AA);
+      if (dashed) {
+        for (int x0 : {12, 22, 32}) cv::line(img, cv::Point(W - right + x0, y - 4), cv::Point(W - right + x0 + 5, y - 4), colour, width, cv::LINE_AA);
+      } else {
+        cv::line(img, cv::Point(W - right + 12, y - 4), cv::Point(W - right + 36, y - 4), colour, width, cv::LINE_AA);
+      }
       cv::putText(img, fmt::format("{} {} {:.3f}", name, dashed ? "ORB" : m == "form2fit" ? "F2F" : "F2F+sf", kj.at(method).at("auc").get<double>()),
                   cv::Point(W - right + 40, y), cv::FONT_HERSHEY_SIMPLEX, 0.38, axis, 1, cv::LINE_AA);
     }
