@@ -45,8 +45,8 @@ struct Pose {
 class Scorer {
  public:
   Scorer(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const cv::Mat& recess, const geometry::Workspace& ws,
-         double saturation, double outside_weight)
-      : recess_(recess), ws_(ws), saturation_(saturation), outside_weight_(outside_weight) {
+         const ShapeFitOptions& o)
+      : recess_(recess), ws_(ws), saturation_(o.saturation), outside_weight_(o.outside_weight), turn_cost_(o.turn_cost), shift_cost_(o.shift_cost) {
     for (const auto& w : footprint) arms_.push_back(w - p);
     for (const auto& [n, thinned] : {std::pair{kSparsePoints, &sparse_}, std::pair{kMediumPoints, &medium_}}) {
       const size_t stride = std::max<size_t>(1, arms_.size() / n);
@@ -57,7 +57,9 @@ class Scorer {
   enum class Points { kSparse, kMedium, kAll };
 
   /// The best pose over a grid of turns and shifts around `centre`, on the footprint as thinned.
-  Pose Search(const Pose& centre, double turn_range, double turn_step, double shift_range, double shift_step, Points points) const {
+  /// The score is the fit less the cost of the change from `reference` (turn and shift).
+  Pose Search(const Pose& centre, double turn_range, double turn_step, double shift_range, double shift_step, Points points,
+              const Pose& reference) const {
     const std::vector<Eigen::Vector2d>& arms = points == Points::kSparse ? sparse_ : points == Points::kMedium ? medium_ : arms_;
     const int nt = static_cast<int>(std::round(turn_range / turn_step)), ns = static_cast<int>(std::round(shift_range / shift_step));
     const double px = ws_.pixel_size();
@@ -76,23 +78,23 @@ class Scorer {
             const double d = Sample(recess_, c.x() + dr, c.y() + dc);
             sum += d >= 0 ? std::min(d, saturation_) : outside_weight_ * d;
           }
-          // The smallest change wins a tie.
-          const double change = std::hypot(ix * shift_step, iy * shift_step) + std::abs(it * turn_step) * 0.01;
-          const double score = sum / static_cast<double>(cells.size()) - 1e-4 * change;
-          if (score > best.score) best = {turn, centre.q + Eigen::Vector2d(ix * shift_step, iy * shift_step), score};
+          const Eigen::Vector2d q = centre.q + Eigen::Vector2d(ix * shift_step, iy * shift_step);
+          const double cost = turn_cost_ * std::abs(turn - reference.turn) + shift_cost_ * (q - reference.q).norm();
+          const double score = sum / static_cast<double>(cells.size()) - cost;
+          if (score > best.score) best = {turn, q, score};
         }
     }
     return best;
   }
 
-  double Score(const Pose& pose) const { return Search(pose, 0, 1, 0, 1, Points::kAll).score; }
+  double Score(const Pose& pose) const { return Search(pose, 0, 1, 0, 1, Points::kAll, pose).score; }
 
   /// Three levels, each a grid around the last one's best at a third of its step: turns of 3, 1
   /// and 1/3 degrees, shifts of 2, 2/3 and 2/9 mm, on more footprint points each time.
   Pose Fit(const Pose& start, const ShapeFitOptions& o) const {
-    const Pose a = Search(start, o.max_turn, kScreenTurn, o.max_shift, kScreenShift, Points::kSparse);
-    const Pose b = Search(a, kScreenTurn, kScreenTurn / 3, kScreenShift, kScreenShift / 3, Points::kMedium);
-    return Search(b, kScreenTurn / 3, kScreenTurn / 9, kScreenShift / 3, kScreenShift / 9, Points::kAll);
+    const Pose a = Search(start, o.max_turn, kScreenTurn, o.max_shift, kScreenShift, Points::kSparse, start);
+    const Pose b = Search(a, kScreenTurn, kScreenTurn / 3, kScreenShift, kScreenShift / 3, Points::kMedium, start);
+    return Search(b, kScreenTurn / 3, kScreenTurn / 9, kScreenShift / 3, kScreenShift / 9, Points::kAll, start);
   }
 
   Eigen::Vector2d Centroid() const {
@@ -104,7 +106,7 @@ class Scorer {
  private:
   const cv::Mat& recess_;
   const geometry::Workspace& ws_;
-  double saturation_, outside_weight_;
+  double saturation_, outside_weight_, turn_cost_, shift_cost_;
   std::vector<Eigen::Vector2d> arms_, sparse_, medium_;  ///< footprint points minus the pick point; thinned.
 };
 
@@ -179,7 +181,7 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   double deepest = 0;
   cv::minMaxLoc(recess, nullptr, &deepest);
   if (deepest <= 0) return out;
-  const Scorer scorer(footprint, p, recess, ws, o.saturation, o.outside_weight);
+  const Scorer scorer(footprint, p, recess, ws, o);
   const Pose planned{theta, q};
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
@@ -198,7 +200,8 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
     for (int k = 1; k < o.turns; ++k) {
       if (has_half && 2 * k == o.turns) continue;
       const double turn = 2 * M_PI * k / o.turns;
-      const Pose screened = scorer.Search(start_at(turn), share, kScreenTurn, 2 * kScreenShift, kScreenShift, Scorer::Points::kSparse);
+      const Pose start = start_at(turn);
+      const Pose screened = scorer.Search(start, share, kScreenTurn, 2 * kScreenShift, kScreenShift, Scorer::Points::kSparse, start);
       if (screened.score > other.score) other = screened, other_turn = turn;
     }
     struct Option {

@@ -28,6 +28,12 @@ struct ShapeFitOptions {
   /// (which keeps the object from seating) costs more than a margin gains.
   double saturation = 0.004;
   double outside_weight = 4;
+  /// What a change costs in score (metres of depth per radian of turn, per metre of shift), so
+  /// that a hole that hardly tells poses apart (a wide cavity: the deodorants' upper layer, 0.61
+  /// -> 0.74) keeps the plan. It leaves a tight fit up to about 2 degrees short of the middle of
+  /// its clearance.
+  double turn_cost = 0.0005;  ///< 0.009 mm per degree.
+  double shift_cost = 0.01;   ///< 0.01 mm per mm.
   /// The hole: the kit cells at most floor_tolerance above its floor, the floor_quantile of the
   /// kit heights under the planned footprint: what the object will rest on (a layered kit's lower
   /// hole stays apart from the cavity above it; an upper slot's floor is the tops of the objects
@@ -41,10 +47,10 @@ struct ShapeFitOptions {
   int turns = 20;
   double turn_margin = 0.00015;
   /// The half turn (turns even) is refined on its own and needs only this margin: a
-  /// near-symmetric outline (the lemon) fits its true way round a few hundredths of a millimetre
-  /// better, consistently, while its markings, which the descriptors would need, are not in the
+  /// near-symmetric outline (the lemon) fits its true way round 0.01-0.09 mm better,
+  /// consistently, while its markings, which the descriptors would need, are not in the
   /// hole.
-  double half_turn_margin = 0;
+  double half_turn_margin = 0.00001;  ///< 0.01 mm: below it, rasterisation noise.
   /// Other turns are tried only when the plan's fit scores below this fraction of `saturation`:
   /// a hole that does not hold the footprint tightly does not tell turns apart.
   double informative = 0.95;
@@ -65,7 +71,7 @@ struct ShapeFit {
   bool valid = false;        ///< false when the footprint or the recess is empty.
   double theta = 0;          ///< the tool's turn (radians), refined.
   Eigen::Vector2d q = Eigen::Vector2d::Zero();  ///< where the pick point lands (W, metres), refined.
-  double score = 0, planned_score = 0;  ///< mean saturated depth (metres).
+  double score = 0, planned_score = 0;  ///< mean saturated depth (metres); `score` less the change's cost.
   double alternative_turn = 0, alternative_score = 0;  ///< the best other turn (radians, added to the plan's) and its score.
   bool turned = false;       ///< the other turn won.
   double floor = 0;          ///< metres: the floor of the hole aimed at.
