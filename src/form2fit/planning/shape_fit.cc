@@ -46,8 +46,14 @@ class Scorer {
  public:
   Scorer(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const cv::Mat& recess, const geometry::Workspace& ws,
          const ShapeFitOptions& o)
-      : recess_(recess), ws_(ws), saturation_(o.saturation), outside_weight_(o.outside_weight), turn_cost_(o.turn_cost), shift_cost_(o.shift_cost) {
+      : recess_(recess), ws_(ws), saturation_(o.saturation), outside_weight_(o.outside_weight), shift_cost_(o.move_cost) {
     for (const auto& w : footprint) arms_.push_back(w - p);
+    // A turn moves the footprint's points by their distance from its centroid times the angle:
+    // its cost is that of the root-mean-square move, so small and large objects pay alike.
+    const Eigen::Vector2d c = Centroid();
+    double sum = 0;
+    for (const auto& a : arms_) sum += (a - c).squaredNorm();
+    turn_cost_ = o.move_cost * std::sqrt(sum / static_cast<double>(std::max<size_t>(1, arms_.size())));
     for (const auto& [n, thinned] : {std::pair{kSparsePoints, &sparse_}, std::pair{kMediumPoints, &medium_}}) {
       const size_t stride = std::max<size_t>(1, arms_.size() / n);
       for (size_t i = 0; i < arms_.size(); i += stride) thinned->push_back(arms_[i]);

@@ -28,12 +28,12 @@ struct ShapeFitOptions {
   /// (which keeps the object from seating) costs more than a margin gains.
   double saturation = 0.004;
   double outside_weight = 4;
-  /// What a change costs in score (metres of depth per radian of turn, per metre of shift), so
-  /// that a hole that hardly tells poses apart (a wide cavity: the deodorants' upper layer, 0.61
-  /// -> 0.74) keeps the plan. It leaves a tight fit up to about 2 degrees short of the middle of
-  /// its clearance.
-  double turn_cost = 0.0005;  ///< 0.009 mm per degree.
-  double shift_cost = 0.01;   ///< 0.01 mm per mm.
+  /// What a change costs in score (metres of depth per metre that the footprint's points move,
+  /// root-mean-square: a shift's length, or a turn times the footprint's radius about its
+  /// centroid), so that a hole that hardly tells poses apart (a wide cavity: the deodorants'
+  /// upper layer, 0.61 -> 0.75) keeps the plan. It leaves a tight fit a little short of the
+  /// middle of its clearance.
+  double move_cost = 0.02;
   /// The hole: the kit cells at most floor_tolerance above its floor, the floor_quantile of the
   /// kit heights under the planned footprint: what the object will rest on (a layered kit's lower
   /// hole stays apart from the cavity above it; an upper slot's floor is the tops of the objects
