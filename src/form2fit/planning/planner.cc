@@ -179,7 +179,7 @@ cv::Mat ObjectUnderPick(const perception::Heightmap& object, const Eigen::Vector
 }
 
 void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::KitDescriptorSet& kit_set, const perception::Heightmap& full,
-                     const cv::Mat& object_mask, const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
+                     const perception::Heightmap& kit, const cv::Mat& object_mask, const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
   const int half = ws.half_cols();
   double reach = 0;
   for (int r = 0; r < object_mask.rows; ++r)
@@ -191,7 +191,7 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
              cv::Scalar(255), cv::FILLED);
   // Only where the object can go: place candidates (the place network's answer) that are
   // recessed below the kit's top (a heightmap cue: not the rim around a hole).
-  region &= PlaceCellMask(plan.places, ds, ws.rows(), half) & RecessedCells(perception::KitHalf(full, ws), o.pose_fit_recess);
+  region &= PlaceCellMask(plan.places, ds, ws.rows(), half) & RecessedCells(kit, o.pose_fit_recess);
   PoseEstimateOptions po;
   po.ransac.inlier_threshold = ds * ws.pixel_size() * 1.5;
   const PoseEstimate e = EstimatePose(obj_desc, kit_set, object_mask, region, full, ws, ds, po);
@@ -246,7 +246,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
   const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
-  if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, object_mask, ws, ds, o);
+  if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, kit, object_mask, ws, ds, o);
   std::vector<Eigen::Vector2d> footprint;
   for (int r = 0; r < object_mask.rows; ++r)
     for (int c = 0; c < object_mask.cols; ++c)
