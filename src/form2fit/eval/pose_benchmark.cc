@@ -196,11 +196,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
       std::optional<g::RigidTransform> X_shape = X_f2f;
       planning::ShapeFit shape;
       if (opt.shape_fit && e.valid) {
-        std::vector<Eigen::Vector2d> footprint;
-        const int half = ws.half_cols();
-        for (int r = 0; r < s.labels.object_mask.rows; ++r)
-          for (int c = 0; c < s.labels.object_mask.cols; ++c)
-            if (s.labels.object_mask.at<uint8_t>(r, c)) footprint.push_back(ws.CellCenter(r, c + half));
+        const std::vector<Eigen::Vector2d> footprint = planning::FootprintOf(s.labels.object_mask, ws, ws.half_cols());
         Eigen::Vector2d p = Eigen::Vector2d::Zero();
         for (const auto& w : footprint) p += w;
         p /= double(std::max<size_t>(1, footprint.size()));

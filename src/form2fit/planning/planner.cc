@@ -161,10 +161,6 @@ cv::Mat PlaceCellMask(const std::vector<Candidate>& places, int ds, int rows, in
   return mask;
 }
 
-// The whole object against the hole at the chosen place: the object's cells (the raised
-// connected region under the pick) and the kit cells within the object's reach of the place that
-// are recessed place candidates go through EstimatePose; its rigid fit decides the turn and where
-// the pick point lands.
 /// The object under the pick: the raised connected region of the object half (its grid) that
 /// holds the pick cell; empty when the pick is not on a raised object.
 cv::Mat ObjectUnderPick(const perception::Heightmap& object, const Eigen::Vector2d& pick_rc, int half, double min_height) {
@@ -178,6 +174,10 @@ cv::Mat ObjectUnderPick(const perception::Heightmap& object, const Eigen::Vector
   return labels == label;
 }
 
+// The whole object against the hole at the chosen place: the object's cells (the raised
+// connected region under the pick) and the kit cells within the object's reach of the place that
+// are recessed place candidates go through EstimatePose; its rigid fit decides the turn and where
+// the pick point lands.
 void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::KitDescriptorSet& kit_set, const perception::Heightmap& full,
                      const perception::Heightmap& kit, const cv::Mat& object_mask, const geometry::Workspace& ws, int ds, const PlannerOptions& o) {
   const int half = ws.half_cols();
@@ -247,13 +247,11 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
   const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
   if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, kit, object_mask, ws, ds, o);
-  std::vector<Eigen::Vector2d> footprint;
-  for (int r = 0; r < object_mask.rows; ++r)
-    for (int c = 0; c < object_mask.cols; ++c)
-      if (object_mask.at<uint8_t>(r, c)) footprint.push_back(ws.CellCenter(r, c + ws.half_cols()));
+  const std::vector<Eigen::Vector2d> footprint = FootprintOf(object_mask, ws, ws.half_cols());
+  // The W point of the place, continuous (row, col) of the grid.
+  auto place_W = [&] { return ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5); };
   if (o.shape_fit && !footprint.empty()) {
-    const Eigen::Vector2d q = ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5);
-    plan.shape_fit = FitShape(footprint, plan.p_W.head<2>(), plan.theta, q, kit, ws, o.shape);
+    plan.shape_fit = FitShape(footprint, plan.p_W.head<2>(), plan.theta, place_W(), kit, ws, o.shape);
     if (plan.shape_fit.valid) {
       plan.theta = plan.shape_fit.theta;
       plan.place_rc = ws.CellOf(plan.shape_fit.q);
@@ -263,7 +261,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   }
   plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
   const Eigen::Rotation2Dd R(plan.theta);
-  const Eigen::Vector2d q = ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5);
+  const Eigen::Vector2d q = place_W();
   for (const auto& w : footprint) plan.landing_rc.push_back(ws.CellOf(q + R * (w - plan.p_W.head<2>())));
   return plan;
 }

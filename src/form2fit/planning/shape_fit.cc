@@ -167,6 +167,14 @@ cv::Mat HoleDistance(const perception::Heightmap& kit, double level, double pixe
   return field;
 }
 
+std::vector<Eigen::Vector2d> FootprintOf(const cv::Mat& mask, const geometry::Workspace& ws, int col0) {
+  std::vector<Eigen::Vector2d> out;
+  for (int r = 0; r < mask.rows; ++r)
+    for (int c = 0; c < mask.cols; ++c)
+      if (mask.at<uint8_t>(r, c)) out.push_back(ws.CellCenter(r, c + col0));
+  return out;
+}
+
 ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, double theta, const Eigen::Vector2d& q,
                   const perception::Heightmap& kit, const geometry::Workspace& ws, const ShapeFitOptions& o) {
   ShapeFit out;

@@ -67,6 +67,10 @@ cv::Mat RecessedCells(const perception::Heightmap& kit_half, double recess);
 /// positive inside, CV_32FC1 on the kit half's grid.
 cv::Mat HoleDistance(const perception::Heightmap& kit_half, double level, double pixel_size);
 
+/// The W points (cell centres, metres) of the set cells of `mask`, a half's grid whose first
+/// column is column `col0` of the workspace grid: an object's footprint for FitShape.
+std::vector<Eigen::Vector2d> FootprintOf(const cv::Mat& mask, const geometry::Workspace& ws, int col0);
+
 struct ShapeFit {
   bool valid = false;        ///< false when the footprint or the recess is empty.
   double theta = 0;          ///< the tool's turn (radians), refined.
