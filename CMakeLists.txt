@@ -66,10 +66,11 @@ form2fit_module(nn DEPS form2fit_data ${TORCH_LIBRARIES})
 form2fit_module(planning DEPS form2fit_nn)
 form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
 form2fit_module(eval DEPS form2fit_sim form2fit_planning form2fit_nn form2fit_data form2fit_collect)
+form2fit_module(learn DEPS form2fit_eval form2fit_collect form2fit_nn)
 
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
 add_executable(form2fit ${app_srcs})
-target_link_libraries(form2fit PRIVATE form2fit_collect form2fit_eval CLI11::CLI11)
+target_link_libraries(form2fit PRIVATE form2fit_collect form2fit_eval form2fit_learn CLI11::CLI11)
 set_target_properties(form2fit PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 # Tests: one executable per module, labelled by module (sim tests also carry "sim").
@@ -93,6 +94,7 @@ form2fit_tests(planning unit)
 form2fit_tests(sim sim)
 form2fit_tests(collect sim)
 form2fit_tests(eval sim)
+form2fit_tests(learn sim)
 
 # CLI tests run the built tool the way a user does.
 add_test(NAME cli COMMAND ${CMAKE_SOURCE_DIR}/scripts/cli_test.sh ${CMAKE_BINARY_DIR}/form2fit)

@@ -12,5 +12,6 @@ void AddHeightmapCommand(CLI::App& app);  ///< heightmap (from captured files)
 void AddCollectCommands(CLI::App& app);   ///< collect, data check
 void AddTrainCommands(CLI::App& app);     ///< train, model check
 void AddEvalCommands(CLI::App& app);      ///< plan, eval success
+void AddLearnCommand(CLI::App& app);      ///< learn (collect + train + evaluate)
 
 }  // namespace form2fit::apps

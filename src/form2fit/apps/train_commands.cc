@@ -16,6 +16,8 @@ struct TrainFlags {
   std::string init;
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
   int steps = 0, batch = 0, threads = 0, valid_every = 0, flip_non_matches = -1;
+  double placement_weight = -1;
+  int rotations_per_sample = 0;
   unsigned long long seed = 1;
   double learning_rate = 0;
   bool resume = false, json = false;
@@ -60,6 +62,8 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train.device = f.device;
   cfg.train.threads = f.threads;
   if (f.flip_non_matches >= 0) cfg.train.loss.flip_non_matches = f.flip_non_matches;
+  if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
+  if (f.rotations_per_sample > 0) cfg.train.loss.rotations_per_sample = f.rotations_per_sample;
   cfg.resume = f.resume;
   cfg.init = f.init;
   const Json model = nn::Train(cfg);
@@ -105,6 +109,13 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--flip-non-matches", f->flip_non_matches,
                     "Matching: flip non-matches per pair (the object turned half a turn in its hole; default: the profile's)")
       ->check(CLI::Range(0, 100000));
+  train->add_option("--placement-weight", f->placement_weight,
+                    "Matching: weight of the placement cross-entropy (the object slid over every forwarded kit image; 0: off; default: "
+                    "the profile's)")
+      ->check(CLI::Range(0.0, 1e6));
+  train->add_option("--rotations-per-pair", f->rotations_per_sample,
+                    "Matching: kit rotations forwarded per pair, the true one and its half turn included (default: the profile's)")
+      ->check(CLI::Range(1, 20));
   train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile)");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_flag("--json", f->json, "Print model.json");

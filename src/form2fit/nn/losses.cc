@@ -1,6 +1,7 @@
 #include "form2fit/nn/losses.h"
 
 #include <cmath>
+#include <set>
 
 #include <fmt/format.h>
 
@@ -84,6 +85,47 @@ ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tens
   }
   t.total = t.match + o.non_match_weight * t.non_match;
   return t;
+}
+
+torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
+                                    int64_t target, int radius, int stride, double temperature) {
+  if (radius < 0 || stride < 1) throw InputError(fmt::format("PlacementCrossEntropy: radius {} and stride {}", radius, stride));
+  if (object.dim() != 3 || kits.dim() != 4 || kits.size(1) != object.size(0))
+    throw InputError("PlacementCrossEntropy: object must be [d, H, W] and kits [K, d, S, S] with the same d");
+  const int64_t H = object.size(1), W = object.size(2), K = kits.size(0), S = kits.size(2);
+  if (pixels.empty() || pixels[0].x() < 0 || pixels[0].x() >= H || pixels[0].y() < 0 || pixels[0].y() >= W)
+    throw InputError("PlacementCrossEntropy: the anchor lies outside the object image");
+  if (target < 0 || target >= K * S * kits.size(3)) throw InputError(fmt::format("PlacementCrossEntropy: target {} outside the kit cells", target));
+  const Eigen::Vector2i anchor = pixels[0];
+  const int half = radius / stride, side = 2 * half + 1;
+  // The object's pixels around the anchor on the stride's grid, once each, as flat indices into
+  // the object image and into the (side x side) kernel, dilated by the stride.
+  std::set<std::pair<int, int>> seen;
+  std::vector<int64_t> in_object, in_kernel;
+  for (const auto& p : pixels) {
+    const Eigen::Vector2i o = p - anchor;
+    if (o.squaredNorm() > radius * radius || o.x() % stride || o.y() % stride || p.x() < 0 || p.x() >= H || p.y() < 0 || p.y() >= W ||
+        !seen.insert({o.x(), o.y()}).second)
+      continue;
+    in_object.push_back(p.x() * W + p.y());
+    in_kernel.push_back((o.x() / stride + half) * side + (o.y() / stride + half));
+  }
+  const auto n = static_cast<int64_t>(in_object.size());
+  const auto opts = torch::TensorOptions().dtype(torch::kInt64).device(object.device());
+  const torch::Tensor a = object.reshape({object.size(0), H * W}).index_select(1, torch::tensor(in_object, opts));  // [d, n]
+  const torch::Tensor kernel_index = torch::tensor(in_kernel, opts);
+  const torch::Tensor kernel =
+      torch::zeros({object.size(0), side * side}, object.options()).index_copy(1, kernel_index, a).reshape({1, object.size(0), side, side});
+  const torch::Tensor mask =
+      torch::zeros({1, side * side}, object.options()).index_fill(1, kernel_index, 1.0).reshape({1, 1, side, side});
+  namespace F = torch::nn::functional;
+  const auto conv = F::Conv2dFuncOptions().padding(half * stride).dilation(stride);
+  const torch::Tensor kit = kits.contiguous();
+  const torch::Tensor cross = F::conv2d(kit, kernel, conv);                    // [K, 1, S, S]
+  const torch::Tensor kit_sq = F::conv2d(kit.pow(2).sum(1, true), mask, conv);  // [K, 1, S, S]
+  const torch::Tensor mean_sq = (a.pow(2).sum() + kit_sq - 2 * cross) / static_cast<double>(n);
+  const torch::Tensor logits = (-mean_sq / temperature).reshape({1, -1});
+  return torch::nn::functional::cross_entropy(logits, torch::tensor({target}, opts));
 }
 
 }  // namespace form2fit::nn

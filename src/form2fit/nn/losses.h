@@ -45,4 +45,15 @@ struct ContrastiveTerms {
 ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
                                  const torch::Tensor& b_non, const LossOptions& options);
 
+/// The placement cross-entropy of one anchor (LossOptions::placement_weight): `object` ([d, H, W],
+/// one object image's descriptors), `pixels` (network pixels (row, col) of the object, the anchor
+/// first; those beyond `radius` of it or off the grid of `stride` around it are left out,
+/// duplicates too), `kits` ([K, d, S, S], the
+/// forwarded kit images of the pair). Every cell (k, r, c) scores
+/// -mean_o ||object(anchor + o) - kits[k](r + o_row, c + o_col)||^2 / temperature (zero
+/// descriptors outside the image); the loss is -log softmax at `target` (k * S * S + r * S + c).
+/// @throws InputError if the anchor or target lies outside its image.
+torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
+                                    int64_t target, int radius, int stride, double temperature);
+
 }  // namespace form2fit::nn

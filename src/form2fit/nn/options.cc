@@ -38,11 +38,15 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
     t.batch = 4;
     t.loss.rotations_per_sample = 20;
     t.loss.flip_non_matches = 512;
+    t.loss.placement_weight = 1;
+    t.loss.placement_radius = 20;
+    t.loss.placement_stride = 4;
   } else {
     t.steps = 600;
     t.batch = 4;
     t.loss.rotations_per_sample = 4;
     t.loss.flip_non_matches = 512;  // black-floss: flips 13/20 -> 0/20 in closed loop (docs/RESULTS.md)
+    t.loss.placement_weight = 1;
   }
   return t;
 }
@@ -63,7 +67,12 @@ Json ToJson(const LossOptions& o) {
           {"non_match_weight", o.non_match_weight},
           {"hard_negatives", o.hard_negatives},
           {"rotations_per_sample", o.rotations_per_sample},
-          {"flip_non_matches", o.flip_non_matches}};
+          {"flip_non_matches", o.flip_non_matches},
+          {"placement_weight", o.placement_weight},
+          {"placement_radius", o.placement_radius},
+          {"placement_stride", o.placement_stride},
+          {"placement_anchors", o.placement_anchors},
+          {"placement_temperature", o.placement_temperature}};
 }
 
 Json ToJson(const TrainOptions& o) {
@@ -119,6 +128,14 @@ LossOptions LossOptionsFromJson(const JsonField& f) {
   o.hard_negatives = f.At("hard_negatives").Bool();
   o.rotations_per_sample = f.At("rotations_per_sample").Integer();
   if (f.Has("flip_non_matches")) o.flip_non_matches = f.At("flip_non_matches").Integer();  // absent before 2026-12-16
+  if (f.Has("placement_weight")) {  // absent before 2026-12-18
+    o.placement_weight = f.At("placement_weight").NumberIn(0, 1e6);
+    o.placement_radius = f.At("placement_radius").Integer();
+    o.placement_stride = f.At("placement_stride").Integer();
+    if (o.placement_radius < 0 || o.placement_stride < 1) f.At("placement_stride").Fail("placement_radius must be >= 0 and placement_stride >= 1");
+    o.placement_anchors = f.At("placement_anchors").Integer();
+    o.placement_temperature = f.At("placement_temperature").NumberIn(1e-6, 1e6);
+  }
   return o;
 }
 

@@ -40,6 +40,20 @@ struct LossOptions {
   /// are not symmetric under a half turn (true of every training kit: their flips are failures).
   /// Both profiles use 512; 0 (none) is what model.json files written before 2026-12-16 mean.
   int flip_non_matches = 0;
+  /// The placement cross-entropy (the planner's own decision as a loss, as Transporter trains it):
+  /// the object's descriptors at its pixels within `placement_radius` network pixels of an anchor
+  /// (a random correspondence's object end) are slid over every forwarded kit image; each cell
+  /// (rotation, centre) scores minus their mean squared distance there over
+  /// `placement_temperature`; the loss is the cross-entropy of a softmax over all cells against
+  /// the anchor's partner at the true rotation, `placement_anchors` per pair, weighted by
+  /// `placement_weight`. The object's pixels are taken on a grid of `placement_stride` around the
+  /// anchor (a dilated convolution; the planner's object patch uses the same grid), weighted by
+  /// (0: off, what model.json files written before 2026-12-18 mean).
+  double placement_weight = 0;
+  int placement_radius = 10;
+  int placement_stride = 2;
+  int placement_anchors = 2;
+  double placement_temperature = 0.25;
 };
 
 /// The training run.

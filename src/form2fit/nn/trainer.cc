@@ -348,8 +348,8 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   const int h = std::max(objects[0].rows, S), w = std::max(objects[0].cols, S);
   namespace F = torch::nn::functional;
   auto pad = [&](const torch::Tensor& x) { return F::pad(x, F::PadFuncOptions({0, w - x.size(3), 0, h - x.size(2)})); };
-  const torch::Tensor rows =
-      DescriptorRows(net(Prepare(torch::cat({pad(InputTensor(objects)), pad(RotateImages(InputTensor(kits), angles))}), norm, o, device)));
+  const torch::Tensor desc = net(Prepare(torch::cat({pad(InputTensor(objects)), pad(RotateImages(InputTensor(kits), angles))}), norm, o, device));
+  const torch::Tensor rows = DescriptorRows(desc);
   const torch::Tensor& obj_rows = rows;
   const torch::Tensor& kit_rows = rows;
 
@@ -361,6 +361,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         for (int c = 0; c < batch[b].other_holes.cols; ++c)
           if (batch[b].other_holes.at<uint8_t>(r, c)) other[b].emplace_back(r + 0.5, c + 0.5);
   std::vector<int64_t> ma, mb, na, nb;
+  std::vector<torch::Tensor> placement;
   const int matches_per = std::max(1, lo.matches), non_per = std::max(0, lo.non_matches);
   for (int b = 0; b < B; ++b) {
     const MatchSample& s = batch[b];
@@ -424,15 +425,37 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       na.push_back(Flat(b, orr, oc, h, w));
       nb.push_back(Flat(kit_image(1), kr, kc, h, w));
     }
+    // The placement cross-entropy: the object around an anchor slid over every forwarded kit
+    // image, the anchor's partner at the true rotation the one right cell.
+    if (lo.placement_weight > 0 && lo.placement_anchors > 0) {
+      std::vector<Eigen::Vector2i> object_px;
+      for (const auto& c : s.correspondences) {
+        int r, cc;
+        if (PixelOf(ToNetworkRc(c.second, o.downsample), h, w, r, cc)) object_px.emplace_back(r, cc);
+      }
+      const torch::Tensor kits_b = desc.slice(0, B + b * K, B + (b + 1) * K).slice(2, 0, S).slice(3, 0, S);
+      for (int a = 0; a < lo.placement_anchors; ++a) {
+        const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
+        int orr, oc, kr, kc;
+        if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(kit_rc, 0, kr, kc)) continue;
+        std::vector<Eigen::Vector2i> pixels = {Eigen::Vector2i(orr, oc)};
+        pixels.insert(pixels.end(), object_px.begin(), object_px.end());
+        placement.push_back(
+            PlacementCrossEntropy(desc[b], pixels, kits_b, static_cast<int64_t>(kr) * S + kc, lo.placement_radius, lo.placement_stride,
+                                                  lo.placement_temperature));
+      }
+    }
   }
   const torch::Tensor empty = torch::zeros({0, obj_rows.size(1)}, obj_rows.options());
   auto take = [&](const torch::Tensor& rows, const std::vector<int64_t>& idx) { return idx.empty() ? empty : Gather(rows, idx); };
   const ContrastiveTerms t =
       ContrastiveLoss(take(obj_rows, ma), take(kit_rows, mb), take(obj_rows, na), take(kit_rows, nb), lo);
+  torch::Tensor total = t.total;
+  if (!placement.empty()) total = total + lo.placement_weight * torch::stack(placement).mean();
   opt.zero_grad();
-  t.total.backward();
+  total.backward();
   opt.step();
-  return {t.total.item<double>(), B * (K + 1)};
+  return {total.item<double>(), B * (K + 1)};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -605,7 +628,7 @@ Json Train(const TrainConfig& cfg) {
 
     Progress bar(fmt::format("{} steps", name), steps, cfg.progress, start);
     double loss_sum = 0;
-    int loss_n = 0, images = 0;
+    int loss_n = 0, images = 0, final_steps = steps;
     Json last_valid;
     for (int step = start; step < steps; ++step) {
       if (cfg.abort_after_steps >= 0 && aborted_after >= cfg.abort_after_steps) throw TrainingAborted("training aborted (test hook)");
@@ -627,14 +650,26 @@ Json Train(const TrainConfig& cfg) {
         loss_n = 0;
         WriteCsvLog(cfg.out, state["log"]);
       }
-      if (done % cfg.train.checkpoint_every == 0 && done != steps) checkpoint(done);
+      if (done % cfg.train.checkpoint_every == 0 && done != steps) {
+        if (cfg.stop_early && cfg.stop_early(name, done)) {
+          final_steps = done;
+          if (done % valid_every != 0) {
+            last_valid = validate();
+            state["log"].push_back({{"net", name}, {"step", done}, {"train_loss", loss_sum / std::max(1, loss_n)}, {"seconds", elapsed()}, {"valid", last_valid}});
+            WriteCsvLog(cfg.out, state["log"]);
+          }
+          break;
+        }
+        checkpoint(done);
+      }
     }
     bar.Finish();
     if (last_valid.is_null()) last_valid = validate();
     SaveNetwork(net, cfg.out / (name + ".pt"));
     const double secs = elapsed();
-    state["finished"][name] = {{"steps", steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
+    state["finished"][name] = {{"steps", final_steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
                                {"parameters", ParameterCount(*net)}, {"valid", last_valid}};
+    if (final_steps != steps) state["finished"][name]["stopped_early"] = true;
     state["current"] = nullptr;
     state["step"] = 0;
     state["seconds"] = 0.0;

@@ -4,6 +4,8 @@
 /// resume, a CSV log, and a model directory (model.h) at the end. No libtorch in this header.
 
 #include <filesystem>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include "form2fit/common/json.h"
@@ -22,6 +24,9 @@ struct TrainConfig {
   std::filesystem::path init;
   bool progress = true;    ///< progress bar / lines on stderr.
   int abort_after_steps = -1;  ///< tests: stop like a killed run after this many optimiser steps.
+  /// A budget: asked at every checkpoint step (network name, steps done); true ends that network
+  /// there as if its steps were those (model.json: per_net.NAME.steps, stopped_early). Empty: never.
+  std::function<bool(const std::string& net, int done)> stop_early;
 };
 
 /// Thrown by Train when abort_after_steps is reached (the stand-in for a kill in tests).

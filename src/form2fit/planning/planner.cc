@@ -84,23 +84,72 @@ cv::Mat FlatPickPixels(const perception::Heightmap& object, int ds, double pixel
   return out;
 }
 
+PatchWeights GridPatch(size_t picks, int radius) {
+  PatchWeights out;
+  out.offsets = {{0, 0}};
+  if (radius > 0)
+    for (int dr : {-radius, 0, radius})
+      for (int dc : {-radius, 0, radius})
+        if (dr || dc) out.offsets.emplace_back(dr, dc);
+  out.weights = Eigen::MatrixXf::Ones(static_cast<Eigen::Index>(picks), static_cast<Eigen::Index>(out.offsets.size()));
+  return out;
+}
+
+PatchWeights ObjectPatch(const std::vector<Candidate>& picks, const cv::Mat& regions, int radius, int stride) {
+  if (regions.type() != CV_32SC1) throw InputError("planner: object regions must be CV_32SC1 labels");
+  if (radius < 0 || stride < 1) throw InputError(fmt::format("planner: object patch radius {} and stride {} (need >= 0, >= 1)", radius, stride));
+  PatchWeights out;
+  out.squared = true;
+  out.offsets = {{0, 0}};
+  for (int dr = -radius / stride * stride; dr <= radius; dr += stride)
+    for (int dc = -radius / stride * stride; dc <= radius; dc += stride)
+      if ((dr || dc) && dr * dr + dc * dc <= radius * radius) out.offsets.emplace_back(dr, dc);
+  out.weights = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(picks.size()), static_cast<Eigen::Index>(out.offsets.size()));
+  auto label = [&](const Eigen::Vector2i& p) {
+    return p.x() >= 0 && p.x() < regions.rows && p.y() >= 0 && p.y() < regions.cols ? regions.at<int32_t>(p.x(), p.y()) : 0;
+  };
+  for (size_t i = 0; i < picks.size(); ++i) {
+    const int own = label(picks[i].pixel);
+    const auto row = static_cast<Eigen::Index>(i);
+    out.weights(row, 0) = 1;  // the pick itself counts even off a labelled region
+    if (own == 0) continue;
+    for (size_t o = 1; o < out.offsets.size(); ++o)
+      if (label(picks[i].pixel + out.offsets[o]) == own) out.weights(row, static_cast<Eigen::Index>(o)) = 1;
+  }
+  return out;
+}
+
+double SubBinOffset(double before, double at, double after) {
+  if (!std::isfinite(before) || !std::isfinite(at) || !std::isfinite(after)) return 0;
+  const double curvature = before - 2 * at + after;
+  if (!(curvature > 0)) return 0;
+  return std::clamp(0.5 * (before - after) / curvature, -0.5, 0.5);
+}
+
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius) {
+  return MatchCandidates(object, kit_set, picks, places, GridPatch(picks.size(), patch_radius));
+}
+
+MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const std::vector<Candidate>& picks,
+                            const std::vector<Candidate>& places, const PatchWeights& patch) {
   MatchResult out;
   const std::vector<nn::DescriptorMap>& kit_rotations = kit_set.rotations;
   if (picks.empty() || places.empty() || kit_rotations.empty()) return out;
+  const std::vector<Eigen::Vector2i>& offsets = patch.offsets;
+  if (offsets.empty() || offsets.front() != Eigen::Vector2i(0, 0) || patch.weights.rows() != static_cast<Eigen::Index>(picks.size()) ||
+      patch.weights.cols() != static_cast<Eigen::Index>(offsets.size()))
+    throw InputError("planner: the patch must start at offset (0, 0) and weigh every pick x offset");
   const int R = static_cast<int>(kit_rotations.size());
-  std::vector<Eigen::Vector2i> offsets = {{0, 0}};
-  if (patch_radius > 0)
-    for (int dr : {-patch_radius, 0, patch_radius})
-      for (int dc : {-patch_radius, 0, patch_radius})
-        if (dr || dc) offsets.emplace_back(dr, dc);
   const float inf = std::numeric_limits<float>::infinity();
-  // Object rows per offset.
+  // Object rows per offset; offsets no pick weighs are skipped.
   std::vector<RowMatrix> A(offsets.size());
   std::vector<Eigen::VectorXf> a2(offsets.size());
+  std::vector<bool> used(offsets.size());
   std::vector<bool> pick_ok;
   for (size_t o = 0; o < offsets.size(); ++o) {
+    used[o] = o == 0 || patch.weights.col(static_cast<Eigen::Index>(o)).sum() > 0;
+    if (!used[o]) continue;
     std::vector<Eigen::Vector2i> px;
     for (const auto& c : picks) px.push_back(c.pixel + offsets[o]);
     std::vector<bool> ok;
@@ -108,6 +157,7 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
     a2[o] = A[o].rowwise().squaredNorm();
     if (o == 0) pick_ok = ok;
   }
+  const Eigen::VectorXf total = patch.weights.rowwise().sum();
   float best = inf;
   out.distances.resize(R);
   for (int k = 0; k < R; ++k) {
@@ -123,6 +173,7 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
     d = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(picks.size()), static_cast<Eigen::Index>(places.size()));
     std::vector<bool> place_ok;
     for (size_t o = 0; o < offsets.size(); ++o) {
+      if (!used[o]) continue;
       // In rotation k's image the kit is turned like the object, so the same offset applies.
       std::vector<Eigen::Vector2i> px;
       for (const auto& c : centre_px) px.push_back(c + offsets[o]);
@@ -132,9 +183,11 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       // ||a - b||^2 = |a|^2 + |b|^2 - 2 a.b, all pairs at once.
       Eigen::MatrixXf d2 = (-2.f * (A[o] * B.transpose())).colwise() + a2[o];
       d2.rowwise() += B.rowwise().squaredNorm().transpose();
-      d += d2.cwiseMax(0.f).cwiseSqrt();
+      d2 = d2.cwiseMax(0.f);
+      if (!patch.squared) d2 = d2.cwiseSqrt();
+      d += patch.weights.col(static_cast<Eigen::Index>(o)).asDiagonal() * d2;
     }
-    d /= static_cast<float>(offsets.size());
+    d = total.cwiseInverse().asDiagonal() * d;
     for (size_t i = 0; i < picks.size(); ++i)
       if (!pick_ok[i]) d.row(static_cast<Eigen::Index>(i)).setConstant(inf);
     for (size_t j = 0; j < places.size(); ++j)
@@ -235,13 +288,29 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
   const nn::DescriptorMap obj_desc = model.ObjectDescriptors(object);
   const nn::KitDescriptorSet kit_set = model.KitDescriptors(kit);
-  const MatchResult m = MatchCandidates(obj_desc, kit_set, plan.picks, plan.places, o.patch_radius);
+  PatchWeights patch;
+  if (o.object_patch_radius > 0) {
+    // The object's regions at network resolution: raised pixels (a heightmap cue), connected.
+    cv::Mat channels[2], regions;
+    cv::split(nn::NetworkInput(object, ds), channels);
+    const cv::Mat raised = channels[1] > o.pose_fit_min_height;
+    cv::connectedComponents(raised, regions, 8, CV_32S);
+    patch = ObjectPatch(plan.picks, regions, o.object_patch_radius, o.object_patch_stride);
+  } else {
+    patch = GridPatch(plan.picks.size(), o.patch_radius);
+  }
+  const MatchResult m = MatchCandidates(obj_desc, kit_set, plan.picks, plan.places, patch);
   if (m.pick < 0) return plan;
   plan.valid = true;
   plan.rotation = plan.pair_rotation = m.rotation;
   plan.distance = m.distance;
-  plan.theta = -nn::RotationAngle(plan.rotation, model.info().network.rotations);
-  if (plan.theta < -M_PI) plan.theta += 2 * M_PI;
+  const int R = model.info().network.rotations;
+  if (o.sub_bin_turn) {
+    auto at = [&](int k) { return static_cast<double>(m.distances[(k + R) % R](m.pick, m.place)); };
+    plan.rotation_offset = SubBinOffset(at(m.rotation - 1), at(m.rotation), at(m.rotation + 1));
+  }
+  plan.theta = -(nn::RotationAngle(plan.rotation, R) + plan.rotation_offset * 2 * M_PI / R);
+  plan.theta = geometry::WrapAngle(plan.theta);
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
@@ -260,9 +329,9 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     }
   }
   plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
-  const Eigen::Rotation2Dd R(plan.theta);
+  const Eigen::Rotation2Dd turn(plan.theta);
   const Eigen::Vector2d q = place_W();
-  for (const auto& w : footprint) plan.landing_rc.push_back(ws.CellOf(q + R * (w - plan.p_W.head<2>())));
+  for (const auto& w : footprint) plan.landing_rc.push_back(ws.CellOf(q + turn * (w - plan.p_W.head<2>())));
   return plan;
 }
 
@@ -277,6 +346,7 @@ Json Plan::ToJson() const {
   j["theta_deg"] = theta * 180 / M_PI;
   j["rotation_index"] = rotation;
   j["pair_rotation_index"] = pair_rotation;
+  j["rotation_offset_bins"] = rotation_offset;
   j["pose_fit"] = {{"applied", pose_fitted}, {"matches", pose_fit_matches}, {"inliers", pose_fit_inliers}};
   j["shape_fit"] = shape_fit.ToJson();
   j["distance"] = distance;

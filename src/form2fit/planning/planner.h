@@ -35,6 +35,16 @@ struct PlannerOptions {
   /// {-r, 0, r}^2 (network pixels) around the pick and, in the rotation's frame, the place, so that
   /// one chance coincidence of two descriptors cannot win (0: single pixels, as in the paper).
   int patch_radius = 6;
+  /// When > 0, the patch is the object itself instead: every offset within this radius (network
+  /// pixels, on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised
+  /// region under the pick (a heightmap cue, the same connected region the pose fit takes), so
+  /// the whole object's descriptors vote for each place and turn, not 9 pixels of which some lie
+  /// on the table (docs/NETWORKS.md, "The planner's pair distance"). 0: the {-r,0,r}^2 patch.
+  int object_patch_radius = 10;
+  int object_patch_stride = 2;
+  /// The turn between bins: a parabola through the best pair's distances at its rotation and the
+  /// two neighbouring ones gives a fraction of a bin (at most half) to add (false: whole bins).
+  bool sub_bin_turn = true;
   /// Then the whole object decides (EstimatePose): the raised region under the pick against the
   /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place that are
   /// place candidates and lie pose_fit_recess below the kit's top (the hole, not its rim); the
@@ -78,6 +88,24 @@ struct Candidate {
   float probability = 0;
 };
 
+/// Where the pair distance looks around a pick: offsets (network pixels, the same in the object
+/// image and in rotation k's kit image) and a weight per pick and offset; the distance of a pair
+/// is the weighted mean of the descriptor distances at pick + o and place + o.
+struct PatchWeights {
+  std::vector<Eigen::Vector2i> offsets;  ///< offsets[0] is (0, 0), always.
+  Eigen::MatrixXf weights;               ///< picks x offsets, >= 0; each row's sum > 0.
+  /// Mean squared distances (the placement cross-entropy's score, nn/losses.h) instead of means
+  /// of distances.
+  bool squared = false;
+};
+/// The {-r, 0, r}^2 patch, every offset weighted 1 (r = 0: the pick pixel alone, as in the paper).
+PatchWeights GridPatch(size_t picks, int radius);
+/// The object patch: the offsets within `radius` on a grid of `stride`, weighted 1 where the
+/// object pixel belongs to the same region of `regions` (CV_32SC1 labels at network resolution,
+/// 0: no object) as the pick, else 0; squared distances, as the matching network is trained to
+/// rank places (LossOptions::placement_weight).
+PatchWeights ObjectPatch(const std::vector<Candidate>& picks, const cv::Mat& regions, int radius, int stride);
+
 /// The matching step alone, on descriptors: for each pick (object pixel) and place (kit pixel of
 /// the kit half) and rotation k, d = || object(pick) - kit_k(RotatePoint(window(place), k)) ||.
 struct MatchResult {
@@ -88,6 +116,13 @@ struct MatchResult {
 };
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius = 0);
+MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit, const std::vector<Candidate>& picks,
+                            const std::vector<Candidate>& places, const PatchWeights& patch);
+
+/// The fraction of a bin (in [-0.5, 0.5]) to add to the best rotation: the vertex of the parabola
+/// through the distances at the rotations before, at and after it; 0 when the three do not make
+/// a minimum (not finite, or not convex).
+double SubBinOffset(double before, double at, double after);
 
 /// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.
 /// `top_k` > 0 overrides options.top_k.
@@ -104,6 +139,7 @@ struct Plan {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero(), q_W = Eigen::Vector3d::Zero();  ///< metres; z from the heightmap.
   double theta = 0;                   ///< the suction tool's turn (radians): minus the kit rotation.
   int rotation = -1;
+  double rotation_offset = 0;         ///< the sub-bin fraction added to the pair's rotation (bins).
   int pair_rotation = -1;             ///< the rotation of the best pair, before the pose fit.
   bool pose_fitted = false;           ///< the pose fit decided theta and q.
   int pose_fit_matches = 0, pose_fit_inliers = 0;

@@ -1,6 +1,7 @@
 #include "form2fit/planning/planner.h"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -67,6 +68,75 @@ TEST(Planner, VectorisedDistancesEqualThePairByPairDefinition) {
         }
         EXPECT_NEAR(got, std::sqrt(d2), 1e-4) << k << " " << i << " " << j;
       }
+}
+
+TEST(Planner, ObjectPatchWeighsOnlyThePicksOwnRegion) {
+  // Two objects side by side; the pick on object 1 must not count object 2's pixels.
+  cv::Mat regions = cv::Mat::zeros(12, 12, CV_32SC1);
+  regions(cv::Rect(0, 0, 6, 12)).setTo(1);   // cols 0..5
+  regions(cv::Rect(7, 0, 5, 12)).setTo(2);   // cols 7..11
+  const std::vector<Candidate> picks = {{{6, 3}, 1}, {{6, 6}, 1}};  // on object 1; on the gap
+  const PatchWeights p = ObjectPatch(picks, regions, 4, 2);
+  ASSERT_EQ(p.offsets.front(), Eigen::Vector2i(0, 0));
+  EXPECT_TRUE(p.squared);
+  for (size_t o = 0; o < p.offsets.size(); ++o) {
+    const Eigen::Vector2i& off = p.offsets[o];
+    EXPECT_LE(off.squaredNorm(), 16);
+    EXPECT_EQ(off.x() % 2, 0);
+    EXPECT_EQ(off.y() % 2, 0);
+    const Eigen::Vector2i q = picks[0].pixel + off;
+    const bool own = q.x() >= 0 && q.x() < 12 && q.y() >= 0 && q.y() < 6;
+    EXPECT_EQ(p.weights(0, static_cast<Eigen::Index>(o)), own ? 1.f : 0.f) << off.transpose();
+    // The pick on no region weighs itself only.
+    EXPECT_EQ(p.weights(1, static_cast<Eigen::Index>(o)), o == 0 ? 1.f : 0.f);
+  }
+}
+
+TEST(Planner, ObjectPatchDistanceIsTheWeightedMeanOfSquaredDistances) {
+  std::mt19937 gen(21);
+  const int dim = 4, R = 3, S = 16;
+  const nn::DescriptorMap object = RandomMap(14, 14, dim, gen);
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {8, 8};
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  cv::Mat regions = cv::Mat::zeros(14, 14, CV_32SC1);
+  regions(cv::Rect(3, 3, 7, 6)).setTo(1);
+  const std::vector<Candidate> picks = {{{5, 5}, 1}}, places = {{{7, 8}, 1}, {{4, 9}, 1}};
+  const PatchWeights patch = ObjectPatch(picks, regions, 3, 1);
+  const MatchResult m = MatchCandidates(object, kit, picks, places, patch);
+  for (int k = 0; k < R; ++k)
+    for (size_t j = 0; j < places.size(); ++j) {
+      const Eigen::Vector2d u =
+          nn::RotatePoint(kit.window.ToWindow(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
+      const Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+      double sum = 0, n = 0;
+      for (size_t o = 0; o < patch.offsets.size(); ++o) {
+        if (patch.weights(0, static_cast<Eigen::Index>(o)) == 0) continue;
+        const Eigen::Vector2i a = picks[0].pixel + patch.offsets[o], b = c + patch.offsets[o];
+        ASSERT_TRUE(b.x() >= 0 && b.x() < S && b.y() >= 0 && b.y() < S);
+        for (int x = 0; x < dim; ++x) sum += std::pow(object.at(a.x(), a.y())[x] - kit.rotations[k].at(b.x(), b.y())[x], 2);
+        n += 1;
+      }
+      EXPECT_GT(n, 10);
+      EXPECT_NEAR(m.distances[k](0, static_cast<Eigen::Index>(j)), sum / n, 1e-3) << k << " " << j;
+    }
+}
+
+TEST(Planner, SubBinTurnRecoversAKnownOffsetFromNeighbouringDistances) {
+  // Distances that grow with the square of the turn error, as the placement score does near its
+  // minimum: the true turn 9 degrees past bin 5 (18-degree bins) and 5 degrees before bin 11.
+  const double bin = 18;
+  for (const double truth_deg : {5 * bin + 9, 11 * bin - 5, 3 * bin}) {
+    auto d = [&](int k) { return 0.3 + 0.002 * std::pow(k * bin - truth_deg, 2); };
+    const int best = static_cast<int>(std::lround(truth_deg / bin - 1e-9));
+    const double offset = SubBinOffset(d(best - 1), d(best), d(best + 1));
+    EXPECT_NEAR((best + offset) * bin, truth_deg, 1e-6);
+  }
+  // No minimum (flat, concave or not finite): no offset.
+  EXPECT_EQ(SubBinOffset(1, 1, 1), 0);
+  EXPECT_EQ(SubBinOffset(1, 2, 1), 0);
+  EXPECT_EQ(SubBinOffset(std::numeric_limits<double>::infinity(), 1, 2), 0);
 }
 
 TEST(Planner, CandidatesFollowTheThresholdTopKAndMask) {

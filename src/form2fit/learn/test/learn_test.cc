@@ -1,0 +1,92 @@
+#include "form2fit/learn/learn.h"
+
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "form2fit/common/error.h"
+#include "form2fit/geometry/workspace.h"
+#include "form2fit/nn/model.h"
+#include "form2fit/perception/heightmap.h"
+
+namespace form2fit::learn {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("form2fit_learn_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+/// A small run: a few sequences, a few steps per network, checkpoints every 3 steps, no trials.
+LearnOptions Tiny() {
+  LearnOptions o;
+  o.sequences = 3;
+  o.seed = 5;
+  o.workers = 1;
+  o.steps = 5;
+  o.checkpoint_every = 3;
+  o.eval_trials = 0;
+  o.threads = 1;
+  o.progress = false;
+  return o;
+}
+
+/// Every network's output on one fixed heightmap half, as one vector.
+std::vector<float> Fingerprint(const fs::path& model_dir) {
+  const nn::Model m = nn::Model::Load(model_dir);
+  const geometry::Workspace ws{geometry::WorkspaceConfig{}};
+  perception::Heightmap half;
+  half.gray = cv::Mat::zeros(ws.rows(), ws.half_cols(), CV_8UC1);
+  half.height = cv::Mat::zeros(ws.rows(), ws.half_cols(), CV_32FC1);
+  half.height(cv::Rect(40, 40, 30, 20)).setTo(0.02f);
+  half.gray(cv::Rect(40, 40, 30, 20)).setTo(150);
+  std::vector<float> all;
+  for (const cv::Mat& x : {m.SuctionLogits(half), m.PlaceLogits(half)}) all.insert(all.end(), x.begin<float>(), x.end<float>());
+  const nn::DescriptorMap d = m.ObjectDescriptors(half);
+  all.insert(all.end(), d.data.begin(), d.data.end());
+  return all;
+}
+
+TEST(Learn, AKilledRunContinuesToTheSameModelAndOtherOptionsAreRefused) {
+  nn::SetThreads(1);
+  const auto kit = sim::LoadKits("tape-runner").at(0);
+  const fs::path whole = FreshDir("whole"), killed = FreshDir("killed");
+  const Json state = Learn(kit, "tape-runner", whole, Tiny());
+  EXPECT_EQ(state["stages"]["collect"]["sequences"], 3);
+  for (const char* net : {"suction", "place", "matching"}) EXPECT_EQ(state["stages"]["train"]["per_net"][net]["steps"], 5) << net;
+  for (const char* f : {"model.json", "suction.pt", "place.pt", "matching.pt", "learn.json", "data/manifest.json"})
+    EXPECT_TRUE(fs::exists(whole / f)) << f;
+
+  // Killed two steps into the place network (suction done, no place checkpoint yet), then again
+  // right after place's checkpoint at step 3; the third run finishes from there.
+  EXPECT_THROW(LearnUntilAbort(kit, "tape-runner", killed, Tiny(), 7), std::runtime_error);
+  EXPECT_TRUE(fs::exists(killed / "suction.pt"));
+  EXPECT_FALSE(fs::exists(killed / "model.json"));
+  EXPECT_THROW(LearnUntilAbort(kit, "tape-runner", killed, Tiny(), 3), std::runtime_error);
+  EXPECT_TRUE(fs::exists(killed / "checkpoint" / "place_step000003.pt"));
+  Learn(kit, "tape-runner", killed, Tiny());
+  EXPECT_EQ(Fingerprint(whole), Fingerprint(killed));
+
+  LearnOptions other = Tiny();
+  other.sequences = 4;
+  try {
+    Learn(kit, "tape-runner", killed, other);
+    ADD_FAILURE() << "a run with other options went on";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("options.sequences"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Learn, TestSeedsAreRefusedForTraining) {
+  LearnOptions o = Tiny();
+  o.seed = 1000;
+  const auto kit = sim::LoadKits("tape-runner").at(0);
+  EXPECT_THROW(Learn(kit, "tape-runner", FreshDir("seed"), o), InputError);
+}
+
+}  // namespace
+}  // namespace form2fit::learn
