@@ -24,17 +24,20 @@ constexpr double kShadowTolerance = 1e-3;
 /// Per-pixel flags of the error model, computed on the ideal depth before any change.
 constexpr uint8_t kShadow = 1, kOblique = 2, kStep = 4;
 
-/// Per-pixel randomness fast enough for a 616k-pixel frame in a few milliseconds: SplitMix64
-/// seeded from the caller's generator, and standard normals as the sum of two entries of a table of
-/// 4096 normals over sqrt 2 drawn from it (the sum of two independent such normals is standard).
+/// Per-pixel randomness fast enough for a 616k-pixel frame in a few milliseconds, counter-based:
+/// a pixel's bits are a hash of (frame seed, stream, pixel index), so the loops carry no
+/// generator state from pixel to pixel (no chain to wait on, any order gives the same frame).
+/// Standard normals are the sum of two entries of a table of 4096 normals over sqrt 2 drawn from
+/// the caller's generator (the sum of two independent such normals is standard).
 class PixelNoise {
  public:
-  explicit PixelNoise(Rng& rng) : state_(rng()) {
+  explicit PixelNoise(Rng& rng) : seed_(rng()) {
     std::normal_distribution<float> normal;
     for (float& v : table_) v = normal(rng) * float(M_SQRT1_2);
   }
-  uint64_t Next() {
-    uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
+  /// 64 well-mixed bits for pixel `index` of stream `stream` (the SplitMix64 finaliser).
+  uint64_t Bits(uint64_t index, uint64_t stream) const {
+    uint64_t z = seed_ + (index * 4 + stream + 1) * 0x9E3779B97F4A7C15ULL;
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
     return z ^ (z >> 31);
@@ -45,33 +48,39 @@ class PixelNoise {
   static float Unit(uint64_t bits) { return float(bits >> 40) * (1.0f / 16777216.0f); }
 
  private:
-  uint64_t state_;
+  uint64_t seed_;
   std::array<float, 4096> table_;
 };
+
+/// The streams of PixelNoise::Bits.
+constexpr uint64_t kDepthStream = 0, kFlyingStream = 1, kIntensityStream = 2;
 
 /// Marks kShadow where the other viewpoint (baseline along +x_C) cannot see, for a rectified
 /// pair: the viewpoint's column of pixel u is x = u - fx b / z; a surface nearer to it (smaller z)
 /// maps further towards -x for b > 0, so u is hidden when some pixel on its far side maps past it.
 void MarkShadows(const cv::Mat& depth, double fx, double baseline, cv::Mat& flags) {
   if (baseline == 0) return;
-  const double fb = fx * baseline;
+  // Single precision: x spans a few hundred pixels, so its rounding (1e-4 px) is far below the
+  // tolerance.
+  const float fb = float(fx * baseline), tolerance = float(kShadowTolerance);
+  const int cols = depth.cols;
   for (int v = 0; v < depth.rows; ++v) {
     const float* d = depth.ptr<float>(v);
     uint8_t* s = flags.ptr<uint8_t>(v);
     if (baseline > 0) {
-      double lowest = std::numeric_limits<double>::infinity();
-      for (int u = depth.cols - 1; u >= 0; --u) {
+      float lowest = std::numeric_limits<float>::infinity();
+      for (int u = cols - 1; u >= 0; --u) {
         if (d[u] <= 0) continue;
-        const double x = u - fb / d[u];
-        if (x > lowest + kShadowTolerance) s[u] |= kShadow;
+        const float x = float(u) - fb / d[u];
+        if (x > lowest + tolerance) s[u] |= kShadow;
         lowest = std::min(lowest, x);
       }
     } else {
-      double highest = -std::numeric_limits<double>::infinity();
-      for (int u = 0; u < depth.cols; ++u) {
+      float highest = -std::numeric_limits<float>::infinity();
+      for (int u = 0; u < cols; ++u) {
         if (d[u] <= 0) continue;
-        const double x = u - fb / d[u];
-        if (x < highest - kShadowTolerance) s[u] |= kShadow;
+        const float x = float(u) - fb / d[u];
+        if (x < highest - tolerance) s[u] |= kShadow;
         highest = std::max(highest, x);
       }
     }
@@ -83,10 +92,11 @@ void MarkShadows(const cv::Mat& depth, double fx, double baseline, cv::Mat& flag
 /// obliquely (normal over the four neighbours, only where none of them is across a step).
 void MarkStepsAndIncidence(const cv::Mat& depth, const PinholeCamera& cam, double step, double max_incidence, cv::Mat& flags,
                            cv::Mat& partner) {
-  const bool check_incidence = max_incidence < M_PI / 2;
+  const int incidence = max_incidence < M_PI / 2;
   const float min_cos2 = float(std::cos(max_incidence) * std::cos(max_incidence));
   const float ifx = float(1 / cam.fx), ify = float(1 / cam.fy), cx = float(cam.cx), cy = float(cam.cy);
   const float fstep = float(step);
+  const int cols = depth.cols;  // a local bound: the vectoriser must know the trip count
   for (int v = 1; v + 1 < depth.rows; ++v) {
     const float* up = depth.ptr<float>(v - 1);
     const float* row = depth.ptr<float>(v);
@@ -94,7 +104,7 @@ void MarkStepsAndIncidence(const cv::Mat& depth, const PinholeCamera& cam, doubl
     float* p = partner.ptr<float>(v);
     uint8_t* o = flags.ptr<uint8_t>(v);
     // Branch-free, so that the compiler vectorises the row (this file is built with -O3).
-    for (int u = 1; u + 1 < depth.cols; ++u) {
+    for (int u = 1; u + 1 < cols; ++u) {
       const float z = row[u], l = row[u - 1], r = row[u + 1], a = up[u], b = down[u];
       // The furthest valid neighbour, the first of equals in the order l, r, a, b.
       const float dl = l > 0 ? std::fabs(l - z) : 0, dr = r > 0 ? std::fabs(r - z) : 0;
@@ -104,8 +114,9 @@ void MarkStepsAndIncidence(const cv::Mat& depth, const PinholeCamera& cam, doubl
       across = dr > worst ? r : across, worst = dr > worst ? dr : worst;
       across = da > worst ? a : across, worst = da > worst ? da : worst;
       across = db > worst ? b : across, worst = db > worst ? db : worst;
-      const bool is_step = z > 0 && worst > fstep;
-      const bool all_valid = l > 0 && r > 0 && a > 0 && b > 0;
+      // Bitwise, not logical, conjunctions: no control flow, so the loop vectorises.
+      const int is_step = (z > 0) & (worst > fstep);
+      const int all_valid = (l > 0) & (r > 0) & (a > 0) & (b > 0);
       // Central differences of the back-projected points; the normal is their cross product.
       const float xl = (u - 1 - cx) * ifx * l, xr = (u + 1 - cx) * ifx * r;
       const float yl = (v - cy) * ify * l, yr = (v - cy) * ify * r;
@@ -117,9 +128,9 @@ void MarkStepsAndIncidence(const cv::Mat& depth, const PinholeCamera& cam, doubl
       const float rx = (u - cx) * ifx, ry = (v - cy) * ify;  // viewing ray (z = 1)
       const float dot = nx * rx + ny * ry + nz;
       const float norms2 = (nx * nx + ny * ny + nz * nz) * (rx * rx + ry * ry + 1);
-      const bool oblique = check_incidence && z > 0 && !is_step && all_valid && norms2 > 0 && dot * dot < min_cos2 * norms2;
+      const int oblique = incidence & (z > 0) & (is_step ^ 1) & all_valid & (norms2 > 0) & (dot * dot < min_cos2 * norms2);
       p[u] = across;
-      o[u] |= uint8_t((is_step ? kStep : 0) | (oblique ? kOblique : 0));
+      o[u] |= uint8_t(is_step * kStep + oblique * kOblique);
     }
   }
 }
@@ -270,31 +281,33 @@ void ApplySensorErrors(const SensorProfile& profile, RgbdFrame& frame, Rng& rng)
   PixelNoise noise(rng);
   const float sigma_scale = float(profile.depth_noise / (profile.depth_noise_distance * profile.depth_noise_distance));
   const float dropout = float(profile.dropout), flying = float(profile.flying_pixels);
+  const int cols = depth.cols;
   for (int v = 0; v < depth.rows; ++v) {
     float* d = depth.ptr<float>(v);
     const uint8_t* f = flags.ptr<uint8_t>(v);
     const float* p = partner.ptr<float>(v);
-    for (int u = 0; u < depth.cols; ++u) {
-      if (d[u] <= 0) continue;
-      const uint64_t bits = noise.Next();
-      if ((f[u] & (kShadow | kOblique)) || PixelNoise::Unit(bits) < dropout) {
-        d[u] = 0;
-        continue;
-      }
-      float z = d[u];
-      if ((f[u] & kStep) && flying > 0) {
-        const uint64_t more = noise.Next();
+    const uint64_t row0 = static_cast<uint64_t>(v) * cols;
+    for (int u = 0; u < cols; ++u) {
+      const float z0 = d[u];
+      const uint64_t bits = noise.Bits(row0 + u, kDepthStream);
+      float z = z0;
+      if ((f[u] & kStep) && flying > 0) {  // rare: only across depth steps
+        const uint64_t more = noise.Bits(row0 + u, kFlyingStream);
         if (PixelNoise::Unit(more) < flying) z += PixelNoise::Unit(more << 24) * (p[u] - z);
       }
-      d[u] = std::max(0.0f, z + sigma_scale * z * z * noise.Normal(bits));
+      const bool lost = (f[u] & (kShadow | kOblique)) || PixelNoise::Unit(bits) < dropout;
+      const float noisy = std::max(0.0f, z + sigma_scale * z * z * noise.Normal(bits));
+      d[u] = z0 <= 0 ? z0 : lost ? 0.0f : noisy;
     }
   }
   if (profile.intensity_noise > 0) {
     const float sigma = float(profile.intensity_noise);
+    const int icols = frame.intensity.cols;
     for (int v = 0; v < frame.intensity.rows; ++v) {
       uint8_t* i = frame.intensity.ptr<uint8_t>(v);
-      for (int u = 0; u < frame.intensity.cols; ++u)
-        i[u] = uint8_t(std::clamp(float(i[u]) + sigma * noise.Normal(noise.Next()) + 0.5f, 0.0f, 255.0f));
+      const uint64_t row0 = static_cast<uint64_t>(v) * icols;
+      for (int u = 0; u < icols; ++u)
+        i[u] = uint8_t(std::clamp(float(i[u]) + sigma * noise.Normal(noise.Bits(row0 + u, kIntensityStream)) + 0.5f, 0.0f, 255.0f));
     }
   }
 }
