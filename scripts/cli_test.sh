@@ -122,6 +122,18 @@ printf '{"format": "form2fit-model"}' >"$tmp/model/model.json"
 fails_with "model check of a broken model" "model.json: version: missing" $bin model check "$tmp/model" --data "$tmp/floss"
 for cmd in train "model check"; do check "--help of '$cmd'" $bin $cmd --help; done
 
+# learn: a kit to a model in one command (tiny: 2 sequences, 2 steps per network, 1 trial per planner).
+check "learn" $bin learn --kit tape-runner --out "$tmp/learned" --sequences 2 --steps 2 --eval-trials 1 --workers 1
+for key in "## learn: \`tape-runner\`" "| paper |" "| full |" "matching 2 steps"; do contains "learn" "$tmp/out" "$key"; done
+for f in learn.json model.json matching.pt evaluation.json data/manifest.json; do
+  [ -s "$tmp/learned/$f" ] || { echo "FAIL: learn did not write $f"; failures=$((failures + 1)); }
+done
+check "learn again: every stage already done" $bin learn --kit tape-runner --out "$tmp/learned" --sequences 2 --steps 2 --eval-trials 1 --workers 1
+fails_with "learn with other options into the same folder" "$tmp/learned/learn.json: options.sequences" $bin learn --kit tape-runner --out "$tmp/learned" --sequences 3 --steps 2 --eval-trials 1
+fails_with "learn on a test seed" "--seed: 1000 is a test seed" $bin learn --kit tape-runner --out "$tmp/l2" --seed 1000
+fails_with "learn on an unknown kit" "unknown kit 'no-such-kit'" $bin learn --kit no-such-kit --out "$tmp/l3"
+check "--help of 'learn'" $bin learn --help
+
 # The demo (the README's main command), on one kit to keep the test short.
 check "demo" $bin demo --kit tape-runner --trials 1 --sequences 3 --steps 2 --out "$tmp/demo"
 for key in "Form2Fit, full planner" "Form2Fit, paper's planner" "oracle (ground truth), same trials and judge" "sensor structured-light"; do contains "demo" "$tmp/out" "$key"; done

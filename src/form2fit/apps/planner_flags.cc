@@ -26,11 +26,12 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   add(app->add_option("--patch-radius", given_.patch_radius,
                       fmt::format("Planner: pair distance over offsets {{-r,0,r}}^2 network pixels (default {}; 0: single pixels)", d.patch_radius)),
       [this](planning::PlannerOptions& o) { o.patch_radius = given_.patch_radius; });
-  add(app->add_option("--object-patch-radius", given_.object_patch_radius,
-                      fmt::format("Planner: pair distance over the object's own pixels within this radius (network pixels, default {}; 0: "
-                                  "the --patch-radius grid)",
-                                  d.object_patch_radius)),
-      [this](planning::PlannerOptions& o) { o.object_patch_radius = given_.object_patch_radius; });
+  patch_radius_mm_ = d.object_patch_radius * 1e3;
+  add(app->add_option("--object-patch-radius-mm", patch_radius_mm_,
+                      fmt::format("Planner: pair distance over the object's own pixels within this radius (default {} mm; 0: the "
+                                  "--patch-radius grid)",
+                                  d.object_patch_radius * 1e3)),
+      [this](planning::PlannerOptions& o) { o.object_patch_radius = patch_radius_mm_ * 1e-3; });
   add(app->add_flag("--sub-bin-turn,!--no-sub-bin-turn", given_.sub_bin_turn,
                     "Planner: the turn between rotation bins from the neighbouring bins' distances (default: on)"),
       [this](planning::PlannerOptions& o) { o.sub_bin_turn = given_.sub_bin_turn; });
@@ -57,7 +58,7 @@ planning::PlannerOptions PlannerFlags::Options() const {
   if (o.top_k < 0) throw InputError(fmt::format("--top-k: must be >= 0, got {}", o.top_k));
   if (o.pick_top_k < 0) throw InputError(fmt::format("--pick-top-k: must be >= 0, got {}", o.pick_top_k));
   if (o.patch_radius < 0) throw InputError(fmt::format("--patch-radius: must be >= 0, got {}", o.patch_radius));
-  if (o.object_patch_radius < 0) throw InputError(fmt::format("--object-patch-radius: must be >= 0, got {}", o.object_patch_radius));
+  if (!(o.object_patch_radius >= 0)) throw InputError(fmt::format("--object-patch-radius-mm: must be >= 0, got {}", patch_radius_mm_));
   if (!(o.pick_flat_radius >= 0)) throw InputError(fmt::format("--pick-flat-radius-mm: must be >= 0, got {}", flat_radius_mm_));
   if (o.shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", o.shape.turns));
   return o;

@@ -295,7 +295,9 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     cv::split(nn::NetworkInput(object, ds), channels);
     const cv::Mat raised = channels[1] > o.pose_fit_min_height;
     cv::connectedComponents(raised, regions, 8, CV_32S);
-    patch = ObjectPatch(plan.picks, regions, o.object_patch_radius, o.object_patch_stride);
+    const double pixel = ds * ws.pixel_size();
+    patch = ObjectPatch(plan.picks, regions, static_cast<int>(std::lround(o.object_patch_radius / pixel)),
+                        std::max(1, static_cast<int>(std::lround(o.object_patch_stride / pixel))));
   } else {
     patch = GridPatch(plan.picks.size(), o.patch_radius);
   }

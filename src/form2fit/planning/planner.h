@@ -35,13 +35,14 @@ struct PlannerOptions {
   /// {-r, 0, r}^2 (network pixels) around the pick and, in the rotation's frame, the place, so that
   /// one chance coincidence of two descriptors cannot win (0: single pixels, as in the paper).
   int patch_radius = 6;
-  /// When > 0, the patch is the object itself instead: every offset within this radius (network
-  /// pixels, on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised
-  /// region under the pick (a heightmap cue, the same connected region the pose fit takes), so
-  /// the whole object's descriptors vote for each place and turn, not 9 pixels of which some lie
-  /// on the table (docs/NETWORKS.md, "The planner's pair distance"). 0: the {-r,0,r}^2 patch.
-  int object_patch_radius = 10;
-  int object_patch_stride = 2;
+  /// When > 0, the patch is the object itself instead: every offset within this radius (metres,
+  /// on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised region under
+  /// the pick (a heightmap cue, the same connected region the pose fit takes), so the whole
+  /// object's descriptors vote for each place and turn, with squared distances: the score the
+  /// placement cross-entropy trains (nn::LossOptions; 40 mm and 8 mm are its 10 and 2 network
+  /// pixels of the cpu profile, 20 and 4 of the paper profile). 0: the {-r,0,r}^2 patch.
+  double object_patch_radius = 0.040;
+  double object_patch_stride = 0.008;
   /// The turn between bins: a parabola through the best pair's distances at its rotation and the
   /// two neighbouring ones gives a fraction of a bin (at most half) to add (false: whole bins).
   bool sub_bin_turn = true;

@@ -32,7 +32,8 @@ TEST(Runner, OracleRandomAndAShippedModelReportThroughOneType) {
   const TrialReport random = RunTrials(kits, ScriptedPolicyFactory("random"), o);
   const nn::Model model = nn::Model::Load(kModels / "tape-runner");
   const TrialReport learned = RunTrials(kits, Form2FitPolicyFactory(model, planning::PlannerPreset("full")), o);
-  for (const TrialReport* r : {&oracle, &random, &learned}) {
+  const TrialReport paper = RunTrials(kits, Form2FitPolicyFactory(model, planning::PlannerPreset("paper")), o);
+  for (const TrialReport* r : {&oracle, &random, &learned, &paper}) {
     EXPECT_EQ(r->placements(), 8) << r->policy << ": one tape runner per trial";
     EXPECT_EQ(r->per_trial.size(), 8u);
     EXPECT_EQ(r->per_trial[3].kit_poses[0].x, oracle.per_trial[3].kit_poses[0].x) << "the same scenes for every policy";
@@ -47,10 +48,11 @@ TEST(Runner, OracleRandomAndAShippedModelReportThroughOneType) {
   EXPECT_EQ(learned.policy, "form2fit");
   EXPECT_DOUBLE_EQ(oracle.success_rate(), 1.0);
   EXPECT_LE(random.success_rate(), 0.125);
-  // The shipped model with the full planner: far better than chance (1.00 on seed 7, 8 trials,
-  // structured-light, 2026-12-16), so a broken agent loop or sensor model shows here. (The paper's
-  // planner alone with this model, trained on ideal images, measured 0.00 there: docs/RESULTS.md.)
+  // The shipped model, with either planner, far better than chance, so a broken agent loop, sensor
+  // model, loss or planner shows here. Seed 7 was used to tune nothing. (Before the placement
+  // cross-entropy the paper's planner measured 0.00 here: docs/RESULTS.md.)
   EXPECT_GE(learned.success_rate(), random.success_rate() + 0.5);
+  EXPECT_GE(paper.success_rate(), random.success_rate() + 0.4) << "the learned part alone must carry the task";
   const Interval ci = learned.ci95();
   EXPECT_LE(ci.lo, learned.success_rate());
   EXPECT_GE(ci.hi, learned.success_rate());
