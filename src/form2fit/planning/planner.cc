@@ -158,6 +158,27 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
     if (o == 0) pick_ok = ok;
   }
   const Eigen::VectorXf total = patch.weights.rowwise().sum();
+  // For squared distances: the used offsets' weighted object rows side by side, their weights and
+  // the weighted sum of the object rows' squared norms.
+  std::vector<size_t> used_offsets;
+  for (size_t o = 0; o < offsets.size(); ++o)
+    if (used[o]) used_offsets.push_back(o);
+  RowMatrix A_weighted;
+  Eigen::MatrixXf W_used;
+  Eigen::VectorXf weighted_a2;
+  if (patch.squared) {
+    const auto dim = static_cast<Eigen::Index>(object.dim), n = static_cast<Eigen::Index>(picks.size());
+    A_weighted.resize(n, static_cast<Eigen::Index>(used_offsets.size()) * dim);
+    W_used.resize(n, static_cast<Eigen::Index>(used_offsets.size()));
+    weighted_a2 = Eigen::VectorXf::Zero(n);
+    for (size_t u = 0; u < used_offsets.size(); ++u) {
+      const size_t o = used_offsets[u];
+      const Eigen::VectorXf w = patch.weights.col(static_cast<Eigen::Index>(o));
+      W_used.col(static_cast<Eigen::Index>(u)) = w;
+      A_weighted.middleCols(static_cast<Eigen::Index>(u) * dim, dim) = w.asDiagonal() * A[o];
+      weighted_a2 += w.cwiseProduct(a2[o]);
+    }
+  }
   float best = inf;
   out.distances.resize(R);
   for (int k = 0; k < R; ++k) {
@@ -172,20 +193,40 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
     Eigen::MatrixXf& d = out.distances[k];
     d = Eigen::MatrixXf::Zero(static_cast<Eigen::Index>(picks.size()), static_cast<Eigen::Index>(places.size()));
     std::vector<bool> place_ok;
-    for (size_t o = 0; o < offsets.size(); ++o) {
-      if (!used[o]) continue;
-      // In rotation k's image the kit is turned like the object, so the same offset applies.
-      std::vector<Eigen::Vector2i> px;
-      for (const auto& c : centre_px) px.push_back(c + offsets[o]);
-      std::vector<bool> ok;
-      const RowMatrix B = Gather(kit, px, ok);
-      if (o == 0) place_ok = ok;
-      // ||a - b||^2 = |a|^2 + |b|^2 - 2 a.b, all pairs at once.
-      Eigen::MatrixXf d2 = (-2.f * (A[o] * B.transpose())).colwise() + a2[o];
-      d2.rowwise() += B.rowwise().squaredNorm().transpose();
-      d2 = d2.cwiseMax(0.f);
-      if (!patch.squared) d2 = d2.cwiseSqrt();
-      d += patch.weights.col(static_cast<Eigen::Index>(o)).asDiagonal() * d2;
+    if (patch.squared) {
+      // Squared distances sum over offsets: sum_o w |a_o|^2 + sum_o w |b_o|^2 - 2 sum_o w a_o.b_o,
+      // the last one product of the weighted object rows and the kit rows of every used offset
+      // laid side by side, the middle one of the weights and the kit rows' squared norms.
+      const auto dim = static_cast<Eigen::Index>(object.dim);
+      RowMatrix B_all(static_cast<Eigen::Index>(places.size()), static_cast<Eigen::Index>(used_offsets.size()) * dim);
+      Eigen::MatrixXf b2(static_cast<Eigen::Index>(used_offsets.size()), static_cast<Eigen::Index>(places.size()));
+      for (size_t u = 0; u < used_offsets.size(); ++u) {
+        const size_t o = used_offsets[u];
+        std::vector<Eigen::Vector2i> px;
+        for (const auto& c : centre_px) px.push_back(c + offsets[o]);
+        std::vector<bool> ok;
+        const RowMatrix B = Gather(kit, px, ok);
+        if (o == 0) place_ok = ok;
+        B_all.middleCols(static_cast<Eigen::Index>(u) * dim, dim) = B;
+        b2.row(static_cast<Eigen::Index>(u)) = B.rowwise().squaredNorm().transpose();
+      }
+      d = (-2.f * (A_weighted * B_all.transpose())).colwise() + weighted_a2;
+      d += W_used * b2;
+      d = d.cwiseMax(0.f);
+    } else {
+      for (size_t o = 0; o < offsets.size(); ++o) {
+        if (!used[o]) continue;
+        // In rotation k's image the kit is turned like the object, so the same offset applies.
+        std::vector<Eigen::Vector2i> px;
+        for (const auto& c : centre_px) px.push_back(c + offsets[o]);
+        std::vector<bool> ok;
+        const RowMatrix B = Gather(kit, px, ok);
+        if (o == 0) place_ok = ok;
+        // ||a - b||^2 = |a|^2 + |b|^2 - 2 a.b, all pairs at once.
+        Eigen::MatrixXf d2 = (-2.f * (A[o] * B.transpose())).colwise() + a2[o];
+        d2.rowwise() += B.rowwise().squaredNorm().transpose();
+        d += patch.weights.col(static_cast<Eigen::Index>(o)).asDiagonal() * d2.cwiseMax(0.f).cwiseSqrt();
+      }
     }
     d = total.cwiseInverse().asDiagonal() * d;
     for (size_t i = 0; i < picks.size(); ++i)
