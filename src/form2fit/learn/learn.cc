@@ -62,7 +62,8 @@ Json Run(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& 
                                      state_path.string(), field, was.value(field, Json()).dump(), value.dump()));
     say(fmt::format("continuing the run in {}", out.string()));
   } else {
-    if (fs::exists(out / "model.json", ec)) throw InputError(fmt::format("{}: already holds a model that `learn` did not make; use another --out", out.string()));
+    if (fs::exists(out / "model.json", ec))
+      throw InputError(fmt::format("{}: already holds a model that `learn` did not make; use another --out", out.string()));
     fs::create_directories(out, ec);
     if (ec) throw InputError(fmt::format("{}: cannot create the folder: {}", out.string(), ec.message()));
     state = {{"format", "form2fit-learn"}, {"version", 1}, {"options", key}, {"commit", BuildCommit()}, {"stages", Json::object()}};
@@ -117,7 +118,10 @@ Json Run(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& 
     }
     say(fmt::format("[2/3] train: suction, place and matching networks ({} profile{}){}", o.profile,
                     o.steps > 0 ? fmt::format(", {} steps each", o.steps) : "", cfg.resume ? ", from the checkpoint" : ""));
-    const Json model = nn::Train(cfg);
+    // A run killed after training wrote the model but before learn.json recorded it: the model
+    // stands (Train removes its checkpoint once the model is written).
+    const bool trained = fs::exists(out / "model.json", ec) && !cfg.resume;
+    const Json model = trained ? ReadJsonFile(out / "model.json") : nn::Train(cfg);
     const Json& per_net = model["training"]["per_net"];
     Json summary = {{"seconds", model["training"]["seconds"]}, {"per_net", Json::object()}};
     for (const auto& [net, m] : per_net.items())
