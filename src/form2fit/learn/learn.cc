@@ -1,7 +1,6 @@
 #include "form2fit/learn/learn.h"
 
 #include <chrono>
-#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -41,8 +40,9 @@ void Validate(const LearnOptions& o) {
     throw InputError(fmt::format("--seed: {} is a test seed (>= {}); collection and training use development seeds", o.seed, eval::kFirstTestSeed));
 }
 
-Json Run(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& out, const LearnOptions& o, const StageLog& log,
-         int abort_after_train_steps) {
+}  // namespace
+
+Json Learn(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& out, const LearnOptions& o, const StageLog& log) {
   Validate(o);
   const auto start = Clock::now();
   auto minutes_used = [&] { return std::chrono::duration<double>(Clock::now() - start).count() / 60; };
@@ -55,7 +55,11 @@ Json Run(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& 
   std::error_code ec;
   if (fs::exists(state_path, ec)) {
     state = ReadJsonFile(state_path);
-    const Json& was = state.at("options");
+    const JsonField file(state, state_path.string(), "");
+    file.At("stages").ExpectObject();
+    const JsonField options = file.At("options");
+    options.ExpectObject();
+    const Json& was = options.json();
     for (const auto& [field, value] : key.items())
       if (was.value(field, Json()) != value)
         throw InputError(fmt::format("{}: options.{}: this folder holds a run with {} (now {}); rerun with the same options or use another --out",
@@ -101,7 +105,7 @@ Json Run(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& 
     cfg.train.checkpoint_every = o.checkpoint_every;
     cfg.progress = o.progress;
     cfg.resume = fs::exists(out / "checkpoint" / "state.json", ec);
-    cfg.abort_after_steps = abort_after_train_steps;
+    cfg.abort_after_steps = o.abort_after_train_steps;
     if (o.minutes > 0) {
       // Each network's share of what is left of the budget when training starts (or resumes).
       const double left = std::max(0.0, o.minutes - minutes_used());
@@ -157,17 +161,6 @@ Json Run(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& 
     WriteJsonFile(state_path, state);
   }
   return state;
-}
-
-}  // namespace
-
-Json Learn(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& out, const LearnOptions& options, const StageLog& log) {
-  return Run(kit, kit_spec, out, options, log, -1);
-}
-
-Json LearnUntilAbort(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& out, const LearnOptions& options,
-                     int abort_after_train_steps) {
-  return Run(kit, kit_spec, out, options, {}, abort_after_train_steps);
 }
 
 }  // namespace form2fit::learn

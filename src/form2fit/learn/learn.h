@@ -38,6 +38,9 @@ struct LearnOptions {
   int threads = 0;            ///< libtorch threads for training (0: every core).
   int checkpoint_every = 50;  ///< training checkpoints (what a killed run resumes from).
   bool progress = true;       ///< progress bars on stderr.
+  /// For kill-and-resume tests: training throws as a killed process would stop after this many
+  /// optimiser steps in this run (nn::TrainConfig::abort_after_steps); -1 never.
+  int abort_after_train_steps = -1;
 };
 
 /// One line per stage as it starts and ends ("learn: collect: ...").
@@ -48,10 +51,5 @@ using StageLog = std::function<void(const std::string& line)>;
 /// state (its name or file). @throws InputError on bad options, or when OUT holds another run.
 Json Learn(const sim::KitModel& kit, const std::string& kit_spec, const std::filesystem::path& out, const LearnOptions& options,
            const StageLog& log = {});
-
-/// Test hook: like Learn, but stops (throws std::runtime_error) after this many training steps,
-/// as a killed process would. Used by the resume test only.
-Json LearnUntilAbort(const sim::KitModel& kit, const std::string& kit_spec, const std::filesystem::path& out, const LearnOptions& options,
-                     int abort_after_train_steps);
 
 }  // namespace form2fit::learn

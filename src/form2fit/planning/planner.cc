@@ -310,13 +310,16 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   Plan plan;
   plan.suction_logits = model.SuctionLogits(object);
   plan.place_logits = model.PlaceLogits(kit);
+  // The object half's heights at network resolution (the network input's height channel), for the
+  // heightmap cues below.
+  cv::Mat object_input[2];
+  cv::split(nn::NetworkInput(object, ds), object_input);
+  const cv::Mat& object_heights = object_input[1];
   cv::Mat pick_mask = o.pick_mask;
   if (o.pick_min_height > 0) {
     // Only raised pixels (a heightmap cue): the suction map alone, saturated over much of the
     // half, lets the matching choose a pick on the bare table.
-    cv::Mat channels[2];
-    cv::split(nn::NetworkInput(object, ds), channels);
-    const cv::Mat raised = channels[1] > o.pick_min_height;
+    const cv::Mat raised = object_heights > o.pick_min_height;
     pick_mask = pick_mask.empty() ? raised : (pick_mask & raised);
   }
   if (o.pick_flat_radius > 0) {
@@ -332,10 +335,8 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   PatchWeights patch;
   if (o.object_patch_radius > 0) {
     // The object's regions at network resolution: raised pixels (a heightmap cue), connected.
-    cv::Mat channels[2], regions;
-    cv::split(nn::NetworkInput(object, ds), channels);
-    const cv::Mat raised = channels[1] > o.pose_fit_min_height;
-    cv::connectedComponents(raised, regions, 8, CV_32S);
+    cv::Mat regions;
+    cv::connectedComponents(object_heights > o.pose_fit_min_height, regions, 8, CV_32S);
     const double pixel = ds * ws.pixel_size();
     patch = ObjectPatch(plan.picks, regions, static_cast<int>(std::lround(o.object_patch_radius / pixel)),
                         std::max(1, static_cast<int>(std::lround(o.object_patch_stride / pixel))));

@@ -63,10 +63,13 @@ TEST(Learn, AKilledRunContinuesToTheSameModelAndOtherOptionsAreRefused) {
 
   // Killed two steps into the place network (suction done, no place checkpoint yet), then again
   // right after place's checkpoint at step 3; the third run finishes from there.
-  EXPECT_THROW(LearnUntilAbort(kit, "tape-runner", killed, Tiny(), 7), std::runtime_error);
+  LearnOptions kill = Tiny();
+  kill.abort_after_train_steps = 7;
+  EXPECT_THROW(Learn(kit, "tape-runner", killed, kill), std::runtime_error);
   EXPECT_TRUE(fs::exists(killed / "suction.pt"));
   EXPECT_FALSE(fs::exists(killed / "model.json"));
-  EXPECT_THROW(LearnUntilAbort(kit, "tape-runner", killed, Tiny(), 3), std::runtime_error);
+  kill.abort_after_train_steps = 3;
+  EXPECT_THROW(Learn(kit, "tape-runner", killed, kill), std::runtime_error);
   EXPECT_TRUE(fs::exists(killed / "checkpoint" / "place_step000003.pt"));
   Learn(kit, "tape-runner", killed, Tiny());
   EXPECT_EQ(Fingerprint(whole), Fingerprint(killed));
