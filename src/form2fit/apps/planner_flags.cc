@@ -15,6 +15,7 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   const planning::PlannerOptions d = planning::PlannerPreset("full");
   flat_radius_mm_ = d.pick_flat_radius * 1e3;
   shape_margin_mm_ = d.shape.turn_margin * 1e3;
+  half_turn_margin_mm_ = d.shape.half_turn_margin * 1e3;
   auto add = [&](CLI::Option* option, std::function<void(planning::PlannerOptions&)> apply) { overrides_.emplace_back(option, std::move(apply)); };
   add(app->add_option("--top-k", given_.top_k, "Planner: the k best candidates per map (default: all above --threshold of the maximum)"),
       [this](planning::PlannerOptions& o) { o.top_k = given_.top_k; });
@@ -35,6 +36,9 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   add(app->add_flag("--sub-bin-turn,!--no-sub-bin-turn", given_.sub_bin_turn,
                     "Planner: the turn between rotation bins from the neighbouring bins' distances (default: on)"),
       [this](planning::PlannerOptions& o) { o.sub_bin_turn = given_.sub_bin_turn; });
+  add(app->add_flag("--sub-pixel-place,!--no-sub-pixel-place", given_.sub_pixel_place,
+                    "Planner: the place between network pixels from the neighbouring pixels' distances (default: on)"),
+      [this](planning::PlannerOptions& o) { o.sub_pixel_place = given_.sub_pixel_place; });
   add(app->add_flag("--pose-fit,!--no-pose-fit", given_.pose_fit, "Planner: a whole-object pose fit against the hole decides theta and q (full: on)"),
       [this](planning::PlannerOptions& o) { o.pose_fit = given_.pose_fit; });
   add(app->add_flag("--shape-fit,!--no-shape-fit", given_.shape_fit, "Planner finish: the footprint nudged to sit deepest in the kit's recess (full: on)"),
@@ -44,6 +48,9 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
       [this](planning::PlannerOptions& o) { o.pick_flat_radius = flat_radius_mm_ * 1e-3; });
   add(app->add_option("--shape-margin-mm", shape_margin_mm_, fmt::format("Planner finish: another turn must fit better by this much (default {} mm)", shape_margin_mm_)),
       [this](planning::PlannerOptions& o) { o.shape.turn_margin = shape_margin_mm_ * 1e-3; });
+  add(app->add_option("--shape-half-turn-margin-mm", half_turn_margin_mm_,
+                      fmt::format("Planner finish: the half turn must fit better by this much (default {} mm)", half_turn_margin_mm_)),
+      [this](planning::PlannerOptions& o) { o.shape.half_turn_margin = half_turn_margin_mm_ * 1e-3; });
   add(app->add_option("--shape-turns", given_.shape.turns,
                       fmt::format("Planner finish: also tries the other of N evenly spaced turns (default {}; 2: the half turn; 1: none)", d.shape.turns)),
       [this](planning::PlannerOptions& o) { o.shape.turns = given_.shape.turns; });
@@ -60,6 +67,9 @@ planning::PlannerOptions PlannerFlags::Options() const {
   if (o.patch_radius < 0) throw InputError(fmt::format("--patch-radius: must be >= 0, got {}", o.patch_radius));
   if (!(o.object_patch_radius >= 0)) throw InputError(fmt::format("--object-patch-radius-mm: must be >= 0, got {}", patch_radius_mm_));
   if (!(o.pick_flat_radius >= 0)) throw InputError(fmt::format("--pick-flat-radius-mm: must be >= 0, got {}", flat_radius_mm_));
+  if (!(o.shape.turn_margin >= 0)) throw InputError(fmt::format("--shape-margin-mm: must be >= 0, got {}", shape_margin_mm_));
+  if (!(o.shape.half_turn_margin >= 0))
+    throw InputError(fmt::format("--shape-half-turn-margin-mm: must be >= 0, got {}", half_turn_margin_mm_));
   if (o.shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", o.shape.turns));
   return o;
 }

@@ -186,6 +186,7 @@ Json PlannerOptionsJson(const planning::PlannerOptions& p) {
           {"object_patch_radius_mm", p.object_patch_radius * 1e3},
           {"object_patch_stride_mm", p.object_patch_stride * 1e3},
           {"sub_bin_turn", p.sub_bin_turn},
+          {"sub_pixel_place", p.sub_pixel_place},
           {"pose_fit", p.pose_fit},
           {"pose_fit_margin", p.pose_fit_margin},
           {"pose_fit_recess_mm", p.pose_fit_recess * 1e3},
@@ -193,6 +194,7 @@ Json PlannerOptionsJson(const planning::PlannerOptions& p) {
           {"shape_fit", p.shape_fit},
           {"shape_turns", p.shape.turns},
           {"shape_margin_mm", p.shape.turn_margin * 1e3},
+          {"shape_half_turn_margin_mm", p.shape.half_turn_margin * 1e3},
           {"pick_min_height_mm", p.pick_min_height * 1e3},
           {"pick_flat_radius_mm", p.pick_flat_radius * 1e3},
           {"pick_flatness_mm", p.pick_flatness * 1e3}};

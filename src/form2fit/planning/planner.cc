@@ -126,6 +126,51 @@ double SubBinOffset(double before, double at, double after) {
   return std::clamp(0.5 * (before - after) / curvature, -0.5, 0.5);
 }
 
+double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick, const PatchWeights& patch,
+                      size_t row, const Eigen::Vector2i& centre) {
+  auto inside = [](const nn::DescriptorMap& m, const Eigen::Vector2i& p) { return p.x() >= 0 && p.x() < m.rows && p.y() >= 0 && p.y() < m.cols; };
+  if (!inside(kit, centre)) return std::numeric_limits<double>::infinity();
+  double sum = 0, total = 0;
+  for (size_t o = 0; o < patch.offsets.size(); ++o) {
+    const double w = patch.weights(static_cast<Eigen::Index>(row), static_cast<Eigen::Index>(o));
+    if (!(w > 0)) continue;
+    const Eigen::Vector2i a = pick + patch.offsets[o], b = centre + patch.offsets[o];
+    const float* fa = inside(object, a) ? object.at(a.x(), a.y()) : nullptr;
+    const float* fb = inside(kit, b) ? kit.at(b.x(), b.y()) : nullptr;
+    double d2 = 0;
+    for (int k = 0; k < object.dim; ++k) {
+      const double x = (fa ? fa[k] : 0.f) - (fb ? fb[k] : 0.f);
+      d2 += x * x;
+    }
+    sum += w * (patch.squared ? d2 : std::sqrt(d2));
+    total += w;
+  }
+  return total > 0 ? sum / total : std::numeric_limits<double>::infinity();
+}
+
+Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
+                              const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation) {
+  // In the rotation's image: the pixel the place maps to and its four neighbours; the refined
+  // point is turned back into the kit window, then the half.
+  const nn::DescriptorMap& kit = kit_set.rotations.at(static_cast<size_t>(rotation));
+  const double angle = nn::RotationAngle(rotation, static_cast<int>(kit_set.rotations.size()));
+  const Eigen::Vector2d centre = place.cast<double>() + Eigen::Vector2d(0.5, 0.5);
+  const Eigen::Vector2d u = nn::RotatePoint(kit_set.window.ToWindow(centre), angle, kit.rows, kit.cols);
+  Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+  auto at = [&](int dr, int dc) { return PairDistanceAt(object, kit, pick, patch, row, c + Eigen::Vector2i(dr, dc)); };
+  // The image's pixels do not line up with the turned kit's: first the nearest of them with the
+  // least distance (one step down from the mapped pixel), then the parabola about it.
+  Eigen::Vector2i step(0, 0);
+  double d0 = at(0, 0);
+  for (int dr = -1; dr <= 1; ++dr)
+    for (int dc = -1; dc <= 1; ++dc)
+      if (const double d = at(dr, dc); d < d0) d0 = d, step = {dr, dc};
+  c += step;
+  const Eigen::Vector2d refined =
+      c.cast<double>() + Eigen::Vector2d(0.5 + SubBinOffset(at(-1, 0), d0, at(1, 0)), 0.5 + SubBinOffset(at(0, -1), d0, at(0, 1)));
+  return kit_set.window.FromWindow(nn::RotatePoint(refined, -angle, kit.rows, kit.cols));
+}
+
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius) {
   return MatchCandidates(object, kit_set, picks, places, GridPatch(picks.size(), patch_radius));
@@ -349,6 +394,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.rotation = plan.pair_rotation = m.rotation;
   plan.distance = m.distance;
   const int R = model.info().network.rotations;
+  if (R % 2 == 0) plan.half_turn_distance = m.distances[(m.rotation + R / 2) % R].row(m.pick).minCoeff();
   if (o.sub_bin_turn) {
     auto at = [&](int k) { return static_cast<double>(m.distances[(k + R) % R](m.pick, m.place)); };
     plan.rotation_offset = SubBinOffset(at(m.rotation - 1), at(m.rotation), at(m.rotation + 1));
@@ -357,6 +403,15 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.theta = geometry::WrapAngle(plan.theta);
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
+  if (o.sub_pixel_place) {
+    const Eigen::Vector2d centre = plan.places[m.place].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5);
+    const Eigen::Vector2d half_px = SubPixelPlace(obj_desc, kit_set, plan.picks[m.pick].pixel, patch, static_cast<size_t>(m.pick),
+                                                  plan.places[m.place].pixel, m.rotation);
+    plan.place_offset = half_px - centre;
+    plan.place_rc = half_px * ds;
+    plan.place_rc.x() = std::clamp(plan.place_rc.x(), 0.0, ws.rows() - 1e-6);
+    plan.place_rc.y() = std::clamp(plan.place_rc.y(), 0.0, ws.half_cols() - 1e-6);
+  }
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
   const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
   if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, kit, object_mask, ws, ds, o);
@@ -391,9 +446,11 @@ Json Plan::ToJson() const {
   j["rotation_index"] = rotation;
   j["pair_rotation_index"] = pair_rotation;
   j["rotation_offset_bins"] = rotation_offset;
+  j["place_offset_px"] = {place_offset.x(), place_offset.y()};
   j["pose_fit"] = {{"applied", pose_fitted}, {"matches", pose_fit_matches}, {"inliers", pose_fit_inliers}};
   j["shape_fit"] = shape_fit.ToJson();
   j["distance"] = distance;
+  if (std::isfinite(half_turn_distance)) j["half_turn_distance"] = half_turn_distance;
   j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
   j["place_probability"] = places.empty() ? 0.0 : places.front().probability;
   return j;

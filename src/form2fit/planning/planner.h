@@ -6,6 +6,7 @@
 /// the turn theta. Vectorised as one matrix product per rotation. Works on the outputs of
 /// nn::Model, so it runs the same on simulated and real heightmaps.
 
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -46,6 +47,10 @@ struct PlannerOptions {
   /// The turn between bins: a parabola through the best pair's distances at its rotation and the
   /// two neighbouring ones gives a fraction of a bin (at most half) to add (false: whole bins).
   bool sub_bin_turn = true;
+  /// The place between network pixels (SubPixelPlace): the same parabola, along each axis of the
+  /// chosen rotation's kit image, through the pair's distances about the best of the matched
+  /// pixel and its neighbours (false: the network pixel's centre).
+  bool sub_pixel_place = true;
   /// Then the whole object decides (EstimatePose): the raised region under the pick against the
   /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place that are
   /// place candidates and lie pose_fit_recess below the kit's top (the hole, not its rim); the
@@ -125,6 +130,20 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
 /// a minimum (not finite, or not convex).
 double SubBinOffset(double before, double at, double after);
 
+/// The pair distance MatchCandidates gives pick `row` (its pixel `pick`) against rotation image
+/// `kit` at its pixel `centre`: the patch's weighted mean over offsets, descriptors off either
+/// image reading as zeros; +inf when `centre` itself is off the image.
+double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick, const PatchWeights& patch,
+                      size_t row, const Eigen::Vector2i& centre);
+
+/// Where, between network pixels, pick `row` (pixel `pick`) lands near kit-half pixel `place` in
+/// rotation `rotation` (PlannerOptions::sub_pixel_place): in that rotation's image, the pixel
+/// with the least pair distance among the one the place maps to and its eight neighbours, then
+/// the parabola of SubBinOffset along each axis through its distance and its neighbours', turned
+/// back to the kit half (network pixels, continuous (row, col)).
+Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
+                              const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation);
+
 /// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.
 /// `top_k` > 0 overrides options.top_k.
 std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& options, const cv::Mat& mask, int top_k = 0);
@@ -141,6 +160,9 @@ struct Plan {
   double theta = 0;                   ///< the suction tool's turn (radians): minus the kit rotation.
   int rotation = -1;
   double rotation_offset = 0;         ///< the sub-bin fraction added to the pair's rotation (bins).
+  /// The sub-pixel move of the place (network pixels, (row, col) of the kit half) from its
+  /// pixel's centre.
+  Eigen::Vector2d place_offset = Eigen::Vector2d::Zero();
   int pair_rotation = -1;             ///< the rotation of the best pair, before the pose fit.
   bool pose_fitted = false;           ///< the pose fit decided theta and q.
   int pose_fit_matches = 0, pose_fit_inliers = 0;
@@ -149,6 +171,9 @@ struct Plan {
   /// full-grid (row, col) cell centres on the kit half; drawn by DrawPlan.
   std::vector<Eigen::Vector2d> landing_rc;
   double distance = 0;
+  /// The pick's best distance over the places at the half turn of the pair's rotation (NaN with
+  /// an odd number of rotations): how sure the descriptors are of which way round the object goes.
+  double half_turn_distance = std::numeric_limits<double>::quiet_NaN();
   std::vector<Candidate> picks, places;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.
   Json ToJson() const;

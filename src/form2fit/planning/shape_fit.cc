@@ -199,6 +199,7 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   const Pose planned{theta, q};
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
+  out.fitted_score = best.score;
   // A footprint deep inside the hole everywhere (an upper layer's wide cavity) learns nothing
   // from the walls: the descriptors' turn stands.
   if (o.turns > 1 && best.score < o.informative * o.saturation) {
@@ -251,6 +252,7 @@ Json ShapeFit::ToJson() const {
           {"floor_mm", floor * 1e3},
           {"score_mm", score * 1e3},
           {"planned_score_mm", planned_score * 1e3},
+          {"fitted_score_mm", fitted_score * 1e3},
           {"alternative_turn_deg", alternative_turn * 180 / M_PI},
           {"alternative_score_mm", alternative_score * 1e3},
           {"turned", turned}};

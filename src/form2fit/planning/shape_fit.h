@@ -76,6 +76,7 @@ struct ShapeFit {
   double theta = 0;          ///< the tool's turn (radians), refined.
   Eigen::Vector2d q = Eigen::Vector2d::Zero();  ///< where the pick point lands (W, metres), refined.
   double score = 0, planned_score = 0;  ///< mean saturated depth (metres); `score` less the change's cost.
+  double fitted_score = 0;   ///< the planned turn's score after the refinement, before other turns are tried.
   double alternative_turn = 0, alternative_score = 0;  ///< the best other turn (radians, added to the plan's) and its score.
   bool turned = false;       ///< the other turn won.
   double floor = 0;          ///< metres: the floor of the hole aimed at.

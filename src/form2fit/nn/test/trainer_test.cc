@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -217,6 +220,31 @@ TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
   for (const char* net : {"suction.pt", "place.pt"}) EXPECT_EQ(FileBytes(dir.path() / "base" / net), FileBytes(dir.path() / "tuned" / net)) << net;
   EXPECT_NE(FileBytes(dir.path() / "base" / "matching.pt"), FileBytes(dir.path() / "tuned" / "matching.pt"));
   EXPECT_NO_THROW(Model::Load(dir.path() / "tuned"));
+}
+
+TEST_F(SyntheticData, AStopHookEndsOneNetworkAtACheckpointAndTheModelSaysSo) {
+  // The hook `learn --minutes` gives the trainer, driven by step counts instead of a clock: the
+  // place network stops at its first checkpoint (step 2 of 6), the others run all their steps.
+  TempDir dir("nn_stop");
+  TrainConfig cfg = TinyConfig(data(), dir.path() / "m");
+  std::vector<std::pair<std::string, int>> asked;
+  cfg.stop_early = [&](const std::string& net, int done) {
+    asked.emplace_back(net, done);
+    return net == "place";
+  };
+  const Json model = Train(cfg);
+  const Json& per_net = model["training"]["per_net"];
+  EXPECT_EQ(per_net["place"]["steps"], 2);
+  EXPECT_EQ(per_net["place"]["stopped_early"], true);
+  EXPECT_TRUE(per_net["place"]["valid"]["top1"].is_number());  // validated where it stopped
+  for (const char* net : {"suction", "matching"}) {
+    EXPECT_EQ(per_net[net]["steps"], 6) << net;
+    EXPECT_FALSE(per_net[net].value("stopped_early", false)) << net;
+  }
+  // Asked at the checkpoints before the last step: suction 2 and 4, place 2, matching 2 and 4.
+  const std::vector<std::pair<std::string, int>> expected = {{"suction", 2}, {"suction", 4}, {"place", 2}, {"matching", 2}, {"matching", 4}};
+  EXPECT_EQ(asked, expected);
+  EXPECT_NO_THROW(Model::Load(dir.path() / "m"));
 }
 
 TEST_F(SyntheticData, ResumeWithOtherOptionsNamesTheCheckpointField) {

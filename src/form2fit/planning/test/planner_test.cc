@@ -139,6 +139,55 @@ TEST(Planner, SubBinTurnRecoversAKnownOffsetFromNeighbouringDistances) {
   EXPECT_EQ(SubBinOffset(std::numeric_limits<double>::infinity(), 1, 2), 0);
 }
 
+TEST(Planner, SubPixelPlaceRecoversAKnownPointBetweenPixels) {
+  // A kit image whose descriptors are their own pixel coordinates (a linear field), so the squared
+  // distance to an object descriptor grows with the square of the distance from one point: the
+  // point where the object's pick pixel truly lands, between pixels. The refinement must find it
+  // in the rotation's image and turn it back into the kit half.
+  const int R = 20, S = 24, dim = 2;
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {13, 10};
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) {
+    nn::DescriptorMap m;
+    m.rows = m.cols = S;
+    m.dim = dim;
+    for (int r = 0; r < S; ++r)
+      for (int c = 0; c < S; ++c) m.data.insert(m.data.end(), {r + 0.5f, c + 0.5f});
+    kit.rotations.push_back(m);
+  }
+  const Eigen::Vector2i pick(3, 4);
+  const PatchWeights patch = GridPatch(1, 0);
+  for (const int k : {0, 7, 13}) {
+    const double angle = nn::RotationAngle(k, R);
+    const Eigen::Vector2d truth(12.8, 9.35);  // kit half, network pixels
+    const Eigen::Vector2d u = nn::RotatePoint(kit.window.ToWindow(truth), angle, S, S);
+    nn::DescriptorMap object;
+    object.rows = object.cols = 8;
+    object.dim = dim;
+    object.data.assign(static_cast<size_t>(8 * 8 * dim), 0.f);
+    const float at_truth[2] = {static_cast<float>(u.x()), static_cast<float>(u.y())};
+    Set(object, pick.x(), pick.y(), at_truth);
+    // The network pixel the search would choose: the one holding the truth.
+    const Eigen::Vector2i place(12, 9);
+    // Single-pixel distances are not squared: sqrt of a quadratic, whose parabola is no longer
+    // exact; squared ones are (the object patch's kind).
+    PatchWeights squared = patch;
+    squared.squared = true;
+    const Eigen::Vector2d got = SubPixelPlace(object, kit, pick, squared, 0, place, k);
+    EXPECT_NEAR((got - truth).norm(), 0.0, 1e-3) << "rotation " << k;
+    // Unrefined, the place is the pixel's centre: 0.34 pixels off.
+    EXPECT_GT((place.cast<double>() + Eigen::Vector2d(0.5, 0.5) - truth).norm(), 0.3);
+    // The refined distance is the one MatchCandidates gives at the mapped pixel.
+    const MatchResult m = MatchCandidates(object, kit, {{pick, 1}}, {{place, 1}}, squared);
+    const Eigen::Vector2d mapped = nn::RotatePoint(kit.window.ToWindow(place.cast<double>() + Eigen::Vector2d(0.5, 0.5)), angle, S, S);
+    EXPECT_NEAR(m.distances[k](0, 0),
+                PairDistanceAt(object, kit.rotations[k], pick, squared, 0,
+                               Eigen::Vector2i(static_cast<int>(std::floor(mapped.x())), static_cast<int>(std::floor(mapped.y())))),
+                1e-3);
+  }
+}
+
 TEST(Planner, CandidatesFollowTheThresholdTopKAndMask) {
   cv::Mat logits(4, 4, CV_32FC1, cv::Scalar(-20.0f));  // probability ~0
   logits.at<float>(1, 1) = 5;                            // ~0.993
