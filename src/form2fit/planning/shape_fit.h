@@ -41,16 +41,18 @@ struct ShapeFitOptions {
   double floor_quantile = 0.5;
   double floor_tolerance = 0.003;
   /// Also try the other of `turns` evenly spaced turns (2: the half turn; 1: none) and take the
-  /// best of them when its score beats the planned one's by turn_margin metres. 20 turns at
-  /// 0.15 mm took fruits from 0.69 to 0.74 and zoo-animals from 0.95 to 0.99 (half turn at
-  /// 0.5 mm; 20 trials, docs/RESULTS.md); an outline that fits both ways ties and keeps the plan's.
+  /// best of them when its score beats the planned one's by turn_margin metres; the half turn
+  /// (turns even) is refined on its own and needs half_turn_margin. Under the structured-light
+  /// sensor (0.35 mm per pixel, shadows in deep cavities) the old margins (0.15 and 0.01 mm,
+  /// chosen on noise-free images) turned the deodorants wrong more often than right: 618
+  /// placements on tuning seed 12 with the half turn scored but never taken put the best
+  /// half-turn margin at 0.1-0.3 mm (574 right against 544 at 0.01 mm, deodorants 112 / 95 of
+  /// 142), and on tuning seed 11 (40 trials each) 0.5 / 0.1 mm gave deodorants 0.49 -> 0.605,
+  /// black-floss 1.00 -> 1.00, fruits 0.88 -> 0.85, the bracket 0.69 -> 0.68, tools 0.81 -> 0.81
+  /// (docs/RESULTS.md). An outline that fits both ways ties and keeps the plan's turn.
   int turns = 20;
-  double turn_margin = 0.00015;
-  /// The half turn (turns even) is refined on its own and needs only this margin: a
-  /// near-symmetric outline (the lemon) fits its true way round 0.01-0.09 mm better,
-  /// consistently, while its markings, which the descriptors would need, are not in the
-  /// hole.
-  double half_turn_margin = 0.00001;  ///< 0.01 mm: below it, rasterisation noise.
+  double turn_margin = 0.0005;
+  double half_turn_margin = 0.0001;
   /// Other turns are tried only when the plan's fit scores below this fraction of `saturation`:
   /// a hole that does not hold the footprint tightly does not tell turns apart.
   double informative = 0.95;
