@@ -150,7 +150,7 @@ double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& 
 
 Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
                               const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation) {
-  // In the rotation's image: the pixel the place maps to and its four neighbours; the refined
+  // In the rotation's image: the pixel the place maps to and its eight neighbours; the refined
   // point is turned back into the kit window, then the half.
   const nn::DescriptorMap& kit = kit_set.rotations.at(static_cast<size_t>(rotation));
   const double angle = nn::RotationAngle(rotation, static_cast<int>(kit_set.rotations.size()));

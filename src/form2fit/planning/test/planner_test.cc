@@ -178,7 +178,7 @@ TEST(Planner, SubPixelPlaceRecoversAKnownPointBetweenPixels) {
     EXPECT_NEAR((got - truth).norm(), 0.0, 1e-3) << "rotation " << k;
     // Unrefined, the place is the pixel's centre: 0.34 pixels off.
     EXPECT_GT((place.cast<double>() + Eigen::Vector2d(0.5, 0.5) - truth).norm(), 0.3);
-    // The refined distance is the one MatchCandidates gives at the mapped pixel.
+    // The distance it refines is MatchCandidates' own at the pixel the place maps to.
     const MatchResult m = MatchCandidates(object, kit, {{pick, 1}}, {{place, 1}}, squared);
     const Eigen::Vector2d mapped = nn::RotatePoint(kit.window.ToWindow(place.cast<double>() + Eigen::Vector2d(0.5, 0.5)), angle, S, S);
     EXPECT_NEAR(m.distances[k](0, 0),
