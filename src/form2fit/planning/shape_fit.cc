@@ -116,6 +116,28 @@ class Scorer {
   std::vector<Eigen::Vector2d> arms_, sparse_, medium_;  ///< footprint points minus the pick point; thinned.
 };
 
+/// Cells of the recess component (positive cells of `recess`, 4-connected) that most of the
+/// footprint lands in under `pose`, per footprint cell; 0 when it lands in none.
+double HoleToFootprint(const cv::Mat& recess, const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const Pose& pose,
+                       const geometry::Workspace& ws) {
+  cv::Mat labels;
+  const int n = cv::connectedComponents(recess > 0, labels, 4, CV_32S);
+  std::vector<int> landed(n, 0), area(n, 0);
+  const Eigen::Rotation2Dd R(pose.turn);
+  for (const auto& w : footprint) {
+    const Eigen::Vector2d rc = ws.CellOf(pose.q + R * (w - p));
+    const int r = static_cast<int>(std::floor(rc.x())), c = static_cast<int>(std::floor(rc.y()));
+    if (r >= 0 && r < labels.rows && c >= 0 && c < labels.cols) ++landed[labels.at<int32_t>(r, c)];
+  }
+  int hole = 0, most = 0;
+  for (int l = 1; l < n; ++l)
+    if (landed[l] > most) most = landed[l], hole = l;
+  if (hole == 0) return 0;
+  for (int r = 0; r < labels.rows; ++r)
+    for (int c = 0; c < labels.cols; ++c) ++area[labels.at<int32_t>(r, c)];
+  return static_cast<double>(area[hole]) / static_cast<double>(footprint.size());
+}
+
 }  // namespace
 
 double KitTopHeight(const perception::Heightmap& kit) {
@@ -200,9 +222,10 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
   out.fitted_score = best.score;
-  // A footprint deep inside the hole everywhere (an upper layer's wide cavity) learns nothing
-  // from the walls: the descriptors' turn stands.
-  if (o.turns > 1 && best.score < o.informative * o.saturation) {
+  out.hole_to_footprint = HoleToFootprint(recess, footprint, p, best, ws);
+  // A footprint deep inside the hole everywhere, or a hole much wider than it (an upper layer's
+  // cavity), learns nothing from the walls: the descriptors' turn stands.
+  if (o.turns > 1 && best.score < o.informative * o.saturation && (o.tight_hole <= 0 || out.hole_to_footprint <= o.tight_hole)) {
     // The other turns, each about the footprint's centroid so that the body lands where it was
     // planned to; each screened coarsely over its share of the circle. The best of them and the
     // half turn are refined; one is taken when it beats the plan's by its margin.
@@ -253,6 +276,7 @@ Json ShapeFit::ToJson() const {
           {"score_mm", score * 1e3},
           {"planned_score_mm", planned_score * 1e3},
           {"fitted_score_mm", fitted_score * 1e3},
+          {"hole_to_footprint", hole_to_footprint},
           {"alternative_turn_deg", alternative_turn * 180 / M_PI},
           {"alternative_score_mm", alternative_score * 1e3},
           {"turned", turned}};

@@ -56,6 +56,11 @@ struct ShapeFitOptions {
   /// Other turns are tried only when the plan's fit scores below this fraction of `saturation`:
   /// a hole that does not hold the footprint tightly does not tell turns apart.
   double informative = 0.95;
+  /// When > 0, other turns are tried only where the hole the refined footprint lands in (its
+  /// connected recess) has at most this many cells per footprint cell: a wide cavity (the
+  /// deodorants' upper layer, whose "hole" is the tops of the objects below) does not tell turns
+  /// apart either. 0: off (the default; measured on tuning seeds only, docs/RESULTS.md).
+  double tight_hole = 0;
 };
 
 /// The height of a kit's top surface on its half of the heightmap: the median over the outermost
@@ -82,6 +87,8 @@ struct ShapeFit {
   double alternative_turn = 0, alternative_score = 0;  ///< the best other turn (radians, added to the plan's) and its score.
   bool turned = false;       ///< the other turn won.
   double floor = 0;          ///< metres: the floor of the hole aimed at.
+  /// Cells of the hole the refined footprint lands in per footprint cell (0: it lands in none).
+  double hole_to_footprint = 0;
   Json ToJson() const;
 };
 

@@ -120,6 +120,30 @@ TEST(ShapeFit, ARectangleTurnedNinetyDegreesDoesNotFitButTheOtherTurnsFindIt) {
   EXPECT_LT((found.q - cell.q()).norm(), 0.001);
 }
 
+TEST(ShapeFit, OtherTurnsAreTriedOnlyInAHoleAboutTheFootprintsSizeWhenAsked) {
+  const OneHole cell(Rect);
+  // The hole is the rectangle grown by 1.5 mm: (63 x 33) / (60 x 30) = 1.155 cells per footprint
+  // cell, give or take the rasterisation.
+  const ShapeFit aligned = FitShape(cell.Object(), cell.p(), cell.theta(), cell.q(), cell.Kit(), cell.ws);
+  ASSERT_TRUE(aligned.valid);
+  EXPECT_NEAR(aligned.hole_to_footprint, 1.155, 0.08);
+  // A plan 90 degrees off: allowed up to 1.5, the other turns find the fit; up to 1.05, this hole
+  // counts as wide and the plan's turn stands.
+  ShapeFitOptions gated;
+  gated.tight_hole = 1.5;
+  EXPECT_TRUE(FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws, gated).turned);
+  gated.tight_hole = 1.05;
+  const ShapeFit kept = FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws, gated);
+  ASSERT_TRUE(kept.valid);
+  EXPECT_FALSE(kept.turned);
+  EXPECT_GT(std::abs(geometry::WrapAngle(kept.theta - cell.theta())), 60 * kDeg);
+  // A small object in the same hole: many hole cells per footprint cell.
+  const std::vector<Eigen::Vector2d> small = cell.Footprint(Place(Rectangle(0.02, 0.01), cell.ox, cell.oy, cell.oyaw));
+  const ShapeFit wide = FitShape(small, cell.p(), cell.theta(), cell.q(), cell.Kit(), cell.ws);
+  ASSERT_TRUE(wide.valid);
+  EXPECT_GT(wide.hole_to_footprint, 8);
+}
+
 TEST(ShapeFit, TakesTheHalfTurnWhenTheOutlineTellsAndOnlyThen) {
   const OneHole tee([](double g) { return Tee(g); });
   const ShapeFit f = FitShape(tee.Object(), tee.p(), tee.theta() + M_PI + 5 * kDeg, tee.q(), tee.Kit(), tee.ws);
