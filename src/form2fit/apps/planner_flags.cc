@@ -51,9 +51,9 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   add(app->add_option("--shape-half-turn-margin-mm", half_turn_margin_mm_,
                       fmt::format("Planner finish: the half turn must fit better by this much (default {} mm)", half_turn_margin_mm_)),
       [this](planning::PlannerOptions& o) { o.shape.half_turn_margin = half_turn_margin_mm_ * 1e-3; });
-  add(app->add_option("--shape-tight-hole", given_.shape.tight_hole,
-                      "Planner finish: other turns only where the hole has at most this many cells per footprint cell (default 0: off)"),
-      [this](planning::PlannerOptions& o) { o.shape.tight_hole = given_.shape.tight_hole; });
+  add(app->add_option("--shape-min-hole", given_.shape.min_hole,
+                      "Planner finish: other turns only where the hole has at least this many cells per footprint cell (default 0: off)"),
+      [this](planning::PlannerOptions& o) { o.shape.min_hole = given_.shape.min_hole; });
   add(app->add_option("--shape-turns", given_.shape.turns,
                       fmt::format("Planner finish: also tries the other of N evenly spaced turns (default {}; 2: the half turn; 1: none)", d.shape.turns)),
       [this](planning::PlannerOptions& o) { o.shape.turns = given_.shape.turns; });
@@ -73,7 +73,7 @@ planning::PlannerOptions PlannerFlags::Options() const {
   if (!(o.shape.turn_margin >= 0)) throw InputError(fmt::format("--shape-margin-mm: must be >= 0, got {}", shape_margin_mm_));
   if (!(o.shape.half_turn_margin >= 0))
     throw InputError(fmt::format("--shape-half-turn-margin-mm: must be >= 0, got {}", half_turn_margin_mm_));
-  if (!(o.shape.tight_hole >= 0)) throw InputError(fmt::format("--shape-tight-hole: must be >= 0, got {}", o.shape.tight_hole));
+  if (!(o.shape.min_hole >= 0)) throw InputError(fmt::format("--shape-min-hole: must be >= 0, got {}", o.shape.min_hole));
   if (o.shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", o.shape.turns));
   return o;
 }

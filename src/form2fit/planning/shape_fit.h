@@ -57,10 +57,12 @@ struct ShapeFitOptions {
   /// a hole that does not hold the footprint tightly does not tell turns apart.
   double informative = 0.95;
   /// When > 0, other turns are tried only where the hole the refined footprint lands in (its
-  /// connected recess) has at most this many cells per footprint cell: a wide cavity (the
-  /// deodorants' upper layer, whose "hole" is the tops of the objects below) does not tell turns
-  /// apart either. 0: off (the default; measured on tuning seeds only, docs/RESULTS.md).
-  double tight_hole = 0;
+  /// connected recess) has at least this many cells per footprint cell: under structured light
+  /// the deodorants' wrong turns came where the hole seen was smaller than the object (0.5-0.9:
+  /// shadows in a 60 mm cavity, the domed tops below an upper slot), the right ones of every
+  /// library kit at 0.93 and above. 0: off (the default; measured on tuning seeds only,
+  /// docs/RESULTS.md).
+  double min_hole = 0;
 };
 
 /// The height of a kit's top surface on its half of the heightmap: the median over the outermost

@@ -120,19 +120,19 @@ TEST(ShapeFit, ARectangleTurnedNinetyDegreesDoesNotFitButTheOtherTurnsFindIt) {
   EXPECT_LT((found.q - cell.q()).norm(), 0.001);
 }
 
-TEST(ShapeFit, OtherTurnsAreTriedOnlyInAHoleAboutTheFootprintsSizeWhenAsked) {
+TEST(ShapeFit, OtherTurnsAreTriedOnlyInAHoleAtLeastTheFootprintsSizeWhenAsked) {
   const OneHole cell(Rect);
   // The hole is the rectangle grown by 1.5 mm: (63 x 33) / (60 x 30) = 1.155 cells per footprint
   // cell, give or take the rasterisation.
   const ShapeFit aligned = FitShape(cell.Object(), cell.p(), cell.theta(), cell.q(), cell.Kit(), cell.ws);
   ASSERT_TRUE(aligned.valid);
   EXPECT_NEAR(aligned.hole_to_footprint, 1.155, 0.08);
-  // A plan 90 degrees off: allowed up to 1.5, the other turns find the fit; up to 1.05, this hole
-  // counts as wide and the plan's turn stands.
+  // A plan 90 degrees off: with at least 1.0 asked, the other turns find the fit; with at least
+  // 1.3, this hole counts as seen too small and the plan's turn stands.
   ShapeFitOptions gated;
-  gated.tight_hole = 1.5;
+  gated.min_hole = 1.0;
   EXPECT_TRUE(FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws, gated).turned);
-  gated.tight_hole = 1.05;
+  gated.min_hole = 1.3;
   const ShapeFit kept = FitShape(cell.Object(), cell.p(), cell.theta() + 90 * kDeg, cell.q(), cell.Kit(), cell.ws, gated);
   ASSERT_TRUE(kept.valid);
   EXPECT_FALSE(kept.turned);
