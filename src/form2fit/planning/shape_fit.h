@@ -57,11 +57,10 @@ struct ShapeFitOptions {
   /// a hole that does not hold the footprint tightly does not tell turns apart.
   double informative = 0.95;
   /// When > 0, other turns are tried only where the hole the refined footprint lands in (its
-  /// connected recess) has at least this many cells per footprint cell: under structured light
-  /// the deodorants' wrong turns came where the hole seen was smaller than the object (0.5-0.9:
-  /// shadows in a 60 mm cavity, the domed tops below an upper slot), the right ones of every
-  /// library kit at 0.93 and above. 0: off (the default; measured on tuning seeds only,
-  /// docs/RESULTS.md).
+  /// connected recess) has at least this many cells per footprint cell. Under structured light
+  /// (tuning seed 11) the deodorants' wrong turns came mostly where the hole seen was smaller
+  /// than the object (0.0-0.92; their right ones 0.71-1.05), the other kits' right ones at
+  /// 1.04-1.38; 0.95 did not help the deodorants (docs/RESULTS.md). 0: off (the default).
   double min_hole = 0;
 };
 
