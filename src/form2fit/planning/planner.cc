@@ -293,6 +293,11 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
 
 namespace {
 
+/// A (row, col) of the full grid moved onto the kit half (the place must stay on it).
+Eigen::Vector2d OnKitHalf(const Eigen::Vector2d& rc, const geometry::Workspace& ws) {
+  return {std::clamp(rc.x(), 0.0, ws.rows() - 1e-6), std::clamp(rc.y(), 0.0, ws.half_cols() - 1e-6)};
+}
+
 /// The cells (kit half, heightmap grid) of network-pixel candidates.
 cv::Mat PlaceCellMask(const std::vector<Candidate>& places, int ds, int rows, int cols) {
   cv::Mat mask = cv::Mat::zeros(rows, cols, CV_8UC1);
@@ -339,9 +344,7 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
   if (!e.valid) return;
   plan.rotation = e.rotation;
   plan.theta = geometry::WrapAngle(e.fit.angle);
-  plan.place_rc = ws.CellOf(e.fit.Apply(plan.p_W.head<2>()));
-  plan.place_rc.x() = std::clamp(plan.place_rc.x(), 0.0, ws.rows() - 1e-6);
-  plan.place_rc.y() = std::clamp(plan.place_rc.y(), 0.0, half - 1e-6);
+  plan.place_rc = OnKitHalf(ws.CellOf(e.fit.Apply(plan.p_W.head<2>())), ws);
   plan.pose_fitted = true;
 }
 
@@ -408,9 +411,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     const Eigen::Vector2d half_px = SubPixelPlace(obj_desc, kit_set, plan.picks[m.pick].pixel, patch, static_cast<size_t>(m.pick),
                                                   plan.places[m.place].pixel, m.rotation);
     plan.place_offset = half_px - centre;
-    plan.place_rc = half_px * ds;
-    plan.place_rc.x() = std::clamp(plan.place_rc.x(), 0.0, ws.rows() - 1e-6);
-    plan.place_rc.y() = std::clamp(plan.place_rc.y(), 0.0, ws.half_cols() - 1e-6);
+    plan.place_rc = OnKitHalf(half_px * ds, ws);
   }
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
   const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
@@ -422,9 +423,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     plan.shape_fit = FitShape(footprint, plan.p_W.head<2>(), plan.theta, place_W(), kit, ws, o.shape);
     if (plan.shape_fit.valid) {
       plan.theta = plan.shape_fit.theta;
-      plan.place_rc = ws.CellOf(plan.shape_fit.q);
-      plan.place_rc.x() = std::clamp(plan.place_rc.x(), 0.0, ws.rows() - 1e-6);
-      plan.place_rc.y() = std::clamp(plan.place_rc.y(), 0.0, ws.half_cols() - 1e-6);
+      plan.place_rc = OnKitHalf(ws.CellOf(plan.shape_fit.q), ws);
     }
   }
   plan.q_W = perception::SurfacePoint(full, ws, plan.place_rc);
