@@ -46,6 +46,43 @@ void BM_CellCameraFrameAndHeightmap(benchmark::State& state) {
 }
 BENCHMARK(BM_CellCameraFrameAndHeightmap)->ArgsProduct({benchmark::CreateDenseRange(0, 4, 1), {0, 1, 2}})->Unit(benchmark::kMillisecond);
 
+// The error model alone (perception::ApplySensorErrors) on one ideal frame, copied into reused
+// buffers each iteration (the copy, about 3 MB, is included). Arguments as above.
+void BM_CellSensorErrorsOnly(benchmark::State& state) {
+  cv::setNumThreads(1);
+  auto world = MakeWorld(kKits[state.range(0)], true);
+  SimCamera camera(*world);
+  const perception::RgbdFrame ideal = camera.Capture();
+  const perception::SensorProfile profile = perception::NamedSensorProfile(kSensors[state.range(1)]);
+  perception::RgbdFrame frame = ideal;
+  frame.depth = ideal.depth.clone();
+  frame.intensity = ideal.intensity.clone();
+  Rng rng = MakeRng(2);
+  for (auto _ : state) {
+    ideal.depth.copyTo(frame.depth);
+    ideal.intensity.copyTo(frame.intensity);
+    perception::ApplySensorErrors(profile, frame, rng);
+    benchmark::DoNotOptimize(frame.depth.data);
+  }
+  state.SetLabel(std::string(kKits[state.range(0)]) + ", " + kSensors[state.range(1)]);
+}
+BENCHMARK(BM_CellSensorErrorsOnly)->ArgsProduct({benchmark::CreateDenseRange(0, 4, 1), {0, 1, 2}})->Unit(benchmark::kMillisecond);
+
+// The heightmap alone, from one captured frame: how much of a frame's cost under a sensor profile
+// is the heightmap's (its hole fill) rather than the error model's. Arguments as above.
+void BM_CellHeightmapOnly(benchmark::State& state) {
+  cv::setNumThreads(1);
+  auto world = MakeWorld(kKits[state.range(0)], true);
+  SimCameraOptions options;
+  options.sensor = perception::NamedSensorProfile(kSensors[state.range(1)]);
+  SimCamera camera(*world, options);
+  const perception::RgbdFrame frame = camera.Capture();
+  const geometry::Workspace ws;
+  for (auto _ : state) benchmark::DoNotOptimize(perception::ComputeHeightmap(frame, ws).height.data);
+  state.SetLabel(std::string(kKits[state.range(0)]) + ", " + kSensors[state.range(1)]);
+}
+BENCHMARK(BM_CellHeightmapOnly)->ArgsProduct({benchmark::CreateDenseRange(0, 4, 1), {0, 1, 2}})->Unit(benchmark::kMillisecond);
+
 void BM_CellRenderOnly(benchmark::State& state) {
   auto world = MakeWorld(kKits[state.range(0)], true);
   SimCamera camera(*world);

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -20,22 +22,16 @@ namespace {
 constexpr double kMinPointHeight = -0.005;  // points further below the table are noise; dropped.
 constexpr float kEmpty = -std::numeric_limits<float>::infinity();  // cell no point reached.
 
-// One-dimensional maximum of (height, gray) pairs over a window of +-radius, along a line of `n`
+// The maximum of (height, gray) pairs over cells i - radius .. i + radius of a line of `n`
 // contiguous cells. Ties keep the first (lowest index) cell, so output is deterministic. Empty
 // cells hold kEmpty and never win against a seen cell.
-void MaxFilterLine(const float* h_in, const uint8_t* g_in, float* h_out, uint8_t* g_out, int n, int radius) {
-  for (int i = 0; i < n; ++i) {
-    const int lo = std::max(0, i - radius), hi = std::min(n - 1, i + radius);
-    float best = kEmpty;
-    uint8_t best_gray = 0;
-    for (int j = lo; j <= hi; ++j) {  // branchless: which neighbour is higher is data-dependent
-      const uint8_t take = static_cast<uint8_t>(-static_cast<int>(h_in[j] > best));
-      best = std::max(best, h_in[j]);
-      best_gray = static_cast<uint8_t>(best_gray ^ ((best_gray ^ g_in[j]) & take));
-    }
-    h_out[i] = best;
-    g_out[i] = best_gray;
-  }
+std::pair<float, uint8_t> LineMaxAt(const float* h, const uint8_t* g, int i, int n, int radius) {
+  const int lo = std::max(0, i - radius), hi = std::min(n - 1, i + radius);
+  float best = kEmpty;
+  uint8_t best_gray = 0;
+  for (int j = lo; j <= hi; ++j)
+    if (h[j] > best) best = h[j], best_gray = g[j];
+  return {best, best_gray};
 }
 
 }  // namespace
@@ -140,37 +136,37 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
       if (best[cell] != kEmpty) best[cell] = -best[cell];
   if (options.fill_radius > 0 && any_empty) {
     // Separable: the max over the square window is the max over its rows of each row's max over
-    // the window's columns. Row maxima live in a ring of 2 * radius + 1 rows, computed lazily for
-    // the rows around rows that have empty cells. Every row enters the ring before it is filled:
-    // rows after r are not filled yet, and a row with empty cells entered at its own step at the
-    // latest and keeps its slot for the next 2 * radius steps. So filled cells feed no other cell.
-    const int radius = options.fill_radius, span = 2 * radius + 1;
-    std::vector<float> ring(static_cast<size_t>(span) * cols);
-    std::vector<uint8_t> ring_gray(static_cast<size_t>(span) * cols);
-    std::vector<int> ring_row(span, -1);  // which grid row each slot holds
-    for (int r = 0; r < rows; ++r) {
-      float* h_row = best + static_cast<size_t>(r) * cols;
-      uint8_t* g_row = best_gray + static_cast<size_t>(r) * cols;
-      if (std::find(h_row, h_row + cols, kEmpty) == h_row + cols) continue;
-      const int lo = std::max(0, r - radius), hi = std::min(rows - 1, r + radius);
-      for (int j = lo; j <= hi; ++j) {
-        if (ring_row[j % span] == j) continue;
-        const size_t in = static_cast<size_t>(j) * cols, slot = static_cast<size_t>(j % span) * cols;
-        MaxFilterLine(best + in, best_gray + in, &ring[slot], &ring_gray[slot], cols, radius);
-        ring_row[j % span] = j;
-      }
-      for (int c = 0; c < cols; ++c) {
-        if (h_row[c] != kEmpty) continue;
-        float window = kEmpty;
-        uint8_t window_gray = 0;
-        for (int j = lo; j <= hi; ++j) {
-          const size_t slot = static_cast<size_t>(j % span) * cols + c;
-          if (ring[slot] > window) window = ring[slot], window_gray = ring_gray[slot];
+    // the window's columns. Those row maxima are computed only where an empty cell's window needs
+    // them (holes are a few percent of the cells, under a noisy sensor in nearly every row) and
+    // kept for the neighbouring empty cells. All fills are computed before any is written, so
+    // filled cells feed no other cell.
+    const int radius = options.fill_radius;
+    thread_local std::vector<float> row_max;
+    thread_local std::vector<uint8_t> row_max_gray, known;
+    row_max.resize(num_cells);
+    row_max_gray.resize(num_cells);
+    known.assign(num_cells, 0);
+    struct Fill {
+      size_t cell;
+      float height;
+      uint8_t gray;
+    };
+    std::vector<Fill> fills;
+    for (size_t cell = 0; cell < num_cells; ++cell) {
+      if (best[cell] != kEmpty) continue;
+      const int r = static_cast<int>(cell / cols), c = static_cast<int>(cell % cols);
+      Fill fill{cell, kEmpty, 0};
+      for (int j = std::max(0, r - radius); j <= std::min(rows - 1, r + radius); ++j) {
+        const size_t at = static_cast<size_t>(j) * cols + c;
+        if (!known[at]) {
+          std::tie(row_max[at], row_max_gray[at]) = LineMaxAt(best + at - c, best_gray + at - c, c, cols, radius);
+          known[at] = 1;
         }
-        h_row[c] = window;
-        g_row[c] = window_gray;
+        if (row_max[at] > fill.height) fill.height = row_max[at], fill.gray = row_max_gray[at];
       }
+      fills.push_back(fill);
     }
+    for (const Fill& fill : fills) best[fill.cell] = fill.height, best_gray[fill.cell] = fill.gray;
   }
 
   // Cells still empty: never seen, no seen neighbour. Their gray is already 0.

@@ -1,8 +1,9 @@
 #include "form2fit/perception/sensor_profile.h"
 
-#include <array>
+#include <algorithm>
 #include <filesystem>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <set>
 
@@ -24,77 +25,156 @@ constexpr double kShadowTolerance = 1e-3;
 /// Per-pixel flags of the error model, computed on the ideal depth before any change.
 constexpr uint8_t kShadow = 1, kOblique = 2, kStep = 4;
 
+/// The per-pixel loops below are compiled twice, for the x86-64 baseline and for AVX2, and the
+/// faster one is chosen when the program loads (GCC/Clang function multi-versioning): the error
+/// model runs on every simulated frame, and AVX2 doubles the vector width of the build's baseline.
+/// Sanitizer builds keep one version (an ifunc resolver can run before the sanitizer's runtime).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__)
+#define F2F_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define F2F_VECTOR_CLONES
+#endif
+
 /// Per-pixel randomness fast enough for a 616k-pixel frame in a few milliseconds, counter-based:
 /// a pixel's bits are a hash of (frame seed, stream, pixel index), so the loops carry no
-/// generator state from pixel to pixel (no chain to wait on, any order gives the same frame).
-/// Standard normals are the sum of two entries of a table of 4096 normals over sqrt 2 drawn from
-/// the caller's generator (the sum of two independent such normals is standard).
+/// generator state from pixel to pixel (no chain to wait on, any order gives the same frame), and
+/// they vectorise: the hash is 32-bit (no 64-bit vector multiply), and normals need no table
+/// lookup (vector gathers; dropping a 4096-entry table took a sixth off the error model).
 class PixelNoise {
  public:
-  explicit PixelNoise(Rng& rng) : seed_(rng()) {
-    std::normal_distribution<float> normal;
-    for (float& v : table_) v = normal(rng) * float(M_SQRT1_2);
+  explicit PixelNoise(Rng& rng) : seed_(uint32_t(rng())) {}
+  /// 32 well-mixed bits for pixel `index` of stream `stream` (< kStreams): a Weyl step of the
+  /// counter, then the MurmurHash3 finaliser.
+  uint32_t Bits(uint32_t index, uint32_t stream) const {
+    uint32_t z = (index * kStreams + stream) * 0x9E3779B9u + seed_;
+    z = (z ^ (z >> 16)) * 0x85EBCA6Bu;
+    z = (z ^ (z >> 13)) * 0xC2B2AE35u;
+    return z ^ (z >> 16);
   }
-  /// 64 well-mixed bits for pixel `index` of stream `stream` (the SplitMix64 finaliser).
-  uint64_t Bits(uint64_t index, uint64_t stream) const {
-    uint64_t z = seed_ + (index * 4 + stream + 1) * 0x9E3779B97F4A7C15ULL;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
+  /// A standard normal for pixel `index` from streams `stream` .. `stream + kHashes - 1`: the sum
+  /// of their 4 kHashes bytes, standardised (Irwin-Hall with n = 4 kHashes uniforms of 256 values:
+  /// mean 127.5 n, variance n (256^2 - 1) / 12). With two hashes (n = 8) the quantiles are within
+  /// 1.5% of the normal's out to 2 sigma and 4% at 3 sigma, bounded at 4.9 sigma; one hash
+  /// (n = 4) is bounded at 3.5 sigma.
+  template <int kHashes>
+  float Normal(uint32_t index, uint32_t stream) const {
+    constexpr float kN = 4.0f * kHashes, kMean = 127.5f * kN;
+    const float inv_sigma = 1.0f / std::sqrt(kN * (65536.0f - 1.0f) / 12.0f);
+    uint32_t sum = 0;
+    for (int k = 0; k < kHashes; ++k) sum += ByteSum(Bits(index, stream + k));
+    return (float(sum) - kMean) * inv_sigma;
   }
-  /// A standard normal from the low 24 bits of `bits`.
-  float Normal(uint64_t bits) const { return table_[bits & 4095] + table_[(bits >> 12) & 4095]; }
   /// A uniform number in [0, 1) from the high 24 bits of `bits`.
-  static float Unit(uint64_t bits) { return float(bits >> 40) * (1.0f / 16777216.0f); }
+  static float Unit(uint32_t bits) { return float(bits >> 8) * (1.0f / 16777216.0f); }
+
+  /// The streams of Bits: independent numbers for one pixel. The depth normal takes two hashes,
+  /// the intensity's one (its noise is a couple of grey levels, rounded to whole ones).
+  static constexpr uint32_t kDepth = 0, kDropout = 2, kFlying = 3, kFlyingDepth = 4, kIntensity = 5, kStreams = 6;
+  static constexpr int kDepthHashes = 2, kIntensityHashes = 1;
 
  private:
-  uint64_t seed_;
-  std::array<float, 4096> table_;
+  /// The sum of the four bytes of `w`.
+  static uint32_t ByteSum(uint32_t w) {
+    const uint32_t pairs = (w & 0x00FF00FFu) + ((w >> 8) & 0x00FF00FFu);
+    return (pairs & 0xFFFFu) + (pairs >> 16);
+  }
+
+  uint32_t seed_;
 };
 
-/// The streams of PixelNoise::Bits.
-constexpr uint64_t kDepthStream = 0, kFlyingStream = 1, kIntensityStream = 2;
+/// Depth noise and random dropout on one row, where `z` already holds any flying pixel: pixels
+/// without a reading stay as they are, shadowed or oblique ones (`flags`) and dropped ones read 0.
+F2F_VECTOR_CLONES
+void NoiseDepthRow(float* __restrict z, const uint8_t* __restrict flags, int cols, uint32_t row0, const PixelNoise& noise, float sigma_scale, float dropout) {
+  for (int u = 0; u < cols; ++u) {
+    const uint32_t i = row0 + uint32_t(u);
+    const float z0 = z[u];
+    const float noisy = std::max(0.0f, z0 + sigma_scale * z0 * z0 * noise.Normal<PixelNoise::kDepthHashes>(i, PixelNoise::kDepth));
+    const int lost = ((flags[u] & (kShadow | kOblique)) != 0) | (PixelNoise::Unit(noise.Bits(i, PixelNoise::kDropout)) < dropout);
+    z[u] = z0 <= 0 ? z0 : lost ? 0.0f : noisy;
+  }
+}
+
+/// Gaussian intensity noise on one row, rounded and clamped to 0..255.
+F2F_VECTOR_CLONES
+void NoiseIntensityRow(uint8_t* __restrict intensity, int cols, uint32_t row0, const PixelNoise& noise, float sigma) {
+  for (int u = 0; u < cols; ++u) {
+    const float n = noise.Normal<PixelNoise::kIntensityHashes>(row0 + uint32_t(u), PixelNoise::kIntensity);
+    intensity[u] = uint8_t(std::clamp(float(intensity[u]) + sigma * n + 0.5f, 0.0f, 255.0f));
+  }
+}
+
+/// Calls fn(u) for each u < n with flags[u] & mask, in order, reading eight flags at a time: the
+/// flagged pixels (depth steps) are a few per row.
+template <class Fn>
+void ForEachFlagged(const uint8_t* flags, int n, uint8_t mask, Fn fn) {
+  const uint64_t wide = mask * 0x0101010101010101ULL;
+  int u = 0;
+  for (; u + 8 <= n; u += 8) {
+    uint64_t word;
+    std::memcpy(&word, flags + u, 8);
+    if (!(word & wide)) continue;
+    for (int k = 0; k < 8; ++k)
+      if (flags[u + k] & mask) fn(u + k);
+  }
+  for (; u < n; ++u)
+    if (flags[u] & mask) fn(u);
+}
+
+/// The viewpoint's column of every pixel of one row, sign-adjusted so that the scan below looks for
+/// a column above the lowest one seen: s (u - fb / z), with s the sign of the baseline; NaN
+/// where there is no reading (it is never above anything and changes no minimum).
+F2F_VECTOR_CLONES
+void ViewpointColumns(const float* __restrict z, int cols, float fb, float sign, float* __restrict x) {
+  for (int u = 0; u < cols; ++u) x[u] = z[u] > 0 ? sign * (float(u) - fb / z[u]) : std::numeric_limits<float>::quiet_NaN();
+}
 
 /// Marks kShadow where the other viewpoint (baseline along +x_C) cannot see, for a rectified
 /// pair: the viewpoint's column of pixel u is x = u - fx b / z; a surface nearer to it (smaller z)
 /// maps further towards -x for b > 0, so u is hidden when some pixel on its far side maps past it.
+/// `flags` must be all zero: the marks are stored, not added.
 void MarkShadows(const cv::Mat& depth, double fx, double baseline, cv::Mat& flags) {
   if (baseline == 0) return;
   // Single precision: x spans a few hundred pixels, so its rounding (1e-4 px) is far below the
-  // tolerance.
-  const float fb = float(fx * baseline), tolerance = float(kShadowTolerance);
-  const int cols = depth.cols;
-  for (int v = 0; v < depth.rows; ++v) {
-    const float* d = depth.ptr<float>(v);
-    uint8_t* s = flags.ptr<uint8_t>(v);
-    if (baseline > 0) {
-      float lowest = std::numeric_limits<float>::infinity();
-      for (int u = cols - 1; u >= 0; --u) {
-        if (d[u] <= 0) continue;
-        const float x = float(u) - fb / d[u];
-        if (x > lowest + tolerance) s[u] |= kShadow;
-        lowest = std::min(lowest, x);
-      }
-    } else {
-      float highest = -std::numeric_limits<float>::infinity();
-      for (int u = 0; u < cols; ++u) {
-        if (d[u] <= 0) continue;
-        const float x = float(u) - fb / d[u];
-        if (x < highest - tolerance) s[u] |= kShadow;
-        highest = std::max(highest, x);
-      }
+  // tolerance. For b < 0 the columns are negated and the scan runs the other way, so one rule
+  // serves both signs.
+  const float fb = float(fx * baseline), tolerance = float(kShadowTolerance), sign = baseline > 0 ? 1.0f : -1.0f;
+  const int cols = depth.cols, first = baseline > 0 ? cols - 1 : 0, step = baseline > 0 ? -1 : 1;
+  constexpr int kRows = 8;  // rows scanned together: their running minima are independent chains
+  thread_local cv::Mat x;
+  x.create(kRows, cols, CV_32FC1);
+  for (int v0 = 0; v0 < depth.rows; v0 += kRows) {
+    const int rows = std::min(kRows, depth.rows - v0);
+    const float* xr[kRows];
+    uint8_t* s[kRows];
+    float lowest[kRows];
+    for (int r = 0; r < kRows; ++r) {
+      // A short last block repeats its last row: the same marks twice, harmless.
+      const int last = std::min(r, rows - 1);
+      s[r] = flags.ptr<uint8_t>(v0 + last);
+      xr[r] = x.ptr<float>(last);
+      lowest[r] = std::numeric_limits<float>::infinity();
+      if (r < rows) ViewpointColumns(depth.ptr<float>(v0 + r), cols, fb, sign, x.ptr<float>(r));
     }
+    for (int k = 0, u = first; k < cols; ++k, u += step)
+      for (int r = 0; r < kRows; ++r) {
+        const float xu = xr[r][u];
+        s[r][u] = uint8_t((xu > lowest[r] + tolerance) * kShadow);
+        lowest[r] = std::min(lowest[r], xu);  // keeps lowest[r] where xu is NaN
+      }
   }
 }
 
 /// Depth steps: kStep where a 4-neighbour is more than `step` away, with that (furthest)
 /// neighbour's depth in `partner` (read only there); kOblique where the surface is seen too
-/// obliquely (normal over the four neighbours, only where none of them is across a step).
+/// obliquely (normal over the four neighbours, only where none of them is across a step). Added
+/// to `flags`.
+F2F_VECTOR_CLONES
 void MarkStepsAndIncidence(const cv::Mat& depth, const PinholeCamera& cam, double step, double max_incidence, cv::Mat& flags,
                            cv::Mat& partner) {
   const int incidence = max_incidence < M_PI / 2;
   const float min_cos2 = float(std::cos(max_incidence) * std::cos(max_incidence));
-  const float ifx = float(1 / cam.fx), ify = float(1 / cam.fy), cx = float(cam.cx), cy = float(cam.cy);
+  const float fx = float(cam.fx), fy = float(cam.fy), ifx = float(1 / cam.fx), ify = float(1 / cam.fy), cx = float(cam.cx), cy = float(cam.cy);
   const float fstep = float(step);
   const int cols = depth.cols;  // a local bound: the vectoriser must know the trip count
   for (int v = 1; v + 1 < depth.rows; ++v) {
@@ -117,16 +197,16 @@ void MarkStepsAndIncidence(const cv::Mat& depth, const PinholeCamera& cam, doubl
       // Bitwise, not logical, conjunctions: no control flow, so the loop vectorises.
       const int is_step = (z > 0) & (worst > fstep);
       const int all_valid = (l > 0) & (r > 0) & (a > 0) & (b > 0);
-      // Central differences of the back-projected points; the normal is their cross product.
-      const float xl = (u - 1 - cx) * ifx * l, xr = (u + 1 - cx) * ifx * r;
-      const float yl = (v - cy) * ify * l, yr = (v - cy) * ify * r;
-      const float xu = (u - cx) * ifx * a, xd = (u - cx) * ifx * b;
-      const float yu = (v - 1 - cy) * ify * a, yd = (v + 1 - cy) * ify * b;
-      const float ax = xr - xl, ay = yr - yl, az = r - l;
-      const float bx = xd - xu, by = yd - yu, bz = b - a;
-      const float nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
+      // The normal is the cross product of the central differences of the back-projected points
+      // X = z q, with q = (rx, ry, 1) the pixel's ray. The neighbours' rays are q +- (1/fx, 0, 0)
+      // and q +- (0, 1/fy, 0), so the differences are (r - l) q + (r + l) (1/fx, 0, 0) and
+      // (b - a) q + (b + a) (0, 1/fy, 0); their product times fx fy is (nx, ny, nz) below, and
+      // its dot with q is (r + l)(b + a).
       const float rx = (u - cx) * ifx, ry = (v - cy) * ify;  // viewing ray (z = 1)
-      const float dot = nx * rx + ny * ry + nz;
+      const float sx = r + l, sy = b + a;
+      const float nx = -(r - l) * sy * fx, ny = -sx * (b - a) * fy;
+      const float nz = sx * sy - nx * rx - ny * ry;
+      const float dot = sx * sy;
       const float norms2 = (nx * nx + ny * ny + nz * nz) * (rx * rx + ry * ry + 1);
       const int oblique = incidence & (z > 0) & (is_step ^ 1) & all_valid & (norms2 > 0) & (dot * dot < min_cos2 * norms2);
       p[u] = across;
@@ -263,52 +343,43 @@ void ApplySensorErrors(const SensorProfile& profile, RgbdFrame& frame, Rng& rng)
   flags.create(depth.size(), CV_8UC1);
   flags.setTo(0);
   partner.create(depth.size(), CV_32FC1);
-  MarkShadows(depth, frame.camera.fx, profile.baseline, flags);
-  MarkStepsAndIncidence(depth, frame.camera, profile.edge_step, profile.max_incidence, flags, partner);
   if (profile.edge_spread > 0) {
     // Foreground fattening: the nearest depth within the matching window wins across a step.
     depth.copyTo(far);
     far.setTo(std::numeric_limits<float>::max(), depth <= 0);
     const int k = 2 * profile.edge_spread + 1;
     cv::erode(far, nearest, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
-    for (int v = 0; v < depth.rows; ++v) {
-      float* d = depth.ptr<float>(v);
-      const float* n = nearest.ptr<float>(v);
-      for (int u = 0; u < depth.cols; ++u)
-        if (d[u] > 0 && n[u] < d[u] - float(profile.edge_step)) d[u] = n[u];
-    }
   }
   PixelNoise noise(rng);
   const float sigma_scale = float(profile.depth_noise / (profile.depth_noise_distance * profile.depth_noise_distance));
-  const float dropout = float(profile.dropout), flying = float(profile.flying_pixels);
-  const int cols = depth.cols;
-  for (int v = 0; v < depth.rows; ++v) {
+  const float flying = float(profile.flying_pixels), edge_step = float(profile.edge_step);
+  const int rows = depth.rows, cols = depth.cols;
+  // The flags come from the ideal depth, before any row changes. (One interleaved pass down the
+  // image, each row still in cache for every step that reads it, measured 4% slower.)
+  MarkShadows(depth, frame.camera.fx, profile.baseline, flags);
+  MarkStepsAndIncidence(depth, frame.camera, profile.edge_step, profile.max_incidence, flags, partner);
+  for (int v = 0; v < rows; ++v) {
     float* d = depth.ptr<float>(v);
     const uint8_t* f = flags.ptr<uint8_t>(v);
-    const float* p = partner.ptr<float>(v);
-    const uint64_t row0 = static_cast<uint64_t>(v) * cols;
-    for (int u = 0; u < cols; ++u) {
-      const float z0 = d[u];
-      const uint64_t bits = noise.Bits(row0 + u, kDepthStream);
-      float z = z0;
-      if ((f[u] & kStep) && flying > 0) {  // rare: only across depth steps
-        const uint64_t more = noise.Bits(row0 + u, kFlyingStream);
-        if (PixelNoise::Unit(more) < flying) z += PixelNoise::Unit(more << 24) * (p[u] - z);
-      }
-      const bool lost = (f[u] & (kShadow | kOblique)) || PixelNoise::Unit(bits) < dropout;
-      const float noisy = std::max(0.0f, z + sigma_scale * z * z * noise.Normal(bits));
-      d[u] = z0 <= 0 ? z0 : lost ? 0.0f : noisy;
+    const uint32_t row0 = uint32_t(v) * uint32_t(cols);
+    if (profile.edge_spread > 0) {
+      const float* n = nearest.ptr<float>(v);
+      for (int u = 0; u < cols; ++u)
+        if (d[u] > 0 && n[u] < d[u] - edge_step) d[u] = n[u];
     }
+    if (flying > 0) {  // rare: only across depth steps, so a sparse pass before the vector one
+      const float* p = partner.ptr<float>(v);
+      ForEachFlagged(f, cols, kStep, [&](int u) {
+        if (PixelNoise::Unit(noise.Bits(row0 + u, PixelNoise::kFlying)) < flying)
+          d[u] += PixelNoise::Unit(noise.Bits(row0 + u, PixelNoise::kFlyingDepth)) * (p[u] - d[u]);
+      });
+    }
+    NoiseDepthRow(d, f, cols, row0, noise, sigma_scale, float(profile.dropout));
   }
   if (profile.intensity_noise > 0) {
-    const float sigma = float(profile.intensity_noise);
     const int icols = frame.intensity.cols;
-    for (int v = 0; v < frame.intensity.rows; ++v) {
-      uint8_t* i = frame.intensity.ptr<uint8_t>(v);
-      const uint64_t row0 = static_cast<uint64_t>(v) * icols;
-      for (int u = 0; u < icols; ++u)
-        i[u] = uint8_t(std::clamp(float(i[u]) + sigma * noise.Normal(noise.Bits(row0 + u, kIntensityStream)) + 0.5f, 0.0f, 255.0f));
-    }
+    for (int v = 0; v < frame.intensity.rows; ++v)
+      NoiseIntensityRow(frame.intensity.ptr<uint8_t>(v), icols, uint32_t(v) * uint32_t(icols), noise, float(profile.intensity_noise));
   }
 }
 

@@ -32,10 +32,13 @@ TEST(Runner, OracleRandomAndAShippedModelReportThroughOneType) {
   const TrialReport random = RunTrials(kits, ScriptedPolicyFactory("random"), o);
   const nn::Model model = nn::Model::Load(kModels / "tape-runner");
   const TrialReport learned = RunTrials(kits, Form2FitPolicyFactory(model, planning::PlannerPreset("full")), o);
-  const TrialReport paper = RunTrials(kits, Form2FitPolicyFactory(model, planning::PlannerPreset("paper")), o);
+  // The paper's planner places 55-80% of tape runners on development seeds: 24 trials make a
+  // chance shortfall below the bound further down unlikely (8 trials gave 3 of 8 when the
+  // sensor's noise values changed).
+  const TrialReport paper = RunTrials(kits, Form2FitPolicyFactory(model, planning::PlannerPreset("paper")), Protocol(24, 7));
   for (const TrialReport* r : {&oracle, &random, &learned, &paper}) {
-    EXPECT_EQ(r->placements(), 8) << r->policy << ": one tape runner per trial";
-    EXPECT_EQ(r->per_trial.size(), 8u);
+    EXPECT_EQ(r->placements(), int(r->per_trial.size())) << r->policy << ": one tape runner per trial";
+    EXPECT_EQ(r->per_trial.size(), r == &paper ? 24u : 8u);
     EXPECT_EQ(r->per_trial[3].kit_poses[0].x, oracle.per_trial[3].kit_poses[0].x) << "the same scenes for every policy";
     const Json j = r->ToJson();
     EXPECT_EQ(j.at("sensor"), "structured-light");

@@ -295,6 +295,56 @@ TEST(Heightmap, DropoutInsideAFlatRegionIsFilled) {
   EXPECT_LT(max_error, kHeightTol);
 }
 
+// The fill against its definition, on random heights with holes everywhere: each empty cell
+// takes the lowest (or highest) of the cells seen within fill_radius (Chebyshev), the first in
+// row-major order among equals, with that cell's gray; filled cells feed nothing.
+TEST(Heightmap, FillEqualsTheWindowExtremeOfSeenCellsComputedDirectly) {
+  const Workspace ws;
+  RgbdFrame frame = DownLookingFrame();
+  std::mt19937 gen(5);
+  std::uniform_real_distribution<float> depth(0.95f, 1.0f);
+  std::uniform_int_distribution<int> gray(1, 255), keep(0, 99);
+  for (int v = 0; v < frame.depth.rows; ++v)
+    for (int u = 0; u < frame.depth.cols; ++u) {
+      frame.depth.at<float>(v, u) = keep(gen) < 40 ? 0.0f : depth(gen);  // 60% dropout: many holes
+      frame.intensity.at<uint8_t>(v, u) = static_cast<uint8_t>(gray(gen));
+    }
+  // Coarse heights make ties (gray decides which of equals won).
+  for (int v = 0; v < frame.depth.rows; v += 7)
+    for (int u = 0; u < frame.depth.cols; ++u)
+      if (frame.depth.at<float>(v, u) > 0) frame.depth.at<float>(v, u) = 0.97f;
+  const Heightmap seen = ComputeHeightmap(frame, ws, Fill(0));  // gray 0: no point reached the cell
+  ASSERT_GT(cv::countNonZero(seen.gray == 0), 1000) << "the frame must leave many holes";
+  constexpr int kRadius = 2;
+  for (const HeightmapFill fill : {HeightmapFill::kLowest, HeightmapFill::kHighest}) {
+    HeightmapOptions options = Fill(kRadius);
+    options.fill = fill;
+    const Heightmap hm = ComputeHeightmap(frame, ws, options);
+    int checked = 0;
+    for (int r = 0; r < hm.rows(); ++r)
+      for (int c = 0; c < hm.cols(); ++c) {
+        if (seen.gray.at<uint8_t>(r, c) != 0) {
+          ASSERT_EQ(hm.height.at<float>(r, c), seen.height.at<float>(r, c)) << "a seen cell keeps its height";
+          continue;
+        }
+        bool any = false;
+        float best = 0;
+        uint8_t best_gray = 0;
+        for (int j = std::max(0, r - kRadius); j <= std::min(hm.rows() - 1, r + kRadius); ++j)
+          for (int i = std::max(0, c - kRadius); i <= std::min(hm.cols() - 1, c + kRadius); ++i) {
+            if (seen.gray.at<uint8_t>(j, i) == 0) continue;
+            const float h = seen.height.at<float>(j, i);
+            if (!any || (fill == HeightmapFill::kLowest ? h < best : h > best)) best = h, best_gray = seen.gray.at<uint8_t>(j, i);
+            any = true;
+          }
+        ASSERT_EQ(hm.height.at<float>(r, c), best) << r << "," << c;
+        ASSERT_EQ(hm.gray.at<uint8_t>(r, c), best_gray) << r << "," << c;
+        ++checked;
+      }
+    EXPECT_GT(checked, 1000);
+  }
+}
+
 TEST(Heightmap, FillReachesFillRadiusAndDoesNotCascade) {
   const Workspace ws;
   RgbdFrame frame = DownLookingFrame();

@@ -66,6 +66,47 @@ TEST(SensorProfile, StructuredLightNoiseHasTheDocumentedDeviationAndIdealHasNone
   EXPECT_GE(NamedSensorProfile("structured-light").depth_noise, 0.3e-3) << "the issue's floor at the kit";
 }
 
+// Dropout, depth noise and intensity noise are drawn per pixel from separate streams of one
+// counter-based generator: each has its stated size, and they are independent of each other and
+// of the neighbouring pixel.
+TEST(SensorProfile, DropoutAndIntensityNoiseHaveTheirStatedSizesAndTheStreamsAreIndependent) {
+  SensorProfile p = NamedSensorProfile("stereo");
+  p.baseline = 0;  // no shadows: every pixel of the flat table is a candidate for dropout
+  RgbdFrame f = SyntheticFrame(false);
+  Rng rng = MakeRng(12);
+  ApplySensorErrors(p, f, rng);
+  long n = 0, dropped = 0;
+  double sum_d = 0, sum_i = 0, sum_dd = 0, sum_ii = 0, sum_di = 0, sum_dr = 0, sum_dropped_noise = 0;
+  for (int v = 0; v < f.depth.rows; ++v)
+    for (int u = 0; u + 1 < f.depth.cols; ++u) {
+      ++n;
+      const double i = f.intensity.at<uint8_t>(v, u) - 100.0;
+      sum_i += i, sum_ii += i * i;
+      if (f.depth.at<float>(v, u) == 0) {
+        ++dropped;
+        sum_dropped_noise += i;
+        continue;
+      }
+      const double d = (f.depth.at<float>(v, u) - kCameraHeight) / p.depth_noise;
+      const float right = f.depth.at<float>(v, u + 1);
+      const double dr = right > 0 ? (right - kCameraHeight) / p.depth_noise : 0;
+      sum_d += d, sum_dd += d * d, sum_di += d * i, sum_dr += d * dr;
+    }
+  const double rate = double(dropped) / n;
+  EXPECT_NEAR(rate, p.dropout, 0.1 * p.dropout) << "dropout at its stated probability";
+  const double i_sd = std::sqrt(sum_ii / n - (sum_i / n) * (sum_i / n));
+  // Rounding to whole grey levels adds 1/12 to the variance.
+  EXPECT_NEAR(i_sd, std::sqrt(p.intensity_noise * p.intensity_noise + 1.0 / 12), kNoiseTolerance * p.intensity_noise);
+  EXPECT_NEAR(sum_i / n, 0.0, 0.05 * p.intensity_noise) << "unbiased";
+  const long kept = n - dropped;
+  const double d_sd = std::sqrt(sum_dd / kept - (sum_d / kept) * (sum_d / kept));
+  const double i_kept_sd = i_sd;
+  // Correlations: a shared stream or a hash that leaks between neighbours would show here.
+  EXPECT_NEAR(sum_di / kept / (d_sd * i_kept_sd), 0.0, 0.01) << "depth noise vs intensity noise";
+  EXPECT_NEAR(sum_dr / kept / (d_sd * d_sd), 0.0, 0.01) << "depth noise of neighbouring pixels";
+  EXPECT_NEAR(sum_dropped_noise / dropped, 0.0, 0.1 * p.intensity_noise) << "dropout vs intensity noise";
+}
+
 TEST(SensorProfile, NoiseGrowsWithTheSquareOfDepth) {
   SensorProfile p = NamedSensorProfile("structured-light");
   p.dropout = 0;
