@@ -29,7 +29,14 @@ constexpr uint8_t kShadow = 1, kOblique = 2, kStep = 4;
 /// faster one is chosen when the program loads (GCC/Clang function multi-versioning): the error
 /// model runs on every simulated frame, and AVX2 doubles the vector width of the build's baseline.
 /// Sanitizer builds keep one version (an ifunc resolver can run before the sanitizer's runtime).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define F2F_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer) || __has_feature(thread_sanitizer)
+#define F2F_SANITIZED 1
+#endif
+#endif
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(F2F_SANITIZED)
 #define F2F_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define F2F_VECTOR_CLONES
