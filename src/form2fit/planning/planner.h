@@ -40,9 +40,12 @@ struct PlannerOptions {
   /// on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised region under
   /// the pick (a heightmap cue, the same connected region the pose fit takes), so the whole
   /// object's descriptors vote for each place and turn, with squared distances: the score the
-  /// placement cross-entropy trains (nn::LossOptions; 40 mm and 8 mm are its 10 and 2 network
-  /// pixels of the cpu profile, 20 and 4 of the paper profile). 0: the {-r,0,r}^2 patch.
-  double object_patch_radius = 0.040;
+  /// placement cross-entropy trains (nn::LossOptions, over 40 mm). 80 mm (20 network pixels of the
+  /// cpu profile) takes in the whole of a long object, whose far ends break its near symmetry:
+  /// on tuning seeds 11 and 12 the paper's planner placed 0.22 / 0.28 of the deodorants at 40 mm
+  /// and 0.34 / 0.38 at 80, with the other kits within two trials of 40 mm's (docs/RESULTS.md).
+  /// 8 mm is 2 network pixels of the cpu profile. 0: the {-r,0,r}^2 patch.
+  double object_patch_radius = 0.080;
   double object_patch_stride = 0.008;
   /// The turn between bins: a parabola through the best pair's distances at its rotation and the
   /// two neighbouring ones gives a fraction of a bin (at most half) to add (false: whole bins).

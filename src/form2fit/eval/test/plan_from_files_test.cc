@@ -28,6 +28,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using perception::Heightmap;
+
 using perception::testing::TempDir;
 
 /// A heightmap PNG rounds each height to the nearest 0.1 mm count: half a count, plus float32
@@ -50,10 +51,15 @@ constexpr int kEdgeCells = 167;
 constexpr double kPlaceTolerance = 1.0;  // heightmap cells
 constexpr double kThetaTolerance = 1.0 * M_PI / 180;
 /// The pick among the 30 best suction pixels, all on the object: with the object patch the whole
-/// object votes, so neighbouring picks score within the files' rounding of each other, and files
-/// moved one pick (and with it the place) by one network pixel in these scenes, for both planners;
-/// the action is the same object at the same pose. Allowed: one network pixel, diagonally.
-const double kNeighbourPixel = 2.0 * std::sqrt(2.0);  // heightmap cells
+/// object votes (80 mm takes in all of a tape runner), so picks anywhere on it score within the
+/// files' rounding of each other, and files moved the pick (and with it the place) by up to 11
+/// cells in these scenes; the action is the same object at the same pose. So the check is where
+/// the object lands: the centroid of the plan's landing footprint, and the footprint's size (the
+/// same object). Measured over these scenes: the centroids within 0.8 cells of each other for the
+/// paper's planner, 0.4 for the default one (whose finish is allowed kPlaceTolerance), and the
+/// footprints' sizes within 3%.
+constexpr double kLandingTolerance = 2.0;  // heightmap cells (4 mm, one network pixel)
+constexpr double kFootprintFraction = 0.1;  // the footprints' sizes, relative
 /// The sub-bin turn is continuous in the descriptor distances: files moved it by under 0.1 degrees
 /// in 15 of these 16 plans and by 2.5 degrees in one (a flat parabola through the neighbouring
 /// bins). Allowed: 3 degrees, a fifth of what the success judge allows.
@@ -103,6 +109,21 @@ const nn::Model& TapeRunnerModel() {
   return model;
 }
 
+/// Where a plan puts the object: the mean of its landing footprint (heightmap cells).
+Eigen::Vector2d LandingCentroid(const planning::Plan& plan) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const auto& rc : plan.landing_rc) sum += rc;
+  return plan.landing_rc.empty() ? sum : Eigen::Vector2d(sum / double(plan.landing_rc.size()));
+}
+
+/// The same object at the same pose: the landing footprints agree in place and size.
+void ExpectSameLanding(const planning::Plan& a, const planning::Plan& b, double tolerance) {
+  ASSERT_FALSE(a.landing_rc.empty());
+  const double off = (LandingCentroid(a) - LandingCentroid(b)).norm();
+  EXPECT_LE(off, tolerance);
+  EXPECT_NEAR(double(b.landing_rc.size()), double(a.landing_rc.size()), kFootprintFraction * a.landing_rc.size()) << "the same object";
+}
+
 /// Cells where |a - b| > tolerance.
 int CellsOff(const Heightmap& a, const Heightmap& b, double tolerance) {
   cv::Mat difference;
@@ -123,7 +144,7 @@ TEST(PlanFromFiles, HeightmapsFromWrittenFilesEqualTheOneInMemoryWithinTheRoundi
 }
 
 // The paper's planner (the best pick-place pair, no pose or shape fit) makes discrete choices on the
-// network maps: files 0.05 mm off give its rotation exactly, its pick and place within one network
+// network maps: files 0.05 mm off give its rotation exactly, the object landing within one network
 // pixel and its sub-bin turn within kSubBinTolerance.
 TEST(PlanFromFiles, ThePaperPlannerPlansTheSameFromWrittenFiles) {
   const geometry::Workspace ws;
@@ -137,16 +158,15 @@ TEST(PlanFromFiles, ThePaperPlannerPlansTheSameFromWrittenFiles) {
     for (const Heightmap* files : {&s.written, &s.from_frame_files}) {
       const planning::Plan from_files = planning::PlanStep(TapeRunnerModel(), *files, ws, paper);
       ASSERT_TRUE(from_files.valid);
-      EXPECT_LE((from_files.pick_rc - plan.pick_rc).norm(), kNeighbourPixel);
-      EXPECT_LE((from_files.place_rc - plan.place_rc).norm(), kNeighbourPixel);
+      ExpectSameLanding(plan, from_files, kLandingTolerance);
       EXPECT_EQ(from_files.rotation, plan.rotation);
       EXPECT_LE(std::abs(from_files.theta - plan.theta), kSubBinTolerance);
     }
   }
 }
 
-// The default planner picks the same point and the same rotation from files; its continuous
-// finish lands within a cell and a degree.
+// The default planner takes the same object and the same rotation from files; its continuous
+// finish lands the object within a cell and a degree.
 TEST(PlanFromFiles, TheDefaultPlannerPicksAndTurnsTheSameFromWrittenFiles) {
   const geometry::Workspace ws;
   for (uint64_t seed = 0; seed < kScenes; ++seed) {
@@ -157,9 +177,8 @@ TEST(PlanFromFiles, TheDefaultPlannerPicksAndTurnsTheSameFromWrittenFiles) {
     for (const Heightmap* files : {&s.written, &s.from_frame_files}) {
       const planning::Plan from_files = planning::PlanStep(TapeRunnerModel(), *files, ws);
       ASSERT_TRUE(from_files.valid);
-      EXPECT_LE((from_files.pick_rc - plan.pick_rc).norm(), kNeighbourPixel);
+      ExpectSameLanding(plan, from_files, kPlaceTolerance);
       EXPECT_EQ(from_files.rotation, plan.rotation);
-      EXPECT_LE((from_files.place_rc - plan.place_rc).norm(), kPlaceTolerance + kNeighbourPixel);
       EXPECT_LE(std::abs(from_files.theta - plan.theta), kThetaTolerance);
     }
   }
