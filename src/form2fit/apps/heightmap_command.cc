@@ -13,6 +13,7 @@ struct HeightmapFlags {
   std::string frame;
   std::string out;
   int fill_radius = 3;
+  double flying_step_mm = perception::HeightmapOptions{}.flying_pixel_step * 1e3;
 };
 
 // The perception path on captured files: the same function the simulated cell uses.
@@ -22,6 +23,10 @@ void HeightmapCommand(const HeightmapFlags& f) {
   perception::HeightmapOptions opt;
   if (f.fill_radius < 0 || f.fill_radius > 20) throw InputError(fmt::format("--fill-radius: must be in [0, 20], got {}", f.fill_radius));
   opt.fill_radius = f.fill_radius;
+  if (!(f.flying_step_mm == 0 || (f.flying_step_mm > 4 * opt.flying_pixel_tolerance * 1e3 && f.flying_step_mm <= 1000)))
+    throw InputError(fmt::format("--flying-pixel-step-mm: must be 0 (off) or in ({}, 1000], got {}", 4 * opt.flying_pixel_tolerance * 1e3,
+                                 f.flying_step_mm));
+  opt.flying_pixel_step = f.flying_step_mm * 1e-3;
   const perception::Heightmap hm = perception::ComputeHeightmap(frame, ws, opt);
   std::filesystem::create_directories(f.out);
   perception::WriteHeightmap(f.out, "heightmap", hm);
@@ -41,6 +46,9 @@ void AddHeightmapCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("heightmap", "Grayscale + height heightmaps from captured RGB-D files (a real sensor's or scene render's)");
   cmd->add_option("--frame", f->frame, "Folder with intensity.png (8-bit), depth.png (uint16) and camera.json (its depth_unit_m; 1 mm if absent)")->required();
   cmd->add_option("--fill-radius", f->fill_radius, "Fill unseen cells from valid cells within this many cells")->capture_default_str();
+  cmd->add_option("--flying-pixel-step-mm", f->flying_step_mm,
+                  "Drop readings that lie between the two sides of a depth jump of at least this much (flying pixels; 0: keep all)")
+      ->capture_default_str();
   cmd->add_option("--out", f->out, "Output folder")->required();
   cmd->callback([f] { HeightmapCommand(*f); });
 }

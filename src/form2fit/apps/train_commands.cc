@@ -17,6 +17,7 @@ struct TrainFlags {
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
   int steps = 0, batch = 0, threads = 0, valid_every = 0, flip_non_matches = -1;
   double placement_weight = -1;
+  int placement_radius = -1, placement_stride = 0;
   int rotations_per_sample = 0;
   unsigned long long seed = 1;
   double learning_rate = 0;
@@ -63,6 +64,8 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train.threads = f.threads;
   if (f.flip_non_matches >= 0) cfg.train.loss.flip_non_matches = f.flip_non_matches;
   if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
+  if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
+  if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
   if (f.rotations_per_sample > 0) cfg.train.loss.rotations_per_sample = f.rotations_per_sample;
   cfg.resume = f.resume;
   cfg.init = f.init;
@@ -113,6 +116,13 @@ void AddTrainCommands(CLI::App& app) {
                     "Matching: weight of the placement cross-entropy (the object slid over every forwarded kit image; 0: off; default: "
                     "the profile's)")
       ->check(CLI::Range(0.0, 1e6));
+  train->add_option("--placement-radius", f->placement_radius,
+                    "Matching: the placement cross-entropy takes the object's pixels within this many network pixels of the anchor "
+                    "(default: the profile's)")
+      ->check(CLI::Range(0, 100));
+  train->add_option("--placement-stride", f->placement_stride,
+                    "Matching: ... on a grid of this many network pixels (default: the profile's)")
+      ->check(CLI::Range(1, 100));
   train->add_option("--rotations-per-pair", f->rotations_per_sample,
                     "Matching: kit rotations forwarded per pair, the true one and its half turn included (default: the profile's)")
       ->check(CLI::Range(1, 20));

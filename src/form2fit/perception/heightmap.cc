@@ -34,7 +34,78 @@ std::pair<float, uint8_t> LineMaxAt(const float* h, const uint8_t* g, int i, int
   return {best, best_gray};
 }
 
+constexpr int kFlyingReach = 4;  // pixels FlyingPixels looks along each way for present readings.
+
+// One side of a pixel along a line: the first three present readings within kFlyingReach (0:
+// none), read through `at(k)`, k = 1, 2, ...
+struct Side {
+  float z[3] = {0, 0, 0};
+  bool empty() const { return z[0] == 0; }
+  /// The side's surface: its nearest reading where the next agrees within `tol`, else the next one
+  /// where the one after agrees (the nearest flies too), else 0 (a ramp, or too little seen).
+  float Level(float tol) const {
+    for (int i = 0; i < 2; ++i)
+      if (z[i + 1] > 0 && std::abs(z[i] - z[i + 1]) < tol) return z[i];
+    return 0;
+  }
+};
+
+template <class At>
+Side SideReadings(At at) {
+  Side s;
+  for (int k = 1, n = 0; k <= kFlyingReach && n < 3; ++k)
+    if (const float z = at(k); z > 0) s.z[n++] = z;
+  return s;
+}
+
+// Whether depth d flies between sides l and r (FlyingPixels' rule).
+inline bool Flies(const Side& l, const Side& r, float d, float step, float tol) {
+  if (l.empty() || r.empty()) {  // beside a gap (a shadow, a steep wall): off the flat surface on the other side
+    const Side& seen = l.empty() ? r : l;
+    const float level = seen.z[1] > 0 && std::abs(seen.z[0] - seen.z[1]) < tol ? seen.z[0] : 0;
+    return level > 0 && std::abs(d - level) > 2 * tol;
+  }
+  const float lv = l.Level(tol), rv = r.Level(tol);
+  if (lv == 0 || rv == 0) return false;
+  const float lo = std::min(lv, rv), hi = std::max(lv, rv);
+  return hi - lo >= step && d > lo + tol && d < hi - tol;
+}
+
 }  // namespace
+
+cv::Mat FlyingPixels(const cv::Mat& depth, double step, double tolerance) {
+  if (depth.type() != CV_32FC1) throw InputError("FlyingPixels: depth must be CV_32FC1 metres");
+  if (!(step > 4 * tolerance && tolerance > 0))
+    throw InputError(fmt::format("FlyingPixels: step {} m must exceed 4 x tolerance {} m > 0", step, tolerance));
+  cv::Mat out = cv::Mat::zeros(depth.size(), CV_8UC1);
+  const float st = static_cast<float>(step), tol = static_cast<float>(tolerance);
+  const int rows = depth.rows, cols = depth.cols;
+  for (int v = 0; v < rows; ++v) {
+    const float* row = depth.ptr<float>(v);
+    uint8_t* o = out.ptr<uint8_t>(v);
+    for (int u = 0; u < cols; ++u) {
+      const float d = row[u];
+      if (!(d > 0)) continue;
+      // Cheap reject: no step within reach along the row or the column.
+      const int u0 = std::max(0, u - kFlyingReach), u1 = std::min(cols - 1, u + kFlyingReach);
+      const int v0 = std::max(0, v - kFlyingReach), v1 = std::min(rows - 1, v + kFlyingReach);
+      float lo = d, hi = d;
+      for (int x = u0; x <= u1; ++x)
+        if (row[x] > 0) lo = std::min(lo, row[x]), hi = std::max(hi, row[x]);
+      for (int y = v0; y <= v1; ++y)
+        if (const float z = depth.at<float>(y, u); z > 0) lo = std::min(lo, z), hi = std::max(hi, z);
+      if (hi - lo < st) continue;
+      auto horizontal = [&](int sign) {
+        return SideReadings([&](int k) { const int x = u + sign * k; return x >= 0 && x < cols ? row[x] : 0.0f; });
+      };
+      auto vertical = [&](int sign) {
+        return SideReadings([&](int k) { const int y = v + sign * k; return y >= 0 && y < rows ? depth.at<float>(y, u) : 0.0f; });
+      };
+      if (Flies(horizontal(-1), horizontal(1), d, st, tol) || Flies(vertical(-1), vertical(1), d, st, tol)) o[u] = 255;
+    }
+  }
+  return out;
+}
 
 Heightmap Heightmap::Columns(int col0, int ncols) const {
   if (col0 < 0 || ncols < 0 || col0 + ncols > cols())
@@ -52,6 +123,9 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
   frame.Validate("ComputeHeightmap: frame");
   if (options.fill_radius < 0)
     throw InputError(fmt::format("ComputeHeightmap: fill_radius: must be >= 0, got {}", options.fill_radius));
+  const cv::Mat flying = options.flying_pixel_step > 0
+                             ? FlyingPixels(frame.depth, options.flying_pixel_step, options.flying_pixel_tolerance)
+                             : cv::Mat::zeros(frame.depth.size(), CV_8UC1);
 
   const int rows = workspace.rows(), cols = workspace.cols();
   const double s = workspace.pixel_size();
@@ -96,9 +170,10 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
     const double h_v = b * R(2, 1) + R(2, 2);
     const float* depth_row = frame.depth.ptr<float>(v);
     const uint8_t* gray_row = frame.intensity.ptr<uint8_t>(v);
+    const uint8_t* flying_row = flying.ptr<uint8_t>(v);
     for (int u = 0; u < width; ++u) {
       const double z = depth_row[u];
-      if (!(z > 0)) continue;  // dropout
+      if (!(z > 0) || flying_row[u]) continue;  // dropout, or a flying pixel
       const double h = z * (h_u[u] + h_v) + t_z;
       if (h < kMinPointHeight) continue;
       const double col_f = z * (col_u[u] + col_v) + col_0;

@@ -26,7 +26,28 @@ struct HeightmapOptions {
   /// kLowest keeps objects their true size: with kHighest a 35 mm tall object 0.3 m off the
   /// camera axis grew by its 3-cell shadow and image-difference masks lost ~10% IoU.
   HeightmapFill fill = HeightmapFill::kLowest;
+  /// Flying pixels (FlyingPixels) are dropped before the points are binned, so the fill gives
+  /// their cells the surface around them: a depth jump of at least this much (metres; 0: no
+  /// filter) across the four pixels around one, and that pixel more than flying_pixel_tolerance
+  /// from both sides. Mixed readings at a cavity's rim otherwise move the hole's edge by a cell
+  /// toward one side (structured light, 30% of edge pixels: the deodorants' 60 mm holes read 2 mm
+  /// off and the objects jammed on the rim; docs/SENSORS.md).
+  double flying_pixel_step = 0.010;
+  double flying_pixel_tolerance = 0.002;
 };
+
+/// Flying pixels of a depth image (CV_32FC1, metres along the optical axis, 0: no reading):
+/// CV_8UC1, 255 where a pixel lies between the two sides of a depth step, which real surfaces do
+/// not. Along a row or a column, each side's level is its nearest present reading within four
+/// pixels (shadows and steep walls leave gaps next to a step) where the next one agrees within
+/// `tolerance`, or the next one where the one after agrees (a neighbour that flies too). A pixel
+/// flies when both sides have a level, the levels differ by at least `step` and its depth is more
+/// than `tolerance` inside both; or when one side has no reading (a shadow: the reading across the
+/// step is missing), the other a level, and the pixel is more than 2 `tolerance` off it. A ramp
+/// (a side without a level), a thin ridge (not between its sides), a surface's edge at a shadow (on
+/// its own level) and sensor noise (well under `tolerance`) are kept.
+/// @throws InputError unless step > 4 tolerance > 0 and depth is CV_32FC1.
+cv::Mat FlyingPixels(const cv::Mat& depth, double step, double tolerance);
 
 /// Two aligned channels on the workspace grid, rows along +y and columns along +x of W.
 struct Heightmap {

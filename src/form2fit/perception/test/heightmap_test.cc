@@ -401,6 +401,110 @@ TEST(Heightmap, RejectsNegativeFillRadius) {
                        "fill_radius: must be >= 0, got -1"));
 }
 
+// Flying pixels on one image row of a 9 x 40 depth image (metres), every row alike, so that the
+// row's pattern alone decides (the columns are flat).
+cv::Mat RowImage(const std::vector<float>& row) {
+  cv::Mat depth(9, static_cast<int>(row.size()), CV_32FC1);
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) depth.at<float>(v, u) = row[u];
+  return depth;
+}
+
+// The flagged columns of the middle row.
+std::vector<int> FlaggedColumns(const cv::Mat& depth) {
+  const cv::Mat flags = FlyingPixels(depth, HeightmapOptions{}.flying_pixel_step, HeightmapOptions{}.flying_pixel_tolerance);
+  std::vector<int> out;
+  for (int u = 0; u < flags.cols; ++u)
+    if (flags.at<uint8_t>(depth.rows / 2, u)) out.push_back(u);
+  return out;
+}
+
+// A flat row at `near` for columns < `edge` and at `far` from it on, with depth noise (0 stays 0).
+std::vector<float> StepRow(float near, float far, int edge, uint32_t seed, int n = 40) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.0f, 0.00035f);  // structured-light's 1 sigma at 1 m
+  std::vector<float> row(n);
+  for (int u = 0; u < n; ++u) {
+    const float z = u < edge ? near : far;
+    row[u] = z > 0 ? z + noise(rng) : 0.0f;  // 0: no reading
+  }
+  return row;
+}
+
+TEST(FlyingPixels, FlagsAReadingBetweenTheTwoSidesOfAStepAndKeepsTheSurfaces) {
+  // A 60 mm rim (0.93 m) above a cavity floor (0.99 m), as at the deodorants' holes.
+  for (uint32_t seed = 0; seed < 20; ++seed) {
+    std::vector<float> row = StepRow(0.93f, 0.99f, 20, seed);
+    EXPECT_TRUE(FlaggedColumns(RowImage(row)).empty()) << "a clean step, seed " << seed;
+    row[19] = 0.95f;  // the rim's last pixel reads a third of the way down
+    EXPECT_EQ(FlaggedColumns(RowImage(row)), std::vector<int>({19})) << "seed " << seed;
+    row[20] = 0.97f;  // and its neighbour across the step flies too
+    EXPECT_EQ(FlaggedColumns(RowImage(row)), std::vector<int>({19, 20})) << "seed " << seed;
+  }
+}
+
+TEST(FlyingPixels, FlagsAReadingOffItsSurfaceBesideAShadow) {
+  std::vector<float> row = StepRow(0.93f, 0.0f, 20, 1);  // no reading from column 20 on (a shadow)
+  EXPECT_TRUE(FlaggedColumns(RowImage(row)).empty()) << "the rim's edge at the shadow is on its own level";
+  row[19] = 0.945f;  // 15 mm below the rim: what the shadowed floor mixed in
+  EXPECT_EQ(FlaggedColumns(RowImage(row)), std::vector<int>({19}));
+}
+
+TEST(FlyingPixels, KeepsRampsRidgesAndNoise) {
+  // A 70 degree wall seen from above: 4 mm deeper per pixel, 15 pixels (60 mm) between flats.
+  std::vector<float> ramp(40);
+  for (int u = 0; u < 40; ++u) ramp[u] = 0.93f + 0.004f * std::clamp(u - 12, 0, 15);
+  EXPECT_TRUE(FlaggedColumns(RowImage(ramp)).empty());
+  // A one-pixel ridge 30 mm above a flat floor (a thin part's edge): not between its sides.
+  std::vector<float> ridge = StepRow(0.97f, 0.97f, 0, 2);
+  ridge[20] = 0.94f;
+  EXPECT_TRUE(FlaggedColumns(RowImage(ridge)).empty());
+  // Noise three times structured-light's on a plane.
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.001f);
+  cv::Mat plane(60, 80, CV_32FC1);
+  for (int v = 0; v < plane.rows; ++v)
+    for (int u = 0; u < plane.cols; ++u) plane.at<float>(v, u) = 0.97f + noise(rng);
+  EXPECT_EQ(cv::countNonZero(FlyingPixels(plane, 0.01, 0.002)), 0);
+}
+
+TEST(FlyingPixels, RejectsAStepThatDoesNotExceedFourTolerancesNamingBoth) {
+  EXPECT_TRUE(Contains(MessageOf([&] { FlyingPixels(cv::Mat::zeros(9, 9, CV_32FC1), 0.008, 0.002); }), "step 0.008 m must exceed 4 x tolerance 0.002 m"));
+}
+
+TEST(Heightmap, AFlyingPixelAtAStepDoesNotRaiseTheTableBeyondIt) {
+  const Workspace ws;
+  // A 10 cm box under the camera; every pixel on its +x edge reads halfway down to the table,
+  // as flying pixels do. Their points lie over the table just beyond the box (the rays fan out).
+  RgbdFrame frame = DownLookingFrame();
+  RenderBox(frame, Eigen::Vector3d(-0.05, -0.05, 0), Eigen::Vector3d(0.05, 0.05, 0.1), 200, 100);
+  int flown = 0;
+  for (int v = 0; v < frame.depth.rows; ++v)
+    for (int u = 1; u + 1 < frame.depth.cols; ++u)
+      if (frame.depth.at<float>(v, u) < 0.95f && frame.depth.at<float>(v, u + 1) > 0.95f) {
+        frame.depth.at<float>(v, u) = 0.95f;
+        ++flown;
+        break;
+      }
+  ASSERT_GT(flown, 50);
+  HeightmapOptions keep;
+  keep.flying_pixel_step = 0;
+  const Heightmap kept = ComputeHeightmap(frame, ws, keep), filtered = ComputeHeightmap(frame, ws);
+  // The table cells right of the box (x in [0.05, 0.058), columns 257-260): raised by the flying points when they
+  // are kept, at the table's height when they are dropped; the box's top is the same in both.
+  const int row = ws.rows() / 2;
+  int raised_kept = 0, raised_filtered = 0;
+  for (int c = ws.cols() / 2 + 25; c <= ws.cols() / 2 + 28; ++c) {
+    for (int r = row - 20; r <= row + 20; ++r) {
+      raised_kept += kept.height.at<float>(r, c) > 0.01f;
+      raised_filtered += filtered.height.at<float>(r, c) > 0.01f;
+    }
+  }
+  EXPECT_GT(raised_kept, 20) << "the test must put flying points over the table";
+  EXPECT_EQ(raised_filtered, 0);
+  EXPECT_NEAR(filtered.height.at<float>(row, ws.cols() / 2), 0.1, kHeightTol);
+}
+
 // A heightmap whose every cell differs, for split and file tests.
 Heightmap PatternHeightmap(const Workspace& ws, uint32_t seed) {
   std::mt19937 rng(seed);
