@@ -42,10 +42,11 @@ struct Side {
   float z[3] = {0, 0, 0};
   bool empty() const { return z[0] == 0; }
   /// The side's surface: its nearest reading where the next agrees within `tol`, else the next one
-  /// where the one after agrees (the nearest flies too), else 0 (a ramp, or too little seen).
+  /// where the one after agrees and the nearest is more than 2 `tol` off it (the nearest flies
+  /// too; on a curved ramp it is a slope away), else 0 (a ramp, or too little seen).
   float Level(float tol) const {
-    for (int i = 0; i < 2; ++i)
-      if (z[i + 1] > 0 && std::abs(z[i] - z[i + 1]) < tol) return z[i];
+    if (z[1] > 0 && std::abs(z[0] - z[1]) < tol) return z[0];
+    if (z[2] > 0 && std::abs(z[1] - z[2]) < tol && std::abs(z[0] - z[1]) > 2 * tol) return z[1];
     return 0;
   }
 };
@@ -86,15 +87,11 @@ cv::Mat FlyingPixels(const cv::Mat& depth, double step, double tolerance) {
     for (int u = 0; u < cols; ++u) {
       const float d = row[u];
       if (!(d > 0)) continue;
-      // Cheap reject: no step within reach along the row or the column.
-      const int u0 = std::max(0, u - kFlyingReach), u1 = std::min(cols - 1, u + kFlyingReach);
-      const int v0 = std::max(0, v - kFlyingReach), v1 = std::min(rows - 1, v + kFlyingReach);
-      float lo = d, hi = d;
-      for (int x = u0; x <= u1; ++x)
-        if (row[x] > 0) lo = std::min(lo, row[x]), hi = std::max(hi, row[x]);
-      for (int y = v0; y <= v1; ++y)
-        if (const float z = depth.at<float>(y, u); z > 0) lo = std::min(lo, z), hi = std::max(hi, z);
-      if (hi - lo < st) continue;
+      // Most pixels lie on a surface with all four neighbours within tolerance: they keep. (A pixel
+      // the full rule would flag among such neighbours needs three in a row flying to one depth.)
+      const float left = u > 0 ? row[u - 1] : 0.0f, right = u + 1 < cols ? row[u + 1] : 0.0f;
+      const float up = v > 0 ? depth.ptr<float>(v - 1)[u] : 0.0f, down = v + 1 < rows ? depth.ptr<float>(v + 1)[u] : 0.0f;
+      if (std::abs(left - d) < tol && std::abs(right - d) < tol && std::abs(up - d) < tol && std::abs(down - d) < tol) continue;
       auto horizontal = [&](int sign) {
         return SideReadings([&](int k) { const int x = u + sign * k; return x >= 0 && x < cols ? row[x] : 0.0f; });
       };

@@ -40,7 +40,8 @@ struct HeightmapOptions {
 /// CV_8UC1, 255 where a pixel lies between the two sides of a depth step, which real surfaces do
 /// not. Along a row or a column, each side's level is its nearest present reading within four
 /// pixels (shadows and steep walls leave gaps next to a step) where the next one agrees within
-/// `tolerance`, or the next one where the one after agrees (a neighbour that flies too). A pixel
+/// `tolerance`, or the next one where the one after agrees and the nearest is more than 2
+/// `tolerance` off it (a neighbour that flies too; on a curved surface it is a slope away). A pixel
 /// flies when both sides have a level, the levels differ by at least `step` and its depth is more
 /// than `tolerance` inside both; or when one side has no reading (a shadow: the reading across the
 /// step is missing), the other a level, and the pixel is more than 2 `tolerance` off it. A ramp
