@@ -58,7 +58,9 @@ form2fit_module(geometry DEPS form2fit_common PkgConfig::POLYCLIPPING tinyobjloa
 form2fit_module(perception DEPS form2fit_geometry ${OpenCV_LIBS})
 # The sensor model's per-pixel loops are written branch-free for the vectoriser, which -O2's cost
 # model leaves alone (a structured-light frame: 13 -> 9 ms, docs/BENCHMARKS.md).
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/form2fit/perception/sensor_profile.cc PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-trapping-math>")
+# The heightmap's flying-pixel filter likewise.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/form2fit/perception/sensor_profile.cc ${CMAKE_SOURCE_DIR}/src/form2fit/perception/heightmap.cc
+                            PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-trapping-math>")
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot mujoco::mujoco)

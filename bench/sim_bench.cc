@@ -83,6 +83,20 @@ void BM_CellHeightmapOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_CellHeightmapOnly)->ArgsProduct({benchmark::CreateDenseRange(0, 4, 1), {0, 1, 2}})->Unit(benchmark::kMillisecond);
 
+// The flying-pixel filter alone (ComputeHeightmap's first pass) on one frame of each sensor.
+void BM_CellFlyingPixelsOnly(benchmark::State& state) {
+  cv::setNumThreads(1);
+  auto world = MakeWorld(kKits[state.range(0)], true);
+  SimCameraOptions options;
+  options.sensor = perception::NamedSensorProfile(kSensors[state.range(1)]);
+  SimCamera camera(*world, options);
+  const perception::RgbdFrame frame = camera.Capture();
+  const perception::HeightmapOptions o;
+  for (auto _ : state) benchmark::DoNotOptimize(perception::FlyingPixels(frame.depth, o.flying_pixel_step, o.flying_pixel_tolerance).data);
+  state.SetLabel(std::string(kKits[state.range(0)]) + ", " + kSensors[state.range(1)]);
+}
+BENCHMARK(BM_CellFlyingPixelsOnly)->ArgsProduct({benchmark::CreateDenseRange(0, 4, 1), {0, 1, 2}})->Unit(benchmark::kMillisecond);
+
 void BM_CellRenderOnly(benchmark::State& state) {
   auto world = MakeWorld(kKits[state.range(0)], true);
   SimCamera camera(*world);

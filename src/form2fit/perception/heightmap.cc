@@ -11,10 +11,12 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "form2fit/common/error.h"
 #include "form2fit/perception/image_io.h"
+#include "form2fit/perception/vector_clones.h"
 
 namespace form2fit::perception {
 namespace {
@@ -37,9 +39,13 @@ std::pair<float, uint8_t> LineMaxAt(const float* h, const uint8_t* g, int i, int
 constexpr int kFlyingReach = 4;  // pixels FlyingPixels looks along each way for present readings.
 
 // One side of a pixel along a line: the first three present readings within kFlyingReach (0:
-// none), read through `at(k)`, k = 1, 2, ...
+// none), `stride` floats apart in a zero-padded image.
 struct Side {
   float z[3] = {0, 0, 0};
+  Side(const float* p, std::ptrdiff_t stride) {
+    for (int k = 1, n = 0; k <= kFlyingReach && n < 3; ++k)
+      if (const float x = p[k * stride]; x > 0) z[n++] = x;
+  }
   bool empty() const { return z[0] == 0; }
   /// The side's surface: its nearest reading where the next agrees within `tol`, else the next one
   /// where the one after agrees and the nearest is more than 2 `tol` off it (the nearest flies
@@ -51,14 +57,6 @@ struct Side {
   }
 };
 
-template <class At>
-Side SideReadings(At at) {
-  Side s;
-  for (int k = 1, n = 0; k <= kFlyingReach && n < 3; ++k)
-    if (const float z = at(k); z > 0) s.z[n++] = z;
-  return s;
-}
-
 // Whether depth d flies between sides l and r (FlyingPixels' rule).
 inline bool Flies(const Side& l, const Side& r, float d, float step, float tol) {
   if (l.empty() || r.empty()) {  // beside a gap (a shadow, a steep wall): off the flat surface on the other side
@@ -66,10 +64,50 @@ inline bool Flies(const Side& l, const Side& r, float d, float step, float tol) 
     const float level = seen.z[1] > 0 && std::abs(seen.z[0] - seen.z[1]) < tol ? seen.z[0] : 0;
     return level > 0 && std::abs(d - level) > 2 * tol;
   }
+  // Within tolerance of both nearest readings: a surface (three readings in a row at one depth).
+  if (std::abs(d - l.z[0]) < tol && std::abs(d - r.z[0]) < tol) return false;
   const float lv = l.Level(tol), rv = r.Level(tol);
   if (lv == 0 || rv == 0) return false;
   const float lo = std::min(lv, rv), hi = std::max(lv, rv);
   return hi - lo >= step && d > lo + tol && d < hi - tol;
+}
+
+// FlyingPixels' first pass on one image row of the zero-padded depth (`p` at the row's first
+// pixel, `stride` floats per padded row): 1 where the rule could flag the pixel (a superset of
+// it: a 4-neighbour without a reading, or along the row or the column the present readings
+// within kFlyingReach spanning `step` and the pixel off a 4-neighbour there by `tol`), else 0.
+// Plain loops over the row, one per offset, for the vectoriser: most pixels lie on smooth
+// surfaces and leave here. `buffers` holds 4 x cols floats.
+F2F_VECTOR_CLONES
+void FlyingCandidatesRow(const float* __restrict p, std::ptrdiff_t stride, int cols, float step, float tol, float* __restrict buffers,
+                         uint8_t* __restrict out) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  float* __restrict hmax = buffers;
+  float* __restrict hmin = buffers + cols;
+  float* __restrict vmax = buffers + 2 * cols;
+  float* __restrict vmin = buffers + 3 * cols;
+  for (int u = 0; u < cols; ++u) hmax[u] = vmax[u] = p[u], hmin[u] = vmin[u] = p[u] > 0 ? p[u] : kInf;
+  for (int k = 1; k <= kFlyingReach; ++k) {
+    const float* __restrict left = p - k;
+    const float* __restrict right = p + k;
+    const float* __restrict up = p - k * stride;
+    const float* __restrict down = p + k * stride;
+    for (int u = 0; u < cols; ++u) {
+      hmax[u] = std::max(hmax[u], std::max(left[u], right[u]));
+      hmin[u] = std::min(hmin[u], std::min(left[u] > 0 ? left[u] : kInf, right[u] > 0 ? right[u] : kInf));
+      vmax[u] = std::max(vmax[u], std::max(up[u], down[u]));
+      vmin[u] = std::min(vmin[u], std::min(up[u] > 0 ? up[u] : kInf, down[u] > 0 ? down[u] : kInf));
+    }
+  }
+  const float* __restrict up = p - stride;
+  const float* __restrict down = p + stride;
+  for (int u = 0; u < cols; ++u) {
+    const float d = p[u], l = p[u - 1], r = p[u + 1], a = up[u], b = down[u];
+    const bool gap = (l == 0) | (r == 0) | (a == 0) | (b == 0);
+    const bool h = (hmax[u] - hmin[u] >= step) & ((std::abs(l - d) >= tol) | (std::abs(r - d) >= tol));
+    const bool v = (vmax[u] - vmin[u] >= step) & ((std::abs(a - d) >= tol) | (std::abs(b - d) >= tol));
+    out[u] = static_cast<uint8_t>((d > 0) & (gap | h | v));
+  }
 }
 
 }  // namespace
@@ -78,27 +116,22 @@ cv::Mat FlyingPixels(const cv::Mat& depth, double step, double tolerance) {
   if (depth.type() != CV_32FC1) throw InputError("FlyingPixels: depth must be CV_32FC1 metres");
   if (!(step > 4 * tolerance && tolerance > 0))
     throw InputError(fmt::format("FlyingPixels: step {} m must exceed 4 x tolerance {} m > 0", step, tolerance));
-  cv::Mat out = cv::Mat::zeros(depth.size(), CV_8UC1);
+  // Zero padding (no reading) of kFlyingReach all round: every look along a line stays inside.
+  cv::Mat padded;
+  cv::copyMakeBorder(depth, padded, kFlyingReach, kFlyingReach, kFlyingReach, kFlyingReach, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const std::ptrdiff_t stride = static_cast<std::ptrdiff_t>(padded.step1());
   const float st = static_cast<float>(step), tol = static_cast<float>(tolerance);
-  const int rows = depth.rows, cols = depth.cols;
-  for (int v = 0; v < rows; ++v) {
-    const float* row = depth.ptr<float>(v);
+  cv::Mat out = cv::Mat::zeros(depth.size(), CV_8UC1);
+  std::vector<uint8_t> candidate(depth.cols);
+  std::vector<float> buffers(4 * static_cast<size_t>(depth.cols));
+  for (int v = 0; v < depth.rows; ++v) {
+    const float* p = padded.ptr<float>(v + kFlyingReach) + kFlyingReach;
+    FlyingCandidatesRow(p, stride, depth.cols, st, tol, buffers.data(), candidate.data());
     uint8_t* o = out.ptr<uint8_t>(v);
-    for (int u = 0; u < cols; ++u) {
-      const float d = row[u];
-      if (!(d > 0)) continue;
-      // Most pixels lie on a surface with all four neighbours within tolerance: they keep. (A pixel
-      // the full rule would flag among such neighbours needs three in a row flying to one depth.)
-      const float left = u > 0 ? row[u - 1] : 0.0f, right = u + 1 < cols ? row[u + 1] : 0.0f;
-      const float up = v > 0 ? depth.ptr<float>(v - 1)[u] : 0.0f, down = v + 1 < rows ? depth.ptr<float>(v + 1)[u] : 0.0f;
-      if (std::abs(left - d) < tol && std::abs(right - d) < tol && std::abs(up - d) < tol && std::abs(down - d) < tol) continue;
-      auto horizontal = [&](int sign) {
-        return SideReadings([&](int k) { const int x = u + sign * k; return x >= 0 && x < cols ? row[x] : 0.0f; });
-      };
-      auto vertical = [&](int sign) {
-        return SideReadings([&](int k) { const int y = v + sign * k; return y >= 0 && y < rows ? depth.at<float>(y, u) : 0.0f; });
-      };
-      if (Flies(horizontal(-1), horizontal(1), d, st, tol) || Flies(vertical(-1), vertical(1), d, st, tol)) o[u] = 255;
+    for (int u = 0; u < depth.cols; ++u) {
+      if (!candidate[u]) continue;
+      const float* c = p + u;
+      if (Flies(Side(c, -1), Side(c, 1), c[0], st, tol) || Flies(Side(c, -stride), Side(c, stride), c[0], st, tol)) o[u] = 255;
     }
   }
   return out;

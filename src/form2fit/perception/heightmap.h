@@ -42,8 +42,9 @@ struct HeightmapOptions {
 /// pixels (shadows and steep walls leave gaps next to a step) where the next one agrees within
 /// `tolerance`, or the next one where the one after agrees and the nearest is more than 2
 /// `tolerance` off it (a neighbour that flies too; on a curved surface it is a slope away). A pixel
-/// flies when both sides have a level, the levels differ by at least `step` and its depth is more
-/// than `tolerance` inside both; or when one side has no reading (a shadow: the reading across the
+/// flies when both sides have a level, the levels differ by at least `step`, its depth is more
+/// than `tolerance` inside both and off one of its two nearest readings by `tolerance` (three in a
+/// row at one depth are a surface); or when one side has no reading (a shadow: the reading across the
 /// step is missing), the other a level, and the pixel is more than 2 `tolerance` off it. A ramp
 /// (a side without a level), a thin ridge (not between its sides), a surface's edge at a shadow (on
 /// its own level) and sensor noise (well under `tolerance`) are kept.

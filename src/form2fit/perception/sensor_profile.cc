@@ -12,6 +12,7 @@
 
 #include "form2fit/common/error.h"
 #include "form2fit/perception/pinhole_camera.h"
+#include "form2fit/perception/vector_clones.h"
 
 namespace form2fit::perception {
 namespace {
@@ -25,22 +26,9 @@ constexpr double kShadowTolerance = 1e-3;
 /// Per-pixel flags of the error model, computed on the ideal depth before any change.
 constexpr uint8_t kShadow = 1, kOblique = 2, kStep = 4;
 
-/// The per-pixel loops below are compiled twice, for the x86-64 baseline and for AVX2, and the
-/// faster one is chosen when the program loads (GCC/Clang function multi-versioning): the error
-/// model runs on every simulated frame, and AVX2 doubles the vector width of the build's baseline.
-/// Sanitizer builds keep one version (an ifunc resolver can run before the sanitizer's runtime).
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define F2F_SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(memory_sanitizer) || __has_feature(thread_sanitizer)
-#define F2F_SANITIZED 1
-#endif
-#endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(F2F_SANITIZED)
-#define F2F_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define F2F_VECTOR_CLONES
-#endif
+/// The per-pixel loops below are compiled twice, for the x86-64 baseline and for AVX2
+/// (F2F_VECTOR_CLONES, vector_clones.h): the error model runs on every simulated frame, and AVX2
+/// doubles the vector width of the build's baseline.
 
 /// Per-pixel randomness fast enough for a 616k-pixel frame in a few milliseconds, counter-based:
 /// a pixel's bits are a hash of (frame seed, stream, pixel index), so the loops carry no
