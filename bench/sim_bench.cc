@@ -70,13 +70,18 @@ BENCHMARK(BM_CellSensorErrorsOnly)->ArgsProduct({benchmark::CreateDenseRange(0, 
 
 // The heightmap alone, from one captured frame: how much of a frame's cost under a sensor profile
 // is the heightmap's (its hole fill) rather than the error model's. Arguments as above.
-void BM_CellHeightmapOnly(benchmark::State& state) {
-  cv::setNumThreads(1);
+// One frame of the seated kit state.range(0) under sensor state.range(1), for the benchmarks of
+// what is computed from a frame.
+perception::RgbdFrame CapturedFrame(const benchmark::State& state) {
   auto world = MakeWorld(kKits[state.range(0)], true);
   SimCameraOptions options;
   options.sensor = perception::NamedSensorProfile(kSensors[state.range(1)]);
-  SimCamera camera(*world, options);
-  const perception::RgbdFrame frame = camera.Capture();
+  return SimCamera(*world, options).Capture();
+}
+
+void BM_CellHeightmapOnly(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const perception::RgbdFrame frame = CapturedFrame(state);
   const geometry::Workspace ws;
   for (auto _ : state) benchmark::DoNotOptimize(perception::ComputeHeightmap(frame, ws).height.data);
   state.SetLabel(std::string(kKits[state.range(0)]) + ", " + kSensors[state.range(1)]);
@@ -86,11 +91,7 @@ BENCHMARK(BM_CellHeightmapOnly)->ArgsProduct({benchmark::CreateDenseRange(0, 4, 
 // The flying-pixel filter alone (ComputeHeightmap's first pass) on one frame of each sensor.
 void BM_CellFlyingPixelsOnly(benchmark::State& state) {
   cv::setNumThreads(1);
-  auto world = MakeWorld(kKits[state.range(0)], true);
-  SimCameraOptions options;
-  options.sensor = perception::NamedSensorProfile(kSensors[state.range(1)]);
-  SimCamera camera(*world, options);
-  const perception::RgbdFrame frame = camera.Capture();
+  const perception::RgbdFrame frame = CapturedFrame(state);
   const perception::HeightmapOptions o;
   for (auto _ : state) benchmark::DoNotOptimize(perception::FlyingPixels(frame.depth, o.flying_pixel_step, o.flying_pixel_tolerance).data);
   state.SetLabel(std::string(kKits[state.range(0)]) + ", " + kSensors[state.range(1)]);
