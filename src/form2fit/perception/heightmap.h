@@ -26,12 +26,11 @@ struct HeightmapOptions {
   /// kLowest keeps objects their true size: with kHighest a 35 mm tall object 0.3 m off the
   /// camera axis grew by its 3-cell shadow and image-difference masks lost ~10% IoU.
   HeightmapFill fill = HeightmapFill::kLowest;
-  /// Flying pixels (FlyingPixels) are dropped before the points are binned, so the fill gives
-  /// their cells the surface around them: a depth jump of at least this much (metres; 0: no
-  /// filter) across the four pixels around one, and that pixel more than flying_pixel_tolerance
-  /// from both sides. Mixed readings at a cavity's rim otherwise move the hole's edge by a cell
-  /// toward one side (structured light, 30% of edge pixels: the deodorants' 60 mm holes read 2 mm
-  /// off and the objects jammed on the rim; docs/SENSORS.md).
+  /// Flying pixels (FlyingPixels, with these as its step and tolerance, metres; step 0: no
+  /// filter) are dropped before the points are binned, so the fill gives their cells the surface
+  /// around them. Mixed readings at a cavity's rim otherwise land over the floor by the wall and
+  /// the hole reads a cell narrower on one side (structured light flies 30% of step pixels: the
+  /// deodorants jammed on their 60 mm holes' rims; docs/SENSORS.md).
   double flying_pixel_step = 0.010;
   double flying_pixel_tolerance = 0.002;
 };
