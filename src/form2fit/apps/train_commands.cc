@@ -121,7 +121,7 @@ void AddTrainCommands(CLI::App& app) {
                     "(default: the profile's)")
       ->check(CLI::Range(0, 100));
   train->add_option("--placement-stride", f->placement_stride,
-                    "Matching: ... on a grid of this many network pixels (default: the profile's)")
+                    "Matching: the placement cross-entropy takes those pixels on a grid of this many network pixels (default: the profile's)")
       ->check(CLI::Range(1, 100));
   train->add_option("--rotations-per-pair", f->rotations_per_sample,
                     "Matching: kit rotations forwarded per pair, the true one and its half turn included (default: the profile's)")

@@ -47,11 +47,13 @@ struct Side {
       if (const float x = p[k * stride]; x > 0) z[n++] = x;
   }
   bool empty() const { return z[0] == 0; }
-  /// The side's surface: its nearest reading where the next agrees within `tol`, else the next one
-  /// where the one after agrees and the nearest is more than 2 `tol` off it (the nearest flies
-  /// too; on a curved ramp it is a slope away), else 0 (a ramp, or too little seen).
+  /// The nearest reading where the next agrees within `tol` (a flat surface), else 0.
+  float NearestLevel(float tol) const { return z[1] > 0 && std::abs(z[0] - z[1]) < tol ? z[0] : 0; }
+  /// The side's surface: NearestLevel, else the next reading where the one after agrees and the
+  /// nearest is more than 2 `tol` off it (the nearest flies too; on a curved ramp it is a slope
+  /// away), else 0 (a ramp, or too little seen).
   float Level(float tol) const {
-    if (z[1] > 0 && std::abs(z[0] - z[1]) < tol) return z[0];
+    if (const float level = NearestLevel(tol); level > 0) return level;
     if (z[2] > 0 && std::abs(z[1] - z[2]) < tol && std::abs(z[0] - z[1]) > 2 * tol) return z[1];
     return 0;
   }
@@ -60,8 +62,7 @@ struct Side {
 // Whether depth d flies between sides l and r (FlyingPixels' rule).
 inline bool Flies(const Side& l, const Side& r, float d, float step, float tol) {
   if (l.empty() || r.empty()) {  // beside a gap (a shadow, a steep wall): off the flat surface on the other side
-    const Side& seen = l.empty() ? r : l;
-    const float level = seen.z[1] > 0 && std::abs(seen.z[0] - seen.z[1]) < tol ? seen.z[0] : 0;
+    const float level = (l.empty() ? r : l).NearestLevel(tol);
     return level > 0 && std::abs(d - level) > 2 * tol;
   }
   // Within tolerance of both nearest readings: a surface (three readings in a row at one depth).
@@ -153,9 +154,8 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
   frame.Validate("ComputeHeightmap: frame");
   if (options.fill_radius < 0)
     throw InputError(fmt::format("ComputeHeightmap: fill_radius: must be >= 0, got {}", options.fill_radius));
-  const cv::Mat flying = options.flying_pixel_step > 0
-                             ? FlyingPixels(frame.depth, options.flying_pixel_step, options.flying_pixel_tolerance)
-                             : cv::Mat::zeros(frame.depth.size(), CV_8UC1);
+  const cv::Mat flying =
+      options.flying_pixel_step > 0 ? FlyingPixels(frame.depth, options.flying_pixel_step, options.flying_pixel_tolerance) : cv::Mat();
 
   const int rows = workspace.rows(), cols = workspace.cols();
   const double s = workspace.pixel_size();
@@ -200,10 +200,10 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
     const double h_v = b * R(2, 1) + R(2, 2);
     const float* depth_row = frame.depth.ptr<float>(v);
     const uint8_t* gray_row = frame.intensity.ptr<uint8_t>(v);
-    const uint8_t* flying_row = flying.ptr<uint8_t>(v);
+    const uint8_t* flying_row = flying.empty() ? nullptr : flying.ptr<uint8_t>(v);
     for (int u = 0; u < width; ++u) {
       const double z = depth_row[u];
-      if (!(z > 0) || flying_row[u]) continue;  // dropout, or a flying pixel
+      if (!(z > 0) || (flying_row && flying_row[u])) continue;  // dropout, or a flying pixel
       const double h = z * (h_u[u] + h_v) + t_z;
       if (h < kMinPointHeight) continue;
       const double col_f = z * (col_u[u] + col_v) + col_0;

@@ -40,7 +40,9 @@ struct PlannerOptions {
   /// on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised region under
   /// the pick (a heightmap cue, the same connected region the pose fit takes), so the whole
   /// object's descriptors vote for each place and turn, with squared distances: the score the
-  /// placement cross-entropy trains (nn::LossOptions, over 40 mm). 80 mm (20 network pixels of the
+  /// placement cross-entropy trains (nn::LossOptions: the cpu profile's 20 network pixels, 80 mm, on
+  /// a 16 mm grid since 2026-12-18; 40 mm before, which the shipped models other than black-floss
+  /// were trained with). 80 mm (20 network pixels of the
   /// cpu profile) takes in the whole of a long object, whose far ends break its near symmetry:
   /// on tuning seeds 11 and 12 the paper's planner placed 0.22 / 0.28 of the deodorants at 40 mm
   /// and 0.34 / 0.38 at 80, with the other kits within two trials of 40 mm's (docs/RESULTS.md).

@@ -28,7 +28,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using perception::Heightmap;
-
 using perception::testing::TempDir;
 
 /// A heightmap PNG rounds each height to the nearest 0.1 mm count: half a count, plus float32
