@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
-project(form2fit LANGUAGES CXX)
+project(form2fit VERSION 0.1.0 LANGUAGES CXX)
+include(GNUInstallDirs)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -31,8 +32,11 @@ find_package(Torch REQUIRED)  # Debian's libtorch-dev, or a CUDA libtorch given 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 # One static library per module; sources are every .cc in the module folder (tests live in test/).
+# Installed and exported as form2fit::<module> (cmake/form2fitConfig.cmake.in).
+# DEPS are public (their headers appear in the module's headers), PRIVATE_DEPS only in its .cc
+# files (libtorch in nn, MuJoCo in sim).
 function(form2fit_module name)
-  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  cmake_parse_arguments(M "" "" "DEPS;PRIVATE_DEPS" ${ARGN})
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/${name}/*.cc)
   if(srcs)
     add_library(form2fit_${name} STATIC ${srcs})
@@ -41,10 +45,28 @@ function(form2fit_module name)
     add_library(form2fit_${name} INTERFACE)
     set(scope INTERFACE)
   endif()
-  target_include_directories(form2fit_${name} ${scope} ${CMAKE_SOURCE_DIR}/src)
+  add_library(form2fit::${name} ALIAS form2fit_${name})
+  set_target_properties(form2fit_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(form2fit_${name} ${scope} $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/src>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(form2fit_${name} ${scope} ${M_DEPS})
-  target_compile_definitions(form2fit_${name} ${scope} FORM2FIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  if(M_PRIVATE_DEPS)
+    target_link_libraries(form2fit_${name} PRIVATE ${M_PRIVATE_DEPS})
+  endif()
+  install(TARGETS form2fit_${name} EXPORT form2fitTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endfunction()
+
+# The data the tool ships (kit library, trained models) is found beside the binary
+# (common/data_dir.h): PREFIX/share/form2fit when installed, build/share/form2fit here, whose
+# entries link to the source's folders.
+set(form2fit_data_dirs kits models)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/form2fit)
+foreach(d ${form2fit_data_dirs})
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${d} ${CMAKE_BINARY_DIR}/share/form2fit/${d} SYMBOLIC)
+endforeach()
+install(DIRECTORY ${form2fit_data_dirs} DESTINATION ${CMAKE_INSTALL_DATADIR}/form2fit)
+# The version, and the data folder of the configured prefix for programs of other projects.
+configure_file(${CMAKE_SOURCE_DIR}/cmake/install_dirs.h.in ${CMAKE_BINARY_DIR}/generated/form2fit/common/install_dirs.h @ONLY)
 
 form2fit_module(common DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt)
 # The commit a binary was built from, stamped at build time (common/version.h).
@@ -63,8 +85,8 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/src/form2fit/perception/sensor_p
                             PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-trapping-math>")
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
-form2fit_module(sim DEPS form2fit_perception form2fit_robot mujoco::mujoco)
-form2fit_module(nn DEPS form2fit_data ${TORCH_LIBRARIES})
+form2fit_module(sim DEPS form2fit_perception form2fit_robot PRIVATE_DEPS mujoco::mujoco)
+form2fit_module(nn DEPS form2fit_data PRIVATE_DEPS ${TORCH_LIBRARIES})
 form2fit_module(planning DEPS form2fit_nn)
 form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
 form2fit_module(eval DEPS form2fit_sim form2fit_planning form2fit_nn form2fit_data form2fit_collect)
@@ -74,6 +96,30 @@ file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
 add_executable(form2fit ${app_srcs})
 target_link_libraries(form2fit PRIVATE form2fit_collect form2fit_eval form2fit_learn CLI11::CLI11)
 set_target_properties(form2fit PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+install(TARGETS form2fit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Public headers (the CLI's and the tests' stay out), the CMake package and the Debian package.
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/src/form2fit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+        FILES_MATCHING PATTERN "*.h" PATTERN "test" EXCLUDE PATTERN "apps" EXCLUDE
+        PATTERN "networks.h" EXCLUDE PATTERN "losses.h" EXCLUDE)  # nn's own, with libtorch in them
+include(CMakePackageConfigHelpers)
+set(form2fit_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/form2fit)
+install(EXPORT form2fitTargets NAMESPACE form2fit:: DESTINATION ${form2fit_cmake_dir})
+configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/form2fitConfig.cmake.in ${CMAKE_BINARY_DIR}/form2fitConfig.cmake
+                              INSTALL_DESTINATION ${form2fit_cmake_dir} PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/form2fitConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/form2fitConfig.cmake ${CMAKE_BINARY_DIR}/form2fitConfigVersion.cmake DESTINATION ${form2fit_cmake_dir})
+set(CPACK_PACKAGE_NAME form2fit)
+set(CPACK_PACKAGE_CONTACT "form2fit developers <form2fit-dev@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Form2Fit kit assembly learned from disassembly: CLI, C++ libraries, kits and models")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)  # Depends from the linked shared libraries (dpkg-shlibdeps)
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "libopenblas0-pthread")  # libtorch's BLAS; the reference one is 25x slower
+# What a project building on the installed libraries needs besides (cmake/form2fitConfig.cmake.in).
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "cmake, libtorch-dev, libmujoco-dev, libqhull-dev, libopencv-dev, libeigen3-dev, libpolyclipping-dev, libtinyobjloader-dev, nlohmann-json3-dev, libfmt-dev")
+include(CPack)
 
 # Tests: one executable per module, labelled by module (sim tests also carry "sim").
 enable_testing()
@@ -83,6 +129,10 @@ function(form2fit_tests name label)
   if(tsrcs)
     add_executable(${name}_test ${tsrcs})
     target_link_libraries(${name}_test PRIVATE form2fit_${name} GTest::gtest_main)
+    target_compile_definitions(${name}_test PRIVATE FORM2FIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")  # test data
+    if(ARGN)  # the module's private dependencies, for tests that look inside it
+      target_link_libraries(${name}_test PRIVATE ${ARGN})
+    endif()
     gtest_discover_tests(${name}_test PROPERTIES LABELS "${label}" DISCOVERY_TIMEOUT 60)
   endif()
 endfunction()
@@ -91,9 +141,9 @@ form2fit_tests(geometry unit)
 form2fit_tests(perception unit)
 form2fit_tests(robot unit)
 form2fit_tests(data unit)
-form2fit_tests(nn nn)
+form2fit_tests(nn nn ${TORCH_LIBRARIES})
 form2fit_tests(planning unit)
-form2fit_tests(sim sim)
+form2fit_tests(sim sim mujoco::mujoco)
 form2fit_tests(collect sim)
 form2fit_tests(eval sim)
 form2fit_tests(learn sim)
@@ -101,10 +151,18 @@ form2fit_tests(learn sim)
 # CLI tests run the built tool the way a user does.
 add_test(NAME cli COMMAND ${CMAKE_SOURCE_DIR}/scripts/cli_test.sh ${CMAKE_BINARY_DIR}/form2fit)
 set_tests_properties(cli PROPERTIES LABELS "cli")
+# The installed tree: relocatable, and a project of its own (examples/plan_heightmap) builds
+# against it with find_package(form2fit) and plans with a shipped model.
+add_test(NAME install COMMAND ${CMAKE_SOURCE_DIR}/scripts/install_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install PROPERTIES LABELS "cli")
+# The Debian package (cpack -G DEB): its dependencies, its contents, and its tool run unpacked.
+add_test(NAME package COMMAND ${CMAKE_SOURCE_DIR}/scripts/package_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(package PROPERTIES LABELS "cli")
 
 file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*_bench.cc)
 if(bench_srcs)
   add_executable(form2fit_bench ${bench_srcs})
-  target_link_libraries(form2fit_bench PRIVATE form2fit_sim form2fit_planning benchmark::benchmark_main)
+  target_link_libraries(form2fit_bench PRIVATE form2fit_sim form2fit_planning benchmark::benchmark_main ${TORCH_LIBRARIES} mujoco::mujoco)
+  target_compile_definitions(form2fit_bench PRIVATE FORM2FIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   set_target_properties(form2fit_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 endif()

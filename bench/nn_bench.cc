@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
+#include "form2fit/common/memory.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/nn/networks.h"
 
@@ -17,6 +18,7 @@ const char* const kProfiles[] = {"cpu", "paper"};
 
 /// F2F_THREADS=N pins the thread count; otherwise as the CLI (model.h SetThreads).
 void UseBenchThreads() {
+  KeepFreedMemoryForReuse();  // as the CLI does
   const char* env = std::getenv("F2F_THREADS");
   SetThreads(env ? std::atoi(env) : 0);
 }

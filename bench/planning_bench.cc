@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/planning/planner.h"
+#include "form2fit/common/memory.h"
 #include "form2fit/common/random.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
@@ -58,21 +59,57 @@ namespace {
 /// One full plan (issue: at most 300 ms with the cpu profile on 2 cores): the shipped model's
 /// three networks on a simulated heightmap of the kit (range(0): 0 fruits, 1 tape-runner) with
 /// its objects loose, then the planner with its defaults. Run on a free machine:
-/// build/form2fit_bench --benchmark_filter=FullPlan
-void BM_FullPlan(benchmark::State& state) {
-  nn::SetThreads();  // as the CLI does
-  const std::string kit_name = state.range(0) == 0 ? "fruits" : "tape-runner";
-  const nn::Model model = nn::Model::Load(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "models" / kit_name);
+/// The shipped model of a kit and a simulated heightmap of that kit with its objects loose.
+struct PlanInput {
+  std::string kit_name;
+  nn::Model model;
+  geometry::Workspace ws;
+  perception::Heightmap heightmap;
+};
+PlanInput MakePlanInput(int64_t kit) {
+  KeepFreedMemoryForReuse();  // as the CLI does
+  nn::SetThreads();
+  const std::string kit_name = kit == 0 ? "fruits" : "tape-runner";
+  const std::filesystem::path root(FORM2FIT_SOURCE_DIR);
+  nn::Model model = nn::Model::Load(root / "models" / kit_name);
   const geometry::Workspace ws;
   Rng rng = MakeRng(1, 0);
-  sim::World world(sim::SampleScene({sim::LoadKit(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "kits" / (kit_name + ".json"))}, ws, {}, rng));
+  sim::World world(sim::SampleScene({sim::LoadKit(root / "kits" / (kit_name + ".json"))}, ws, {}, rng));
   world.Settle();
   sim::SimCamera camera(world);
-  const perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
-  for (auto _ : state) benchmark::DoNotOptimize(PlanStep(model, hm, ws).distance);
-  state.SetLabel(fmt::format("{}, cpu profile, {} cores", kit_name, std::thread::hardware_concurrency()));
+  perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
+  return {kit_name, std::move(model), ws, std::move(hm)};
 }
-BENCHMARK(BM_FullPlan)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+/// range(1): the planner preset, 0 full (the default), 1 paper (the paper's planner alone).
+/// build/form2fit_bench --benchmark_filter=FullPlan
+void BM_FullPlan(benchmark::State& state) {
+  const PlanInput in = MakePlanInput(state.range(0));
+  const std::string planner = state.range(1) == 0 ? "full" : "paper";
+  const PlannerOptions options = PlannerPreset(planner);
+  for (auto _ : state) benchmark::DoNotOptimize(PlanStep(in.model, in.heightmap, in.ws, options).distance);
+  state.SetLabel(fmt::format("{}, {} planner, cpu profile, {} cores", in.kit_name, planner, std::thread::hardware_concurrency()));
+}
+BENCHMARK(BM_FullPlan)->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+/// Where a full plan's time goes: one of its four network forwards (range(1): 0 suction on the
+/// object half, 1 place on the kit half, 2 matching on the object half, 3 matching on the kit
+/// window at every rotation), on the input of BM_FullPlan (range(0): 0 fruits, 1 tape-runner).
+/// build/form2fit_bench --benchmark_filter=PlanForward
+void BM_PlanForward(benchmark::State& state) {
+  const PlanInput in = MakePlanInput(state.range(0));
+  const perception::Heightmap kit = perception::KitHalf(in.heightmap, in.ws), object = perception::ObjectHalf(in.heightmap, in.ws);
+  const int64_t stage = state.range(1);
+  static const char* const kNames[] = {"suction, object half", "place, kit half", "matching, object half", "matching, kit window x rotations"};
+  for (auto _ : state) {
+    if (stage == 0) benchmark::DoNotOptimize(in.model.SuctionLogits(object).data);
+    if (stage == 1) benchmark::DoNotOptimize(in.model.PlaceLogits(kit).data);
+    if (stage == 2) benchmark::DoNotOptimize(in.model.ObjectDescriptors(object).data.data());
+    if (stage == 3) benchmark::DoNotOptimize(in.model.KitDescriptors(kit).rotations.size());
+  }
+  state.SetLabel(fmt::format("{}: {}", in.kit_name, kNames[stage]));
+}
+BENCHMARK(BM_PlanForward)->ArgsProduct({{0, 1}, {0, 1, 2, 3}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace form2fit::planning

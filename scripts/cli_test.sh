@@ -51,12 +51,12 @@ fails_with "unknown kit name" "unknown kit 'no-such-kit'" $bin scene run --kit n
 fails_with "unknown policy" "--policy: unknown policy 'smart'" $bin scene run --kit tape-runner --policy smart
 
 # kits make on meshes: an OBJ with groups and quads, a binary STL with a through hole.
-check "kits make" $bin kits make --objects "$root/testdata/meshes/bracket.obj" "$root/testdata/meshes/hexnut.stl" --out "$tmp/made.json"
+check "kits make" $bin kits make --objects "$root/kits/meshes/bracket.obj" "$root/kits/meshes/hexnut.stl" --out "$tmp/made.json"
 contains "kits make" "$tmp/out" "2 objects"
 check "oracle on the made kit" $bin scene run --kit "$tmp/made.json" --trials 2 --json
 contains "oracle on the made kit" "$tmp/out" '"success_rate": 1.0'
 fails_with "kits make with a missing mesh" "$tmp/nope.obj" $bin kits make --objects "$tmp/nope.obj" --out "$tmp/x.json"
-fails_with "kits make with huge parts" "does not fit" $bin kits make --objects "$root/testdata/meshes/bracket.obj" --units m --out "$tmp/x.json"
+fails_with "kits make with huge parts" "does not fit" $bin kits make --objects "$root/kits/meshes/bracket.obj" --units m --out "$tmp/x.json"
 
 # scene render writes sensor files, heightmaps and ground truth; heightmap reads them back.
 check "scene render" $bin scene render --kit fruits --seated --seed 3 --out "$tmp/render"

@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 
 packages=(
   build-essential cmake pkg-config ccache
+  dpkg-dev file            # cpack -G DEB: dpkg-shlibdeps finds the Depends, file finds the ELF files
   libmujoco-dev libqhull-dev  # physics of the simulated cell (its CMake config needs qhull headers)
   libtorch-dev             # the networks (libtorch 1.13, CPU)
   libopenblas0-pthread     # BLAS under libtorch: without it, the reference BLAS (25x slower)

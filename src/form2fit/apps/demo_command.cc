@@ -7,6 +7,7 @@
 #include "form2fit/apps/planner_flags.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/collect/collector.h"
+#include "form2fit/common/data_dir.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/progress.h"
 #include "form2fit/eval/runner.h"
@@ -43,7 +44,7 @@ void DemoCommand(const DemoFlags& f) {
   for (const auto& d : {data, model_dir, pictures}) fs::remove_all(d, ec);  // the demo's own folders: a rerun starts over
   const auto kits = sim::LoadKits(f.kit, ws);
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': the demo runs on one kit", f.kit));
-  const fs::path shipped = fs::path(FORM2FIT_SOURCE_DIR) / "models" / kits[0].name;
+  const fs::path shipped = DataDir() / "models" / kits[0].name;
   const bool fine_tune = !f.from_scratch && fs::exists(shipped / "model.json", ec);
   const int sequences = f.sequences > 0 ? f.sequences : fine_tune ? 30 : 100;
   sim::SimCameraOptions camera_options;

@@ -187,7 +187,7 @@ void TsneCommand(const EvalFlags& f) {
 void AddEvalCommands(CLI::App& app) {
   auto f = std::make_shared<EvalFlags>();
   CLI::App* plan = app.add_subcommand("plan", "Plan one assembly step (p, q, theta) on a captured heightmap with a trained model");
-  plan->add_option("--model", f->model, "Model directory")->required();
+  plan->add_option("--model", f->model, "Model directory, or a shipped model's name (fruits, training-kits, ...)")->required();
   plan->add_option("--heightmap", f->heightmap, "Folder with heightmap_gray.png, heightmap_depth.png and heightmap_depth.json (its depth_unit_m; without it, millimetres), as form2fit heightmap or scene render write them")
       ->required();
   f->plan_flags.Add(plan);
@@ -198,7 +198,7 @@ void AddEvalCommands(CLI::App& app) {
   CLI::App* eval = app.add_subcommand("eval", "The paper's evaluation protocols in the simulated cell");
   eval->require_subcommand(1);
   CLI::App* success = eval->add_subcommand("success", "Assembly success under random kit and object poses (Tables II and III, novel kits)");
-  success->add_option("--model", f->model, "Model directory")->required();
+  success->add_option("--model", f->model, "Model directory, or a shipped model's name (fruits, training-kits, ...)")->required();
   success->add_option("--kit", f->kit, "Kit name or file; a comma list puts several kits in one scene")->required();
   success->add_option("--trials", f->trials, "Trials (the protocol: 5 kit poses x 8)")->capture_default_str();
   success->add_option("--trials-per-kit-pose", f->trials_per_pose, "Trials that share one random kit pose")->capture_default_str();
@@ -230,7 +230,7 @@ void AddEvalCommands(CLI::App& app) {
   add->callback([f] { AddAucCommand(*f); });
 
   CLI::App* tsne = eval->add_subcommand("tsne", "Feature visualisation: object descriptors by t-SNE as colours, several kits and turns (PNG)");
-  tsne->add_option("--model", f->model, "Model directory")->required();
+  tsne->add_option("--model", f->model, "Model directory, or a shipped model's name (fruits, training-kits, ...)")->required();
   tsne->add_option("--kit", f->kit, "Kit name or file, or a comma list")->required();
   tsne->add_option("--out", f->out, "Directory for tsne.png, tsne_points.csv, tsne.json")->required();
   tsne->add_option("--turns", f->turns, "Turns per object, evenly spaced")->capture_default_str();

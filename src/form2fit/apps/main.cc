@@ -9,16 +9,19 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/common/error.h"
+#include "form2fit/common/memory.h"
+#include "form2fit/common/version.h"
 #include "form2fit/nn/model.h"
 
 int main(int argc, char** argv) {
+  form2fit::KeepFreedMemoryForReuse();  // before any thread or tensor (common/memory.h)
   CLI::App app{
       "form2fit: learning kit assembly from disassembly (Form2Fit, Zakka et al. 2020) on a simulated "
       "MuJoCo kitting cell or real sensor files."};
   app.require_subcommand(1);
   // Flag errors read like every other error: one line on stderr.
   app.failure_message([](const CLI::App*, const CLI::Error& e) { return fmt::format("form2fit: error: {} (see --help)\n", e.what()); });
-  app.set_version_flag("--version", "form2fit 0.1");
+  app.set_version_flag("--version", fmt::format("form2fit {} (commit {})", form2fit::Version(), form2fit::BuildCommit()));
   form2fit::apps::AddKitsCommands(app);
   form2fit::apps::AddSceneCommands(app);
   form2fit::apps::AddHeightmapCommand(app);

@@ -6,6 +6,7 @@
 #include "form2fit/apps/commands.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/strings.h"
+#include "form2fit/nn/model.h"
 #include "form2fit/nn/options.h"
 #include "form2fit/nn/trainer.h"
 
@@ -68,7 +69,7 @@ void TrainCommand(const TrainFlags& f) {
   if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
   if (f.rotations_per_sample > 0) cfg.train.loss.rotations_per_sample = f.rotations_per_sample;
   cfg.resume = f.resume;
-  cfg.init = f.init;
+  cfg.init = f.init.empty() ? std::filesystem::path() : nn::ResolveModelDir(f.init);
   const Json model = nn::Train(cfg);
   if (f.json) {
     std::cout << model.dump(2) << "\n";
@@ -126,7 +127,7 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--rotations-per-pair", f->rotations_per_sample,
                     "Matching: kit rotations forwarded per pair, the true one and its half turn included (default: the profile's)")
       ->check(CLI::Range(1, 20));
-  train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile)");
+  train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile): a model directory or a shipped model's name");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_flag("--json", f->json, "Print model.json");
   train->callback([f] { TrainCommand(*f); });

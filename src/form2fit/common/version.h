@@ -10,4 +10,7 @@ namespace form2fit {
 /// checkout. It does not read the source tree at run time.
 std::string BuildCommit();
 
+/// The release version (CMake's project version), e.g. "0.1.0".
+std::string Version();
+
 }  // namespace form2fit

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "form2fit/common/data_dir.h"
 #include "form2fit/common/error.h"
 #include <opencv2/imgproc.hpp>
 
@@ -59,7 +60,15 @@ Model::Model(Model&&) noexcept = default;
 Model& Model::operator=(Model&&) noexcept = default;
 Model::~Model() = default;
 
-Model Model::Load(const fs::path& dir, const std::string& device) {
+fs::path ResolveModelDir(const fs::path& dir_or_name) {
+  std::error_code ec;
+  if (fs::is_directory(dir_or_name, ec) || dir_or_name.has_parent_path() || dir_or_name.empty()) return dir_or_name;
+  const fs::path shipped = DataDir() / "models" / dir_or_name;
+  return fs::is_directory(shipped, ec) ? shipped : dir_or_name;
+}
+
+Model Model::Load(const fs::path& given, const std::string& device) {
+  const fs::path dir = ResolveModelDir(given);
   auto impl = std::make_unique<Impl>();
   impl->info = ReadModelInfo(dir);
   if (device == "cuda") {

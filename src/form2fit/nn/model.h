@@ -50,9 +50,14 @@ struct KitDescriptorSet {
   std::vector<DescriptorMap> rotations;
 };
 
+/// `dir_or_name` itself when it is a folder; otherwise, for a bare name ("fruits") of a shipped
+/// model, its folder in the data folder (DataDir()/models/NAME, common/data_dir.h). Anything
+/// else comes back unchanged, for the loader's own "no such file" message.
+std::filesystem::path ResolveModelDir(const std::filesystem::path& dir_or_name);
+
 class Model {
  public:
-  /// Loads every network listed in model.json. @throws InputError naming the file on a missing,
+  /// Loads every network listed in model.json (`dir` through ResolveModelDir). @throws InputError naming the file on a missing,
   /// corrupt or mismatched file, or "--device: ..." when CUDA is asked for and not available.
   static Model Load(const std::filesystem::path& dir, const std::string& device = "cpu");
   Model(Model&&) noexcept;

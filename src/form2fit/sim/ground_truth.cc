@@ -1,5 +1,7 @@
 #include "form2fit/sim/ground_truth.h"
 
+#include <mujoco/mujoco.h>
+
 #include "form2fit/sim/raster.h"
 
 namespace form2fit::sim {

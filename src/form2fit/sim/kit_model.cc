@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "form2fit/common/data_dir.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/strings.h"
 #include "form2fit/geometry/mesh.h"
@@ -329,7 +330,7 @@ KitModel LoadKit(const std::filesystem::path& path, const g::Workspace& workspac
 
 std::filesystem::path KitLibraryDir() {
   if (const char* env = std::getenv("FORM2FIT_KITS")) return env;
-  return std::filesystem::path(FORM2FIT_SOURCE_DIR) / "kits";
+  return DataDir() / "kits";
 }
 
 std::vector<std::string> ListKits() {

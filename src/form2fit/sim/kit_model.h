@@ -104,7 +104,7 @@ geometry::TriangleMesh ImportMesh(const std::filesystem::path& mesh_path, const 
 ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path, const MeshImport& import,
                            double gray, int symmetry);
 
-/// The kit library folder: $FORM2FIT_KITS if set, else the repository's kits/.
+/// The kit library folder: $FORM2FIT_KITS if set, else DataDir()/kits (common/data_dir.h).
 std::filesystem::path KitLibraryDir();
 /// Names of the kits in the library, sorted.
 std::vector<std::string> ListKits();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mujoco/mujoco.h>
 
 namespace form2fit::sim {
 

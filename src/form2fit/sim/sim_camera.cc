@@ -5,6 +5,7 @@
 #include <functional>
 
 #include <fmt/format.h>
+#include <mujoco/mujoco.h>
 
 #include "form2fit/common/error.h"
 #include "form2fit/sim/raster.h"

@@ -1,6 +1,7 @@
 #include "form2fit/sim/suction_tool.h"
 
 #include <cmath>
+#include <mujoco/mujoco.h>
 
 #include "form2fit/geometry/polygon.h"
 #include "form2fit/geometry/workspace.h"

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <mujoco/mujoco.h>
 
 #include "form2fit/common/error.h"
 #include "form2fit/sim/kit_geometry.h"
@@ -144,6 +145,9 @@ World::World(Scene scene, const PhysicsOptions& options) : scene_(std::move(scen
 }
 
 World::~World() = default;
+
+void World::ModelDeleter::operator()(mjModel* m) const { mj_deleteModel(m); }
+void World::DataDeleter::operator()(mjData* d) const { mj_deleteData(d); }
 
 const ObjectModel& World::object_type(int i) const {
   const SceneObject& o = scene_.objects.at(i);

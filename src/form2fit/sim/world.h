@@ -1,6 +1,7 @@
 #pragma once
 /// The MuJoCo kitting cell: table, kits as static bodies built from convex pieces, objects as free
-/// bodies. MuJoCo lives in sim/ and only here (DESIGN.md). The model is generated as MJCF text
+/// bodies. MuJoCo lives in sim/ and only here (DESIGN.md): its headers are included by sim/*.cc
+/// alone, and the library links it privately. The model is generated as MJCF text
 /// from a Scene and compiled in memory; the World owns mjModel and mjData.
 
 #include <memory>
@@ -8,10 +9,13 @@
 #include <string>
 #include <vector>
 
-#include <mujoco/mujoco.h>
-
 #include "form2fit/geometry/transform.h"
 #include "form2fit/sim/scene.h"
+
+// MuJoCo's model and data types, declared as MuJoCo 2.2 does (mjmodel.h, mjdata.h), so that only
+// sim/*.cc include MuJoCo; code outside sim that holds a World never sees its headers.
+typedef struct mjModel_ mjModel;  // NOLINT(modernize-use-using): MuJoCo's own C declaration
+typedef struct mjData_ mjData;    // NOLINT(modernize-use-using)
 
 namespace form2fit::sim {
 
@@ -79,8 +83,8 @@ class World {
   int WarningCount() const;
 
  private:
-  struct ModelDeleter { void operator()(mjModel* m) const { mj_deleteModel(m); } };
-  struct DataDeleter { void operator()(mjData* d) const { mj_deleteData(d); } };
+  struct ModelDeleter { void operator()(mjModel* m) const; };  // mj_deleteModel
+  struct DataDeleter { void operator()(mjData* d) const; };    // mj_deleteData
 
   Scene scene_;
   PhysicsOptions options_;

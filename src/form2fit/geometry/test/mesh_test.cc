@@ -26,7 +26,7 @@ constexpr double kFloatTol = 1e-6;
 // Exact double arithmetic on unit-sized values.
 constexpr double kExactTol = 1e-12;
 
-fs::path TestData(const std::string& name) { return fs::path(FORM2FIT_SOURCE_DIR) / "testdata" / "meshes" / name; }
+fs::path TestData(const std::string& name) { return fs::path(FORM2FIT_SOURCE_DIR) / "kits" / "meshes" / name; }
 
 // A fresh directory per test, removed afterwards.
 class TempDir : public ::testing::Test {

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "form2fit/common/data_dir.h"
 #include "form2fit/common/error.h"
 #include "form2fit/data/time_reversal.h"
 #include "form2fit/nn/inputs.h"
@@ -279,6 +280,18 @@ TEST(ModelFiles, MissingOrMalformedFilesAreNamed) {
   Fcn other = MakeMapNetwork(wide);
   SaveNetwork(other, dir.path() / "suction.pt");
   EXPECT_EQ(MessageOf([&] { Model::Load(dir.path()); }).rfind((dir.path() / "suction.pt").string() + ": cannot read network weights: ", 0), 0u);
+}
+
+TEST(ModelFiles, AShippedModelLoadsByItsNameAndAFolderAlwaysWins) {
+  EXPECT_EQ(ResolveModelDir("tape-runner"), DataDir() / "models" / "tape-runner");
+  EXPECT_EQ(Model::Load("tape-runner").info().nets.size(), 3u);
+  // A folder of that name in the working directory is what the user meant; paths are never
+  // looked up in the data folder; unknown names come back for the loader's own message.
+  const TempDir dir("resolve_model");
+  EXPECT_EQ(ResolveModelDir(dir.path()), dir.path());
+  EXPECT_EQ(ResolveModelDir("sub/tape-runner"), std::filesystem::path("sub/tape-runner"));
+  EXPECT_EQ(ResolveModelDir("no-such-model"), std::filesystem::path("no-such-model"));
+  EXPECT_EQ(MessageOf([&] { Model::Load("no-such-model"); }), "no-such-model/model.json: no such file (is no-such-model a model directory?)");
 }
 
 TEST(ModelFiles, CudaWithoutAGpuIsAClearError) {

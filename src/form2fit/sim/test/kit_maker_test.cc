@@ -9,7 +9,7 @@
 namespace form2fit::sim {
 namespace {
 
-const std::filesystem::path kMeshes = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "testdata" / "meshes";
+const std::filesystem::path kMeshes = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "kits" / "meshes";
 /// Debian's assimp-testmodels (installed by scripts/setup.sh): exports from MilkShape 3D, Blender,
 /// trueSpace and others, in arbitrary units and Y-up.
 const std::filesystem::path kThirdParty = "/usr/share/assimp/models";

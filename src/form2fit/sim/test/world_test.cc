@@ -1,6 +1,7 @@
 #include "form2fit/sim/world.h"
 
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 
 #include "form2fit/common/error.h"
 
