@@ -1,6 +1,8 @@
 cmake_minimum_required(VERSION 3.22)
 project(form2fit VERSION 0.1.0 LANGUAGES CXX)
 include(GNUInstallDirs)
+# `make install` and cpack do not build first (the install and package tests run on a built tree).
+set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -30,6 +32,10 @@ find_package(Threads REQUIRED)
 find_package(Torch REQUIRED)  # Debian's libtorch-dev, or a CUDA libtorch given by -DTorch_DIR
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+option(FORM2FIT_WERROR "Warnings are errors (CI's build: .ci/run)" OFF)
+if(FORM2FIT_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 # One static library per module; sources are every .cc in the module folder (tests live in test/).
 # Installed and exported as form2fit::<module> (cmake/form2fitConfig.cmake.in).
@@ -83,9 +89,10 @@ form2fit_module(perception DEPS form2fit_geometry ${OpenCV_LIBS})
 # The heightmap's flying-pixel filter likewise.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/form2fit/perception/sensor_profile.cc ${CMAKE_SOURCE_DIR}/src/form2fit/perception/heightmap.cc
                             PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3;-fno-trapping-math>")
+form2fit_module(kits DEPS form2fit_geometry)  # kit files, kit geometry, kits make: no physics
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
-form2fit_module(sim DEPS form2fit_perception form2fit_robot PRIVATE_DEPS mujoco::mujoco)
+form2fit_module(sim DEPS form2fit_perception form2fit_robot form2fit_kits PRIVATE_DEPS mujoco::mujoco)
 form2fit_module(nn DEPS form2fit_data PRIVATE_DEPS ${TORCH_LIBRARIES})
 form2fit_module(planning DEPS form2fit_nn)
 form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
@@ -139,6 +146,7 @@ endfunction()
 form2fit_tests(common unit)
 form2fit_tests(geometry unit)
 form2fit_tests(perception unit)
+form2fit_tests(kits unit)
 form2fit_tests(robot unit)
 form2fit_tests(data unit)
 form2fit_tests(nn nn ${TORCH_LIBRARIES})
@@ -154,10 +162,10 @@ set_tests_properties(cli PROPERTIES LABELS "cli")
 # The installed tree: relocatable, and a project of its own (examples/plan_heightmap) builds
 # against it with find_package(form2fit) and plans with a shipped model.
 add_test(NAME install COMMAND ${CMAKE_SOURCE_DIR}/scripts/install_test.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(install PROPERTIES LABELS "cli")
+set_tests_properties(install PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
 # The Debian package (cpack -G DEB): its dependencies, its contents, and its tool run unpacked.
 add_test(NAME package COMMAND ${CMAKE_SOURCE_DIR}/scripts/package_test.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(package PROPERTIES LABELS "cli")
+set_tests_properties(package PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
 
 file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*_bench.cc)
 if(bench_srcs)

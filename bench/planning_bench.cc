@@ -15,7 +15,7 @@
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/planning/test/random_descriptors.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/scene.h"
 #include "form2fit/sim/sim_camera.h"
 #include "form2fit/sim/world.h"
@@ -74,7 +74,7 @@ PlanInput MakePlanInput(int64_t kit) {
   nn::Model model = nn::Model::Load(root / "models" / kit_name);
   const geometry::Workspace ws;
   Rng rng = MakeRng(1, 0);
-  sim::World world(sim::SampleScene({sim::LoadKit(root / "kits" / (kit_name + ".json"))}, ws, {}, rng));
+  sim::World world(sim::SampleScene({kits::LoadKit(root / "kits" / (kit_name + ".json"))}, ws, {}, rng));
   world.Settle();
   sim::SimCamera camera(world);
   perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);

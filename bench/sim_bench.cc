@@ -23,7 +23,7 @@ std::unique_ptr<World> MakeWorld(const std::string& kit, bool seated) {
   SceneOptions opt;
   opt.objects_seated = seated;
   opt.random_kit_pose = false;
-  auto world = std::make_unique<World>(SampleScene(LoadKits(kit), geometry::Workspace(), opt, rng));
+  auto world = std::make_unique<World>(SampleScene(kits::LoadKits(kit), geometry::Workspace(), opt, rng));
   world->Settle();
   return world;
 }
@@ -116,7 +116,7 @@ void BM_CellPickAndPlace(benchmark::State& state) {
   Rng rng = MakeRng(2);
   std::vector<int> order(world.num_objects());
   for (int i = 0; i < world.num_objects(); ++i) order[i] = i;
-  const KitModel& kit = world.scene().kits[0];
+  const kits::KitModel& kit = world.scene().kits[0];
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
     return kit.slots[world.scene().objects[a].slot].layer > kit.slots[world.scene().objects[b].slot].layer;
   });
@@ -130,7 +130,7 @@ void BM_CellPickAndPlace(benchmark::State& state) {
     if (out) {
       // A random free pose in the object half, as the collector samples it.
       if (step == 0) placed.clear();
-      const ObjectModel& type = world.object_type(object);
+      const kits::ObjectModel& type = world.object_type(object);
       const geometry::Pose2 X_WO = {world.ObjectPose(object).translation().x(), world.ObjectPose(object).translation().y(),
                                     geometry::YawOf(world.ObjectPose(object))};
       geometry::Pose2 X_new;
@@ -153,7 +153,7 @@ void BM_CellPickAndPlace(benchmark::State& state) {
 BENCHMARK(BM_CellPickAndPlace)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
 
 void BM_CellBuildWorld(benchmark::State& state) {
-  const auto kits = LoadKits(kKits[state.range(0)]);
+  const auto kits = kits::LoadKits(kKits[state.range(0)]);
   for (auto _ : state) {
     Rng rng = MakeRng(1);
     SceneOptions opt;

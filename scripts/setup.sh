@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package form2fit needs (idempotent: skips apt when all are present) and
 # builds it into build/. Usage: scripts/setup.sh [--no-build]
+# FORM2FIT_WERROR=ON in the environment makes warnings errors (CI sets it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -36,6 +37,6 @@ fi
 
 [ "${1:-}" = "--no-build" ] && exit 0
 echo "setup: building into build/ (log: build.log)"
-cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo > build.log 2>&1 || { tail -30 build.log; exit 1; }
+cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFORM2FIT_WERROR="${FORM2FIT_WERROR:-OFF}" > build.log 2>&1 || { tail -30 build.log; exit 1; }
 cmake --build build -j"$(nproc)" >> build.log 2>&1 || { grep -E 'error' -A3 build.log | head -40; exit 1; }
 echo "setup: done, the tool is build/form2fit"

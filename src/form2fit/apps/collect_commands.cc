@@ -33,7 +33,7 @@ struct CollectFlags {
 };
 
 void CollectCommand(const CollectFlags& f) {
-  const auto kits = sim::LoadKits(f.kit);
+  const auto kits = kits::LoadKits(f.kit);
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': collection runs on one kit at a time", f.kit));
   collect::CollectorOptions opt;
   opt.sequences = f.sequences;

@@ -42,7 +42,7 @@ void DemoCommand(const DemoFlags& f) {
   const fs::path out = f.out, data = out / "data", model_dir = out / "model", pictures = out / "assembly";
   std::error_code ec;
   for (const auto& d : {data, model_dir, pictures}) fs::remove_all(d, ec);  // the demo's own folders: a rerun starts over
-  const auto kits = sim::LoadKits(f.kit, ws);
+  const auto kits = kits::LoadKits(f.kit, ws);
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': the demo runs on one kit", f.kit));
   const fs::path shipped = DataDir() / "models" / kits[0].name;
   const bool fine_tune = !f.from_scratch && fs::exists(shipped / "model.json", ec);

@@ -18,7 +18,7 @@
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/perception/image_io.h"
 #include "form2fit/planning/planner.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 namespace form2fit::apps {
 namespace {
@@ -66,7 +66,7 @@ void PlanCommand(const EvalFlags& f) {
 
 void SuccessCommand(const EvalFlags& f) {
   const nn::Model model = nn::Model::Load(f.model);
-  const auto kits = sim::LoadKits(f.kit);
+  const auto kits = kits::LoadKits(f.kit);
   const planning::PlannerOptions planner = f.success_flags.Options();
   eval::RunOptions opt;
   opt.trials = f.trials;
@@ -112,7 +112,7 @@ void SuccessCommand(const EvalFlags& f) {
 }
 
 void AddAucCommand(const EvalFlags& f) {
-  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit);
+  const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit);
   std::vector<std::string> models = SplitCommaList(f.model);
   if (models.size() != 1 && models.size() != kits.size())
     throw InputError(fmt::format("--model: give one model or one per kit ({} kits, {} models)", kits.size(), models.size()));
@@ -166,7 +166,7 @@ void AddAucCommand(const EvalFlags& f) {
 
 void TsneCommand(const EvalFlags& f) {
   const nn::Model model = nn::Model::Load(f.model);
-  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit);
+  const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit);
   eval::TsneFigureOptions opt;
   opt.rotations = f.turns;
   opt.max_points = f.max_points;

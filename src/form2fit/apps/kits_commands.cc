@@ -6,8 +6,8 @@
 #include "form2fit/apps/commands.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/strings.h"
-#include "form2fit/sim/kit_maker.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_maker.h"
+#include "form2fit/kits/kit_model.h"
 
 namespace form2fit::apps {
 namespace {
@@ -44,8 +44,8 @@ Eigen::Vector3d ParseScale(const std::string& text, double unit) {
 
 void ListKitsCommand(const KitsFlags& f) {
   Json all = Json::array();
-  for (const auto& name : sim::ListKits()) {
-    const sim::KitModel kit = sim::LoadKit(sim::ResolveKit(name));
+  for (const auto& name : kits::ListKits()) {
+    const kits::KitModel kit = kits::LoadKit(kits::ResolveKit(name));
     all.push_back({{"name", kit.name}, {"objects", kit.slots.size()}, {"description", kit.description}});
   }
   if (f.json) {
@@ -57,8 +57,8 @@ void ListKitsCommand(const KitsFlags& f) {
 }
 
 void ShowKitCommand(const KitsFlags& f) {
-  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit(f.kit));
-  const Json j = sim::KitSummary(kit);
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit(f.kit));
+  const Json j = kits::KitSummary(kit);
   if (f.json) {
     std::cout << j.dump(2) << "\n";
     return;
@@ -79,7 +79,7 @@ void ShowKitCommand(const KitsFlags& f) {
 }
 
 void MakeKitCommand(const KitsFlags& f) {
-  sim::KitMakerOptions opt;
+  kits::KitMakerOptions opt;
   const double unit = f.units == "mm" ? 1e-3 : f.units == "cm" ? 1e-2 : f.units == "m" ? 1.0 : f.units == "in" ? 0.0254 : -1;
   if (unit < 0) throw InputError(fmt::format("--units '{}': expected mm, cm, m or in", f.units));
   opt.scale = ParseScale(f.scale, unit);
@@ -92,9 +92,9 @@ void MakeKitCommand(const KitsFlags& f) {
   if (!(opt.depth_fraction > 0.1 && opt.depth_fraction < 1.0))
     throw InputError(fmt::format("--depth-fraction: must be in (0.1, 1), got {}", opt.depth_fraction));
   std::vector<std::filesystem::path> meshes(f.objects.begin(), f.objects.end());
-  const Json kit = sim::MakeKit(meshes, f.out, opt);
+  const Json kit = kits::MakeKit(meshes, f.out, opt);
   WriteJsonFile(f.out, kit);
-  const sim::KitModel parsed = sim::LoadKit(f.out);
+  const kits::KitModel parsed = kits::LoadKit(f.out);
   fmt::print("wrote {}: {} objects on a {:.0f} x {:.0f} x {:.0f} mm plate\n", f.out, parsed.objects.size(), parsed.plate_width * 1e3,
              parsed.plate_depth * 1e3, parsed.thickness * 1e3);
   for (const auto& o : parsed.objects)

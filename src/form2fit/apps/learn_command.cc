@@ -7,7 +7,7 @@
 #include "form2fit/apps/planner_flags.h"
 #include "form2fit/common/error.h"
 #include "form2fit/learn/learn.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 namespace form2fit::apps {
 namespace {
@@ -19,7 +19,7 @@ struct LearnFlags {
 };
 
 void LearnCommand(const LearnFlags& f) {
-  const auto kits = sim::LoadKits(f.kit);
+  const auto kits = kits::LoadKits(f.kit);
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': learn takes one kit", f.kit));
   const Json state = learn::Learn(kits[0], f.kit, f.out, f.options, [](const std::string& line) { fmt::print(stderr, "{}\n", line); });
   if (f.json) {

@@ -42,7 +42,7 @@ geometry::Pose2 ParseKitPose(const std::string& text) {
 
 void RenderCommand(const SceneFlags& f) {
   const geometry::Workspace ws;
-  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit, ws);
+  const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit, ws);
   Rng rng = MakeRng(f.seed);
   sim::SceneOptions opt;
   opt.objects_seated = f.seated;
@@ -65,7 +65,7 @@ void RenderCommand(const SceneFlags& f) {
 }
 
 void RunCommand(const SceneFlags& f) {
-  const std::vector<sim::KitModel> kits = sim::LoadKits(f.kit);
+  const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit);
   eval::RunOptions opt;
   opt.trials = f.trials;
   opt.trials_per_kit_pose = f.trials_per_pose;

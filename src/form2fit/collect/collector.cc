@@ -129,7 +129,7 @@ struct Shared {
   std::filesystem::path out;
 };
 
-void RunSequence(const sim::KitModel& kit, int s, const CollectorOptions& opt, Shared& shared,
+void RunSequence(const kits::KitModel& kit, int s, const CollectorOptions& opt, Shared& shared,
                  const std::function<void(int, int, const CollectionStats&)>& progress) {
   const g::Workspace ws;
   Rng rng = MakeRng(opt.seed, uint64_t(s));
@@ -302,7 +302,7 @@ Json CollectionStats::ToJson() const {
           {"seconds", seconds}};
 }
 
-CollectionStats Collect(const sim::KitModel& kit, const std::filesystem::path& out, const CollectorOptions& opt,
+CollectionStats Collect(const kits::KitModel& kit, const std::filesystem::path& out, const CollectorOptions& opt,
                         const std::function<void(int, int, const CollectionStats&)>& progress) {
   if (opt.sequences < 1) throw InputError(fmt::format("--sequences: must be >= 1, got {}", opt.sequences));
   if (opt.workers < 1 || opt.workers > 64) throw InputError(fmt::format("--workers: must be in [1, 64], got {}", opt.workers));

@@ -24,7 +24,7 @@
 
 #include "form2fit/common/json.h"
 #include "form2fit/nn/model.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
 
 namespace form2fit::collect {
@@ -64,7 +64,7 @@ struct CollectionStats {
 /// Collects `options.sequences` sequences of `kit` into `out`. `progress(done, total, stats)` is
 /// called after each finished sequence (from the calling thread or a worker, serialised).
 /// @throws InputError on a bad kit, an existing dataset without resume, or a resume mismatch.
-CollectionStats Collect(const sim::KitModel& kit, const std::filesystem::path& out, const CollectorOptions& options,
+CollectionStats Collect(const kits::KitModel& kit, const std::filesystem::path& out, const CollectorOptions& options,
                         const std::function<void(int, int, const CollectionStats&)>& progress = {});
 
 }  // namespace form2fit::collect

@@ -6,7 +6,7 @@
 
 namespace form2fit::eval {
 
-std::vector<Eigen::Vector3d> ModelPoints(const sim::ObjectModel& object) {
+std::vector<Eigen::Vector3d> ModelPoints(const kits::ObjectModel& object) {
   std::vector<Eigen::Vector3d> out;
   for (const auto& piece : object.pieces)
     for (const auto& p : piece) {

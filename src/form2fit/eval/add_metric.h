@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 
 #include "form2fit/geometry/transform.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 namespace form2fit::eval {
 
@@ -17,7 +17,7 @@ inline constexpr double kAddMaxThreshold = 0.10;
 
 /// Model points of an object in its frame O: the vertices of its convex collision pieces (the
 /// mesh or extruded outline the simulator uses), duplicates removed.
-std::vector<Eigen::Vector3d> ModelPoints(const sim::ObjectModel& object);
+std::vector<Eigen::Vector3d> ModelPoints(const kits::ObjectModel& object);
 
 /// Mean || X_est p - X_true p || over the points (metres). With a rotational symmetry of order n
 /// (> 1) about the object's z axis, the smallest ADD over the n equivalent true poses

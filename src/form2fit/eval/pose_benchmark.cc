@@ -60,7 +60,7 @@ struct CanonicalView {
 };
 using Canonical = std::vector<CanonicalView>;
 
-CanonicalView MakeCanonicalView(const sim::KitModel& kit, int object_type, double yaw, const g::Workspace& ws, const AddAucOptions& opt) {
+CanonicalView MakeCanonicalView(const kits::KitModel& kit, int object_type, double yaw, const g::Workspace& ws, const AddAucOptions& opt) {
   const g::Rect2 half = ws.object_half();
   CanonicalView c;
   const perception::Heightmap full = RenderObjectAlone(kit, object_type, g::Pose2{half.center().x(), half.center().y(), yaw}, opt.camera, &c.X_WC);
@@ -69,7 +69,7 @@ CanonicalView MakeCanonicalView(const sim::KitModel& kit, int object_type, doubl
   return c;
 }
 
-Canonical MakeCanonical(const sim::KitModel& kit, int object_type, const g::Workspace& ws, const AddAucOptions& opt) {
+Canonical MakeCanonical(const kits::KitModel& kit, int object_type, const g::Workspace& ws, const AddAucOptions& opt) {
   Canonical views;
   for (int i = 0; i < opt.orb.canonical_views; ++i)
     views.push_back(MakeCanonicalView(kit, object_type, 2 * M_PI * i / opt.orb.canonical_views, ws, opt));
@@ -102,7 +102,7 @@ Json ErrorJson(double e) { return std::isfinite(e) ? Json(e * 1e3) : Json(); }
 
 }  // namespace
 
-perception::Heightmap RenderObjectAlone(const sim::KitModel& kit, int object_type, const g::Pose2& X_WO, const sim::SimCameraOptions& camera_options,
+perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const g::Pose2& X_WO, const sim::SimCameraOptions& camera_options,
                                         g::RigidTransform* X_WO_settled) {
   const g::Workspace ws;
   int slot = -1;
@@ -156,7 +156,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
   out["kits"] = Json::object();
   double sum_f2f = 0, sum_orb = 0, sum_shape = 0;
   for (size_t ki = 0; ki < kits.size(); ++ki) {
-    const sim::KitModel& kit = kits[ki].kit;
+    const kits::KitModel& kit = kits[ki].kit;
     const nn::Model model = nn::Model::Load(kits[ki].model);
     if (!model.Has("matching")) throw InputError(fmt::format("{}: the model has no matching network", kits[ki].model.string()));
     std::map<std::string, int> type_of;
@@ -177,7 +177,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
       const std::string name = NameOf(poses.at("after"), obj, where);
       const auto t = type_of.find(name);
       if (t == type_of.end()) throw InputError(fmt::format("{}: truth.json: object type \"{}\" is not in kit {}", where, name, kit.name));
-      const sim::ObjectModel& type = kit.objects[t->second];
+      const kits::ObjectModel& type = kit.objects[t->second];
       if (!canonical.count(t->second)) {
         canonical[t->second] = MakeCanonical(kit, t->second, ws, opt);
         points[t->second] = ModelPoints(type);

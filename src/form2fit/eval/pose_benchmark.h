@@ -16,7 +16,7 @@
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/planning/pose_estimate.h"
 #include "form2fit/planning/shape_fit.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
 
 namespace form2fit::eval {
@@ -39,7 +39,7 @@ struct AddAucOptions {
 
 /// One kit and the model evaluated on it.
 struct KitUnderTest {
-  sim::KitModel kit;
+  kits::KitModel kit;
   std::filesystem::path model;
 };
 
@@ -59,7 +59,7 @@ inline constexpr double kAloneObjectMinHeight = 0.002;
 /// A heightmap of one object of `kit` (type index `object_type`) alone on the table at X_WO (the
 /// kit at its collection pose, empty), settled; X_WO_settled receives its pose after settling.
 /// ORB-PE's canonical views are made this way.
-perception::Heightmap RenderObjectAlone(const sim::KitModel& kit, int object_type, const geometry::Pose2& X_WO,
+perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const geometry::Pose2& X_WO,
                                         const sim::SimCameraOptions& camera = {}, geometry::RigidTransform* X_WO_settled = nullptr);
 
 /// Accuracy-threshold curves of every kit and both methods (BGR 8-bit), from EvalAddAuc's JSON.

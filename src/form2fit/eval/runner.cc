@@ -112,7 +112,7 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
   return out;
 }
 
-TrialReport RunTrials(const std::vector<sim::KitModel>& kits, const PolicyFactory& make_policy, const RunOptions& o,
+TrialReport RunTrials(const std::vector<kits::KitModel>& kits, const PolicyFactory& make_policy, const RunOptions& o,
                       const std::function<void(int, int, double)>& progress) {
   if (o.trials < 1) throw InputError(fmt::format("--trials: must be >= 1, got {}", o.trials));
   if (o.trials_per_kit_pose < 1) throw InputError(fmt::format("--trials-per-kit-pose: must be >= 1, got {}", o.trials_per_kit_pose));

@@ -15,7 +15,7 @@
 #include "form2fit/eval/policy.h"
 #include "form2fit/eval/trial_report.h"
 #include "form2fit/perception/camera.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/scene.h"
 #include "form2fit/sim/sim_camera.h"
 #include "form2fit/sim/success_judge.h"
@@ -57,7 +57,7 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
 /// trials_per_kit_pose), its objects from MakeRng(seed, t); the camera (noise, calibration) is
 /// seeded seed * 7919 + t. The report's policy, seed, trials, sensor, config and commit are
 /// filled; model and planner are the caller's. `progress(done, total, rate)` after each trial.
-TrialReport RunTrials(const std::vector<sim::KitModel>& kits, const PolicyFactory& make_policy, const RunOptions& options,
+TrialReport RunTrials(const std::vector<kits::KitModel>& kits, const PolicyFactory& make_policy, const RunOptions& options,
                       const std::function<void(int, int, double)>& progress = {});
 
 /// The factory for "oracle" or "random" (sim/policies.h), with the oracle's place noise.

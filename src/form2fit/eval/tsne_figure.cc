@@ -32,7 +32,7 @@ struct Panel {
 
 }  // namespace
 
-Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const std::vector<sim::KitModel>& kits, const fs::path& out,
+Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const std::vector<kits::KitModel>& kits, const fs::path& out,
                     const TsneFigureOptions& opt) {
   if (!model.Has("matching")) throw InputError(fmt::format("{}: the model has no matching network", model_dir));
   if (opt.rotations < 1) throw InputError(fmt::format("eval tsne: --turns: must be >= 1, got {}", opt.rotations));

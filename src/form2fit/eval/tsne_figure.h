@@ -11,7 +11,7 @@
 #include "form2fit/common/json.h"
 #include "form2fit/eval/tsne.h"
 #include "form2fit/nn/model.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
 
 namespace form2fit::eval {
@@ -31,7 +31,7 @@ struct TsneFigureOptions {
 /// network row and column, the three embedding coordinates, RGB) and returns the JSON summary
 /// (points, embedded points, KL divergence, configuration, commit), also written to OUT/tsne.json.
 /// @throws InputError if the model has no matching network or there are too few pixels.
-Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const std::vector<sim::KitModel>& kits,
+Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const std::vector<kits::KitModel>& kits,
                     const std::filesystem::path& out, const TsneFigureOptions& options = {});
 
 }  // namespace form2fit::eval

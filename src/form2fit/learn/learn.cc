@@ -42,7 +42,7 @@ void Validate(const LearnOptions& o) {
 
 }  // namespace
 
-Json Learn(const sim::KitModel& kit, const std::string& kit_spec, const fs::path& out, const LearnOptions& o, const StageLog& log) {
+Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::path& out, const LearnOptions& o, const StageLog& log) {
   Validate(o);
   const auto start = Clock::now();
   auto minutes_used = [&] { return std::chrono::duration<double>(Clock::now() - start).count() / 60; };

@@ -19,7 +19,7 @@
 
 #include "form2fit/common/json.h"
 #include "form2fit/perception/sensor_profile.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 namespace form2fit::learn {
 
@@ -49,7 +49,7 @@ using StageLog = std::function<void(const std::string& line)>;
 /// Runs (or continues) the stages into `out` and returns the content of OUT/learn.json, with
 /// "collect", "train" and "evaluate" summaries. `kit_spec` is what identifies the kit in the
 /// state (its name or file). @throws InputError on bad options, or when OUT holds another run.
-Json Learn(const sim::KitModel& kit, const std::string& kit_spec, const std::filesystem::path& out, const LearnOptions& options,
+Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const std::filesystem::path& out, const LearnOptions& options,
            const StageLog& log = {});
 
 }  // namespace form2fit::learn

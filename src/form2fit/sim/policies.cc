@@ -14,7 +14,7 @@ namespace form2fit::sim {
 namespace g = geometry;
 
 std::optional<Eigen::Vector3d> OracleSuctionPoint(const World& world, int object) {
-  const ObjectModel& type = world.object_type(object);
+  const kits::ObjectModel& type = world.object_type(object);
   const g::RigidTransform X_WO = world.ObjectPose(object);
   const Eigen::Vector3d preferred = X_WO * type.suction_point_O;
   if (SuctionSeal(world, preferred) == object) return type.suction_point_O;
@@ -38,7 +38,7 @@ std::optional<Eigen::Vector3d> OracleSuctionPoint(const World& world, int object
 }
 
 robot::PickPlaceAction OracleAction(const World& world, int object, int kit, int slot) {
-  const ObjectModel& type = world.object_type(object);
+  const kits::ObjectModel& type = world.object_type(object);
   const g::RigidTransform X_WO = world.ObjectPose(object);
   const Eigen::Vector3d s_O = OracleSuctionPoint(world, object).value_or(type.suction_point_O);
   const g::Pose2 X_WH = SlotPoseW(world.scene(), kit, slot);
@@ -66,10 +66,10 @@ std::optional<robot::PickPlaceAction> OraclePolicy::Next(const World& world, Rng
   for (const auto& v : verdicts)
     if (v.success) filled.insert({v.kit, v.slot});
   // Lowest layer first: an upper slot rests on the objects of the layer below.
-  for (int layer = 0; layer <= kMaxLayer; ++layer) {
+  for (int layer = 0; layer <= kits::kMaxLayer; ++layer) {
     int best_kit = -1, best_slot = -1, best_object = -1, best_tries = std::numeric_limits<int>::max();
     for (size_t k = 0; k < scene.kits.size(); ++k) {
-      const KitModel& kit = scene.kits[k];
+      const kits::KitModel& kit = scene.kits[k];
       for (size_t s = 0; s < kit.slots.size(); ++s) {
         if (kit.slots[s].layer != layer || filled.count({int(k), int(s)})) continue;
         const int tries = attempts_[{int(k), int(s)}];

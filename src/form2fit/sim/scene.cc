@@ -20,7 +20,7 @@ bool InsideRegion(const g::PolygonSet& shape, const g::Rect2& r, double gap) {
 }
 }  // namespace
 
-std::vector<g::Pose2> FixedKitPoses(const std::vector<KitModel>& kits, const g::Workspace& ws) {
+std::vector<g::Pose2> FixedKitPoses(const std::vector<kits::KitModel>& kits, const g::Workspace& ws) {
   const g::Rect2 half = ws.kit_half();
   std::vector<g::Pose2> poses;
   // Stack kits along y (the half's long side) in columns as needed, yaw 0.
@@ -66,7 +66,7 @@ bool SampleFreePose(const g::PolygonSet& footprint_O, const g::PolygonSet& occup
   return false;
 }
 
-Scene SampleScene(const std::vector<KitModel>& kits, const g::Workspace& ws, const SceneOptions& options, Rng& rng) {
+Scene SampleScene(const std::vector<kits::KitModel>& kits, const g::Workspace& ws, const SceneOptions& options, Rng& rng) {
   if (kits.empty()) throw InputError("scene: no kits given");
   Scene scene;
   scene.workspace = ws;
@@ -135,7 +135,7 @@ double SlotSeatZ(const Scene& scene, int kit, int slot) { return scene.kits.at(k
 
 std::string ObjectLabel(const Scene& scene, int i) {
   const SceneObject& o = scene.objects.at(i);
-  const KitModel& kit = scene.kits[o.kit];
+  const kits::KitModel& kit = scene.kits[o.kit];
   const std::string base = fmt::format("{}/{}#{}", kit.name, kit.objects[kit.slots[o.slot].object].name, o.slot);
   return scene.kits.size() > 1 ? fmt::format("k{}:{}", o.kit, base) : base;
 }

@@ -9,7 +9,7 @@
 
 #include "form2fit/common/random.h"
 #include "form2fit/geometry/workspace.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 namespace form2fit::sim {
 
@@ -23,7 +23,7 @@ struct SceneObject {
 
 struct Scene {
   geometry::Workspace workspace;      ///< the table grid the scene was laid out on.
-  std::vector<KitModel> kits;
+  std::vector<kits::KitModel> kits;
   std::vector<geometry::Pose2> X_WK;  ///< one per kit.
   std::vector<SceneObject> objects;
 };
@@ -43,11 +43,11 @@ struct SceneOptions {
 
 /// Fixed kit poses: one kit at the kit half's centre, several spread in a grid, yaw 0.
 /// @throws InputError if the kits do not fit side by side.
-std::vector<geometry::Pose2> FixedKitPoses(const std::vector<KitModel>& kits, const geometry::Workspace& ws);
+std::vector<geometry::Pose2> FixedKitPoses(const std::vector<kits::KitModel>& kits, const geometry::Workspace& ws);
 
 /// Samples a scene. @throws InputError naming the kit or object that found no free pose, or a
 /// given kit pose that leaves the kit half or overlaps another kit.
-Scene SampleScene(const std::vector<KitModel>& kits, const geometry::Workspace& ws, const SceneOptions& options, Rng& rng);
+Scene SampleScene(const std::vector<kits::KitModel>& kits, const geometry::Workspace& ws, const SceneOptions& options, Rng& rng);
 
 /// The pose of slot `slot` of kit `kit` in W (planar) and its seat height in W.
 geometry::Pose2 SlotPoseW(const Scene& scene, int kit, int slot);

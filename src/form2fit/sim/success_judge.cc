@@ -37,7 +37,7 @@ Json ToJson(const JudgeOptions& o) {
           {"outline_symmetry", o.outline_symmetry}};
 }
 
-double SlotSinkDepth(const KitModel& kit, int slot) { return kit.thickness - kit.slots.at(slot).seat_z; }
+double SlotSinkDepth(const kits::KitModel& kit, int slot) { return kit.thickness - kit.slots.at(slot).seat_z; }
 
 double SeatTolerance(const JudgeOptions& options, double sink_depth) {
   if (!(sink_depth > 0)) return options.max_seat_error;
@@ -51,7 +51,7 @@ std::vector<ObjectVerdict> JudgeAll(const World& world, const JudgeOptions& opti
   std::set<std::pair<int, int>> taken;
   for (int i = 0; i < world.num_objects(); ++i) {
     ObjectVerdict& v = verdicts[i];
-    const ObjectModel& type = world.object_type(i);
+    const kits::ObjectModel& type = world.object_type(i);
     const std::string key = world.object_type_key(i);
     const g::RigidTransform X_WO = world.ObjectPose(i);
     const double yaw = g::YawOf(X_WO);
@@ -59,7 +59,7 @@ std::vector<ObjectVerdict> JudgeAll(const World& world, const JudgeOptions& opti
     double best = std::numeric_limits<double>::infinity();
     for (size_t k = 0; k < scene.kits.size(); ++k) {
       for (size_t s = 0; s < scene.kits[k].slots.size(); ++s) {
-        const KitModel& kit = scene.kits[k];
+        const kits::KitModel& kit = scene.kits[k];
         if (kit.name + "/" + kit.objects[kit.slots[s].object].name != key) continue;
         if (taken.count({int(k), int(s)})) continue;
         const g::Pose2 X_WH = SlotPoseW(scene, int(k), int(s));

@@ -51,7 +51,7 @@ struct ObjectVerdict {
 /// layer-0 slot this is the cavity's depth; for an upper-layer slot it is measured down to the
 /// objects it rests on (the deodorants' upper layer: 70 - 48 = 22 mm, not its 30 mm cavity), the
 /// wall its object actually has around it. Not positive where a seat is at or above the plate top.
-double SlotSinkDepth(const KitModel& kit, int slot);
+double SlotSinkDepth(const kits::KitModel& kit, int slot);
 
 /// The seat tolerance for a slot of this sink depth: min(max_seat_error, max_seat_fraction_of_depth
 /// x sink_depth); max_seat_error where sink_depth <= 0 (there is no rim to rest on), metres.

@@ -77,7 +77,7 @@ robot::PickPlaceResult SuctionTool::Execute(const robot::PickPlaceAction& action
   g::RigidTransform X_target = X_move * X_WO;
 
   // Lowering starts with the object's lowest point just above the highest surface under it.
-  const ObjectModel& type = world_.object_type(i);
+  const kits::ObjectModel& type = world_.object_type(i);
   double bottom = std::numeric_limits<double>::infinity();  // lowest point relative to O's height
   for (const auto& piece : type.pieces)
     for (const auto& v : piece) bottom = std::min(bottom, (X_target.linear() * v).z());

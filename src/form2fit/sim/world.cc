@@ -9,7 +9,7 @@
 #include <mujoco/mujoco.h>
 
 #include "form2fit/common/error.h"
-#include "form2fit/sim/kit_geometry.h"
+#include "form2fit/kits/kit_geometry.h"
 
 namespace form2fit::sim {
 namespace {
@@ -40,8 +40,8 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
   // decal_pieces[k][o][m]: how many convex pieces marking m of object type o of kit k became.
   std::vector<std::vector<std::vector<size_t>>> decal_pieces(scene.kits.size());
   for (size_t k = 0; k < scene.kits.size(); ++k) {
-    const KitModel& kit = scene.kits[k];
-    const std::vector<ConvexPiece> plate = BuildPlatePieces(kit);
+    const kits::KitModel& kit = scene.kits[k];
+    const std::vector<kits::ConvexPiece> plate = kits::BuildPlatePieces(kit);
     bodies << fmt::format("    <body name=\"kit{}\" pos=\"{:.6f} {:.6f} 0\" quat=\"{}\">\n", k, scene.X_WK[k].x, scene.X_WK[k].y,
                           Quat(scene.X_WK[k].yaw));
     for (size_t p = 0; p < plate.size(); ++p) {
@@ -51,7 +51,7 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
     bodies << "    </body>\n";
     decal_pieces[k].resize(kit.objects.size());
     for (size_t o = 0; o < kit.objects.size(); ++o) {
-      const ObjectModel& obj = kit.objects[o];
+      const kits::ObjectModel& obj = kit.objects[o];
       for (size_t p = 0; p < obj.pieces.size(); ++p)
         assets << fmt::format("    <mesh name=\"{}_o{}_p{}\" vertex=\"{}\"/>\n", kit_key(int(k)), o, p, Vertices(obj.pieces[p]));
       for (size_t m = 0; m < obj.markings.size(); ++m) {
@@ -70,9 +70,9 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
   }
   for (size_t i = 0; i < scene.objects.size(); ++i) {
     const SceneObject& so = scene.objects[i];
-    const KitModel& kit = scene.kits[so.kit];
+    const kits::KitModel& kit = scene.kits[so.kit];
     const int o = kit.slots[so.slot].object;
-    const ObjectModel& obj = kit.objects[o];
+    const kits::ObjectModel& obj = kit.objects[o];
     bodies << fmt::format("    <body name=\"obj{}\" pos=\"{:.6f} {:.6f} {:.6f}\" quat=\"{}\">\n      <freejoint/>\n", i, so.X_WO.x,
                           so.X_WO.y, so.z, Quat(so.X_WO.yaw));
     for (size_t p = 0; p < obj.pieces.size(); ++p)
@@ -149,7 +149,7 @@ World::~World() = default;
 void World::ModelDeleter::operator()(mjModel* m) const { mj_deleteModel(m); }
 void World::DataDeleter::operator()(mjData* d) const { mj_deleteData(d); }
 
-const ObjectModel& World::object_type(int i) const {
+const kits::ObjectModel& World::object_type(int i) const {
   const SceneObject& o = scene_.objects.at(i);
   return scene_.kits[o.kit].objects[scene_.kits[o.kit].slots[o.slot].object];
 }

@@ -51,7 +51,7 @@ class World {
 
   int num_objects() const { return int(scene_.objects.size()); }
   /// The type of object i (its slot's object model).
-  const ObjectModel& object_type(int i) const;
+  const kits::ObjectModel& object_type(int i) const;
   /// A key naming the object type across kits ("kitname/objectname"): slots with the same key accept it.
   std::string object_type_key(int i) const;
   /// X_WO of object i.

@@ -53,7 +53,7 @@ CollectorOptions Small(int sequences) {
 
 TEST(Collector, DisassemblesRewindsAndWritesEveryStep) {
   const fs::path dir = FreshDir("basic");
-  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("fruits"));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit("fruits"));
   const CollectionStats st = Collect(kit, dir, Small(2));
   EXPECT_EQ(st.sequences, 2);
   EXPECT_EQ(st.steps, 8) << "four fruits out, twice";
@@ -66,7 +66,7 @@ TEST(Collector, DisassemblesRewindsAndWritesEveryStep) {
 }
 
 TEST(Collector, TwoWorkersWriteTheSameDataAsOne) {
-  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("tape-runner"));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit("tape-runner"));
   const fs::path one = FreshDir("w1"), two = FreshDir("w2");
   Collect(kit, one, Small(4));
   CollectorOptions opt = Small(4);
@@ -76,7 +76,7 @@ TEST(Collector, TwoWorkersWriteTheSameDataAsOne) {
 }
 
 TEST(Collector, ResumeAfterAKillGivesTheUninterruptedDataset) {
-  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("fruits"));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit("fruits"));
   const fs::path whole = FreshDir("whole"), killed = FreshDir("killed");
   Collect(kit, whole, Small(2));
   CollectorOptions opt = Small(2);
@@ -90,7 +90,7 @@ TEST(Collector, ResumeAfterAKillGivesTheUninterruptedDataset) {
 }
 
 TEST(Collector, ExistingDatasetWithoutResumeIsAnError) {
-  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("tape-runner"));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit("tape-runner"));
   const fs::path dir = FreshDir("exists");
   Collect(kit, dir, Small(1));
   try {
@@ -102,7 +102,7 @@ TEST(Collector, ExistingDatasetWithoutResumeIsAnError) {
 }
 
 TEST(Collector, ASuctionNetworkTrainedOnItsOwnDisassemblySealsMoreOftenThanExploration) {
-  const sim::KitModel kit = sim::LoadKit(sim::ResolveKit("fruits"));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit("fruits"));
   const fs::path data = FreshDir("suction_data"), model_dir = FreshDir("suction_model");
   const CollectionStats explore = Collect(kit, data, Small(20));
   nn::TrainConfig cfg;

@@ -46,7 +46,7 @@ TEST(AreaUnderCurve, IsTheMeanOfTheMarginsBelowTenCentimetres) {
 }
 
 TEST(ModelPoints, TheCollisionPiecesVerticesOnce) {
-  sim::ObjectModel o;
+  kits::ObjectModel o;
   o.pieces = {{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{1, 0, 0}, {1, 1, 0}}};
   EXPECT_EQ(ModelPoints(o).size(), 4u);
 }

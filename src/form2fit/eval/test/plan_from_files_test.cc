@@ -17,7 +17,7 @@
 #include "form2fit/perception/image_io.h"
 #include "form2fit/perception/test/test_util.h"
 #include "form2fit/planning/planner.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/scene.h"
 #include "form2fit/sim/scene_snapshot.h"
 #include "form2fit/sim/sim_camera.h"
@@ -76,7 +76,7 @@ struct SceneFiles {
 };
 
 SceneFiles RenderAndReadBack(uint64_t seed) {
-  const std::vector<sim::KitModel> kits = sim::LoadKits("tape-runner");
+  const std::vector<kits::KitModel> kits = kits::LoadKits("tape-runner");
   const geometry::Workspace ws;
   TempDir tmp("plan_from_files");
   Rng rng = MakeRng(seed, 0);

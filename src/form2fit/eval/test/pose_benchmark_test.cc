@@ -15,7 +15,7 @@ namespace {
 // the second view onto the first moves the object's model points onto their first pose.
 TEST(OrbPose, RecoversTheTurnAndShiftBetweenTwoViewsOfTheFlossBox) {
   const geometry::Workspace ws;
-  const sim::KitModel kit = sim::LoadKit(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "kits" / "black-floss.json");
+  const kits::KitModel kit = kits::LoadKit(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "kits" / "black-floss.json");
   geometry::RigidTransform X_a, X_b;
   const perception::Heightmap a = perception::ObjectHalf(RenderObjectAlone(kit, 0, {0.2, 0.0, 0.3}, {}, &X_a), ws);
   const perception::Heightmap b = perception::ObjectHalf(RenderObjectAlone(kit, 0, {0.28, 0.08, 2.0}, {}, &X_b), ws);

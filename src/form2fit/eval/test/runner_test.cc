@@ -26,7 +26,7 @@ RunOptions Protocol(int trials, uint64_t seed) {
 // One runner: the oracle, the random policy and a shipped model report through the same type,
 // by the same definition of success (each object's first placement), on the same scenes.
 TEST(Runner, OracleRandomAndAShippedModelReportThroughOneType) {
-  const auto kits = sim::LoadKits("tape-runner");
+  const auto kits = kits::LoadKits("tape-runner");
   const RunOptions o = Protocol(8, 7);
   const TrialReport oracle = RunTrials(kits, ScriptedPolicyFactory("oracle"), o);
   const TrialReport random = RunTrials(kits, ScriptedPolicyFactory("random"), o);
@@ -64,7 +64,7 @@ TEST(Runner, OracleRandomAndAShippedModelReportThroughOneType) {
 TEST(Runner, EachObjectCountsOnceAtItsFirstPlacementAndMisplacedOnesAreSeated) {
   // An oracle that lands every object 25 mm off (beyond the judge's 10 mm): every first
   // placement fails and is followed by the paper's intervention, which seats it.
-  const auto kits = sim::LoadKits("fruits");
+  const auto kits = kits::LoadKits("fruits");
   RunOptions o = Protocol(2, 3);
   const TrialReport r = RunTrials(kits, ScriptedPolicyFactory("oracle", 0.025, 0), o);
   EXPECT_EQ(r.placements(), 8);
@@ -90,7 +90,7 @@ TEST(Runner, EachObjectCountsOnceAtItsFirstPlacementAndMisplacedOnesAreSeated) {
 class LibraryKit : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(LibraryKit, OracleFillsItAndRandomDoesNot) {
-  const auto kits = sim::LoadKits(GetParam());
+  const auto kits = kits::LoadKits(GetParam());
   RunOptions o = Protocol(2, 11);
   o.novel = GetParam().rfind("novel-", 0) == 0;
   const TrialReport oracle = RunTrials(kits, ScriptedPolicyFactory("oracle"), o);
@@ -102,7 +102,7 @@ TEST_P(LibraryKit, OracleFillsItAndRandomDoesNot) {
 }
 
 std::vector<std::string> LibraryAndConfigurations() {
-  std::vector<std::string> all = sim::ListKits();
+  std::vector<std::string> all = kits::ListKits();
   all.push_back("tape-runner,tape-runner,tape-runner");
   all.push_back("tape-runner,tape-runner,black-floss,black-floss");
   return all;

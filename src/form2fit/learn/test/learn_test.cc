@@ -53,7 +53,7 @@ std::vector<float> Fingerprint(const fs::path& model_dir) {
 
 TEST(Learn, AKilledRunContinuesToTheSameModelAndOtherOptionsAreRefused) {
   nn::SetThreads(1);
-  const auto kit = sim::LoadKits("tape-runner").at(0);
+  const auto kit = kits::LoadKits("tape-runner").at(0);
   const fs::path whole = FreshDir("whole"), killed = FreshDir("killed");
   const Json state = Learn(kit, "tape-runner", whole, Tiny());
   EXPECT_EQ(state["stages"]["collect"]["sequences"], 3);
@@ -87,7 +87,7 @@ TEST(Learn, AKilledRunContinuesToTheSameModelAndOtherOptionsAreRefused) {
 TEST(Learn, TestSeedsAreRefusedForTraining) {
   LearnOptions o = Tiny();
   o.seed = 1000;
-  const auto kit = sim::LoadKits("tape-runner").at(0);
+  const auto kit = kits::LoadKits("tape-runner").at(0);
   EXPECT_THROW(Learn(kit, "tape-runner", FreshDir("seed"), o), InputError);
 }
 

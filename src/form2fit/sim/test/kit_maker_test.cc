@@ -1,9 +1,9 @@
-#include "form2fit/sim/kit_maker.h"
+#include "form2fit/kits/kit_maker.h"
 
 #include <gtest/gtest.h>
 
 #include "form2fit/common/error.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/test/test_scenes.h"
 
 namespace form2fit::sim {
@@ -15,14 +15,14 @@ const std::filesystem::path kMeshes = std::filesystem::path(FORM2FIT_SOURCE_DIR)
 const std::filesystem::path kThirdParty = "/usr/share/assimp/models";
 
 double OracleSuccess(const std::filesystem::path& kit_file, int trials) {
-  return testing::OracleSuccessRate({LoadKit(kit_file)}, trials, 1);
+  return testing::OracleSuccessRate({kits::LoadKit(kit_file)}, trials, 1);
 }
 
 TEST(KitMaker, OurMeshesMakeAKitTheOracleFills) {
   const auto out = std::filesystem::temp_directory_path() / "form2fit_kitmaker_ours.json";
-  const Json kit = MakeKit({kMeshes / "bracket.obj", kMeshes / "hexnut.stl"}, out, KitMakerOptions{});
+  const Json kit = kits::MakeKit({kMeshes / "bracket.obj", kMeshes / "hexnut.stl"}, out, kits::KitMakerOptions{});
   WriteJsonFile(out, kit);
-  const KitModel parsed = LoadKit(out);
+  const kits::KitModel parsed = kits::LoadKit(out);
   ASSERT_EQ(parsed.objects.size(), 2u);
   EXPECT_EQ(parsed.objects[0].symmetry, 1);  // the L bracket
   EXPECT_EQ(parsed.objects[1].symmetry, 6);  // the hexagonal nut, estimated
@@ -32,15 +32,15 @@ TEST(KitMaker, OurMeshesMakeAKitTheOracleFills) {
 
 TEST(KitMaker, ThirdPartyExportsMakeAKitTheOracleFills) {
   ASSERT_TRUE(std::filesystem::exists(kThirdParty / "OBJ" / "spider.obj")) << "run scripts/setup.sh (assimp-testmodels)";
-  KitMakerOptions opt;
+  kits::KitMakerOptions opt;
   opt.scale = Eigen::Vector3d::Ones();
   opt.up = 'y';
   opt.fit_size = 0.07;
   const auto out = std::filesystem::temp_directory_path() / "form2fit_kitmaker_thirdparty.json";
   // Several groups and ~1200 faces (spider), a binary STL from Blender, a quad-faced cube.
-  const Json kit = MakeKit({kThirdParty / "OBJ" / "spider.obj", kThirdParty / "STL" / "Wuson.stl", kThirdParty / "OBJ" / "box.obj"}, out, opt);
+  const Json kit = kits::MakeKit({kThirdParty / "OBJ" / "spider.obj", kThirdParty / "STL" / "Wuson.stl", kThirdParty / "OBJ" / "box.obj"}, out, opt);
   WriteJsonFile(out, kit);
-  const KitModel parsed = LoadKit(out);
+  const kits::KitModel parsed = kits::LoadKit(out);
   ASSERT_EQ(parsed.slots.size(), 3u);
   for (const auto& o : parsed.objects) {
     const auto box = geometry::BoundingBox(o.footprint);
@@ -53,10 +53,10 @@ TEST(KitMaker, ThirdPartyExportsMakeAKitTheOracleFills) {
 }
 
 TEST(KitMaker, PartsTooLargeForTheKitHalfAreAnError) {
-  KitMakerOptions opt;
+  kits::KitMakerOptions opt;
   opt.scale = Eigen::Vector3d::Ones();  // the bracket's millimetres read as metres
   try {
-    MakeKit({kMeshes / "bracket.obj"}, "/tmp/huge.json", opt);
+    kits::MakeKit({kMeshes / "bracket.obj"}, "/tmp/huge.json", opt);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("does not fit"), std::string::npos) << e.what();

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/scene.h"
 #include "form2fit/sim/success_judge.h"
 #include "form2fit/sim/world.h"
@@ -21,7 +21,7 @@ constexpr double kSeatedError = 0.0005;
 class LibraryKit : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(LibraryKit, ObjectsFitTheirCavitiesWithClearance) {
-  const KitModel kit = LoadKit(ResolveKit(GetParam()));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit(GetParam()));
   for (size_t s = 0; s < kit.slots.size(); ++s) {
     const auto placed = g::Transformed(kit.objects[kit.slots[s].object].footprint, kit.slots[s].X_KH);
     // With 90% of the clearance added, the footprint still lies inside the cavity floor.
@@ -33,9 +33,9 @@ TEST_P(LibraryKit, ObjectsFitTheirCavitiesWithClearance) {
 TEST_P(LibraryKit, ObjectsTurned90DegreesCannotReachTheFloorUnlessSymmetric) {
   // The floor outline is the narrowest part of a drafted cavity: an object that does not fit it
   // cannot be seated (the physical version of this claim is in suction_tool_test.cc).
-  const KitModel kit = LoadKit(ResolveKit(GetParam()));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit(GetParam()));
   for (size_t s = 0; s < kit.slots.size(); ++s) {
-    const ObjectModel& o = kit.objects[kit.slots[s].object];
+    const kits::ObjectModel& o = kit.objects[kit.slots[s].object];
     if (o.outline_symmetry == 0 || o.outline_symmetry % 4 == 0) continue;  // discs, squares, crosses
     g::Pose2 turned = kit.slots[s].X_KH;
     turned.yaw += M_PI / 2;
@@ -52,7 +52,7 @@ TEST_P(LibraryKit, SeatedObjectsRestOnTheirSeats) {
   opt.objects_seated = true;
   opt.random_kit_pose = false;
   Rng rng = MakeRng(0);
-  World world(SampleScene(LoadKits(GetParam()), g::Workspace(), opt, rng));
+  World world(SampleScene(kits::LoadKits(GetParam()), g::Workspace(), opt, rng));
   world.Settle();
   const auto verdicts = JudgeAll(world);
   for (int i = 0; i < world.num_objects(); ++i) {
@@ -63,7 +63,7 @@ TEST_P(LibraryKit, SeatedObjectsRestOnTheirSeats) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Kits, LibraryKit, ::testing::ValuesIn(ListKits()), [](const auto& info) {
+INSTANTIATE_TEST_SUITE_P(Kits, LibraryKit, ::testing::ValuesIn(kits::ListKits()), [](const auto& info) {
   std::string name = info.param;
   for (char& c : name)
     if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
@@ -71,11 +71,11 @@ INSTANTIATE_TEST_SUITE_P(Kits, LibraryKit, ::testing::ValuesIn(ListKits()), [](c
 });
 
 TEST(Library, HasThePapersTrainingKitsAndFourNovelKits) {
-  const auto names = ListKits();
+  const auto names = kits::ListKits();
   for (const char* k : {"tape-runner", "black-floss", "fruits", "deodorants", "zoo-animals"})
     EXPECT_NE(std::find(names.begin(), names.end(), k), names.end()) << k;
   EXPECT_GE(std::count_if(names.begin(), names.end(), [](const std::string& n) { return n.rfind("novel-", 0) == 0; }), 4);
-  const KitModel zoo = LoadKit(ResolveKit("zoo-animals"));
+  const kits::KitModel zoo = kits::LoadKit(kits::ResolveKit("zoo-animals"));
   EXPECT_EQ(zoo.slots.size(), 7u);
   EXPECT_EQ(zoo.train_slots.size(), 5u);
 }

@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/scene.h"
 
 namespace form2fit::sim {
@@ -33,8 +33,8 @@ struct Shallowest {
 
 Shallowest FindShallowestCavity() {
   Shallowest best;
-  for (const std::string& name : ListKits()) {
-    const KitModel kit = LoadKit(ResolveKit(name));
+  for (const std::string& name : kits::ListKits()) {
+    const kits::KitModel kit = kits::LoadKit(kits::ResolveKit(name));
     for (size_t s = 0; s < kit.slots.size(); ++s)
       if (SlotSinkDepth(kit, int(s)) < best.sink_depth) best = {name, int(s), SlotSinkDepth(kit, int(s))};
   }
@@ -44,7 +44,7 @@ Shallowest FindShallowestCavity() {
 /// The shallowest cavity's kit at its fixed pose, holding only that cavity's object, seated.
 std::unique_ptr<World> ShallowestKitWithItsObject(const Shallowest& where) {
   Scene s;
-  s.kits = {LoadKit(ResolveKit(where.kit))};
+  s.kits = {kits::LoadKit(kits::ResolveKit(where.kit))};
   s.X_WK = FixedKitPoses(s.kits, s.workspace);
   SceneObject o;
   o.kit = 0;
@@ -67,7 +67,7 @@ TEST(SuccessJudge, SeatToleranceIsTheSmallerOf2MmAndAQuarterOfTheSinkDepth) {
 TEST(SuccessJudge, UpperLayerToleranceUsesTheDepthDownToTheObjectsBelow) {
   // The deodorants' upper cavity is 30 mm deep, but its object rests on the lower deodorants'
   // tops (seat 10 + 38 = 48 mm in a 70 mm plate): it sinks 22 mm into the kit.
-  const KitModel kit = LoadKit(ResolveKit("deodorants"));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit("deodorants"));
   JudgeOptions loose;
   loose.max_seat_error = 1;  // only the fraction binds
   for (size_t s = 0; s < kit.slots.size(); ++s) {
@@ -79,7 +79,7 @@ TEST(SuccessJudge, UpperLayerToleranceUsesTheDepthDownToTheObjectsBelow) {
 
 TEST(SuccessJudge, ShallowestCavityOfTheLibraryIsTheKeys) {
   const Shallowest where = FindShallowestCavity();
-  const KitModel kit = LoadKit(ResolveKit(where.kit));
+  const kits::KitModel kit = kits::LoadKit(kits::ResolveKit(where.kit));
   EXPECT_EQ(where.kit, "novel-tools");
   EXPECT_EQ(kit.objects[kit.slots[where.slot].object].name, "key");
   EXPECT_NEAR(where.sink_depth, 0.006, kArithmeticEps);
@@ -102,7 +102,7 @@ TEST(SuccessJudge, ObjectWithOneEndOnTheRimOfTheShallowestCavityFails) {
   // less than 5 degrees; only the seat tells that it is not in the cavity.
   const Shallowest where = FindShallowestCavity();
   const auto world = ShallowestKitWithItsObject(where);
-  const KitModel& kit = world->scene().kits[0];
+  const kits::KitModel& kit = world->scene().kits[0];
   ASSERT_EQ(kit.objects[kit.slots[where.slot].object].name, "key") << "the pose below is the key's";
   const geometry::Pose2 X_WO = SlotPoseW(world->scene(), 0, where.slot) * geometry::Pose2{0, 0, kRimTurn};
   world->SetObjectPose(0, X_WO.ToTransform(SlotSeatZ(world->scene(), 0, where.slot) + where.sink_depth + kDropHeight));

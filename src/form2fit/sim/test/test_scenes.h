@@ -3,7 +3,7 @@
 
 #include <filesystem>
 
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/policies.h"
 #include "form2fit/sim/scene.h"
 #include "form2fit/sim/success_judge.h"
@@ -19,7 +19,7 @@ inline std::filesystem::path TestKit(const std::string& name) {
 /// The 60 x 30 x 25 mm block kit at (-0.2, 0, 0 deg); the block seated or loose at (0.2, 0, yaw).
 inline Scene BlockScene(bool seated, double loose_yaw = 0) {
   Scene s;
-  s.kits = {LoadKit(TestKit("rect"))};
+  s.kits = {kits::LoadKit(TestKit("rect"))};
   s.X_WK = {geometry::Pose2{-0.2, 0, 0}};
   SceneObject o;
   o.kit = 0;
@@ -50,7 +50,7 @@ inline std::vector<ObjectVerdict> RunOracle(World& world, Rng& rng, int max_acti
 }
 
 /// The oracle's mean success over seeded trials of `kits` at random kit poses (2 actions per object).
-inline double OracleSuccessRate(const std::vector<KitModel>& kits, int trials, uint64_t seed) {
+inline double OracleSuccessRate(const std::vector<kits::KitModel>& kits, int trials, uint64_t seed) {
   int ok = 0, n = 0;
   for (int t = 0; t < trials; ++t) {
     Rng rng = MakeRng(seed, uint64_t(t));

@@ -21,7 +21,7 @@ TEST(World, SeatedBlockRestsOnTheCavityFloorWithoutWarnings) {
 
 TEST(World, SameSeedGivesTheSameRunBitForBit) {
   auto run = [] {
-    const auto kits = LoadKits("fruits");
+    const auto kits = kits::LoadKits("fruits");
     Rng rng = MakeRng(3);
     World world(SampleScene(kits, geometry::Workspace(), SceneOptions{}, rng));
     testing::RunOracle(world, rng, 2 * world.num_objects());
@@ -34,7 +34,7 @@ TEST(World, SameSeedGivesTheSameRunBitForBit) {
 TEST(Scene, LooseObjectsDoNotInterpenetrate) {
   for (const char* name : {"zoo-animals", "fruits", "deodorants"})
   for (uint64_t seed = 0; seed < 2; ++seed) {
-    const auto kits = LoadKits(name);
+    const auto kits = kits::LoadKits(name);
     Rng rng = MakeRng(seed);
     World world(SampleScene(kits, geometry::Workspace(), SceneOptions{}, rng));
     for (int i = 0; i < world.num_objects(); ++i) EXPECT_LT(world.Penetration(i), 1e-3) << name << " seed " << seed << " object " << i;
@@ -42,7 +42,7 @@ TEST(Scene, LooseObjectsDoNotInterpenetrate) {
 }
 
 TEST(Scene, RandomKitPosesStayInTheKitHalfWithinTheYawRange) {
-  const auto kits = LoadKits("tape-runner,tape-runner,black-floss,black-floss");
+  const auto kits = kits::LoadKits("tape-runner,tape-runner,black-floss,black-floss");
   const geometry::Workspace ws;
   for (uint64_t seed = 0; seed < 10; ++seed) {
     Rng rng = MakeRng(seed);
@@ -63,7 +63,7 @@ TEST(Scene, GivenKitPoseOutsideTheHalfIsAnError) {
   opt.kit_poses = {geometry::Pose2{0.1, 0, 0}};  // in the object half
   Rng rng = MakeRng(0);
   try {
-    SampleScene({LoadKit(testing::TestKit("rect"))}, geometry::Workspace(), opt, rng);
+    SampleScene({kits::LoadKit(testing::TestKit("rect"))}, geometry::Workspace(), opt, rng);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("kit 'rect': pose (100.0 mm, 0.0 mm, 0.0 deg) puts the plate outside the kit half"),
@@ -73,14 +73,14 @@ TEST(Scene, GivenKitPoseOutsideTheHalfIsAnError) {
 }
 
 TEST(Deodorants, UpperSlotsCannotBeFilledFirst) {
-  const auto kits = LoadKits("deodorants");
+  const auto kits = kits::LoadKits("deodorants");
   SceneOptions opt;
   opt.random_kit_pose = false;
   Rng rng = MakeRng(0);
   World world(SampleScene(kits, geometry::Workspace(), opt, rng));
   world.Settle();
   SuctionTool tool(world);
-  const KitModel& kit = world.scene().kits[0];
+  const kits::KitModel& kit = world.scene().kits[0];
   int upper = -1;
   for (size_t s = 0; s < kit.slots.size(); ++s)
     if (kit.slots[s].layer == 1) upper = int(s);
@@ -98,7 +98,7 @@ TEST(Deodorants, UpperSlotsCannotBeFilledFirst) {
 TEST(Deodorants, AFlippedDeodorantDoesNotSeat) {
   // The cap end is domed and the base flat, so the paper's rule (a 180-degree flip is a failure)
   // is a physical fact here and not a coin toss on the markings.
-  const auto kits = LoadKits("deodorants");
+  const auto kits = kits::LoadKits("deodorants");
   SceneOptions opt;
   opt.random_kit_pose = false;
   for (const bool flip : {false, true}) {
@@ -131,7 +131,7 @@ namespace form2fit::sim {
 namespace {
 
 TEST(Scene, FixedKitPosesOfTheMultiKitSceneFitWithoutOverlap) {
-  const auto kits = LoadKits("tape-runner,tape-runner,black-floss,black-floss");
+  const auto kits = kits::LoadKits("tape-runner,tape-runner,black-floss,black-floss");
   const geometry::Workspace ws;
   const auto poses = FixedKitPoses(kits, ws);
   ASSERT_EQ(poses.size(), kits.size());
@@ -147,7 +147,7 @@ TEST(Scene, FixedKitPosesOfTheMultiKitSceneFitWithoutOverlap) {
 }
 
 TEST(Scene, TooManyKitsForTheHalfIsAnError) {
-  const auto kits = LoadKits("zoo-animals,zoo-animals,zoo-animals");
+  const auto kits = kits::LoadKits("zoo-animals,zoo-animals,zoo-animals");
   try {
     FixedKitPoses(kits, geometry::Workspace());
     FAIL();

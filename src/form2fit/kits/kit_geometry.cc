@@ -1,4 +1,4 @@
-#include "form2fit/sim/kit_geometry.h"
+#include "form2fit/kits/kit_geometry.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include "form2fit/common/error.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 namespace {
 
 namespace g = geometry;
@@ -191,4 +191,4 @@ std::vector<ConvexPiece> BuildPlatePieces(const KitModel& kit) {
   return pieces;
 }
 
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits

@@ -11,7 +11,7 @@
 
 #include "form2fit/common/json.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 
 struct KitMakerOptions {
   Eigen::Vector3d scale{1e-3, 1e-3, 1e-3};  ///< mesh units -> metres (default: millimetre meshes).
@@ -34,4 +34,4 @@ struct KitMakerOptions {
 /// files, or when the parts cannot fit one plate in the kit half.
 Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesystem::path& out, const KitMakerOptions& options);
 
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits

@@ -1,4 +1,4 @@
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 #include <fstream>
 
@@ -6,7 +6,7 @@
 
 #include "form2fit/common/error.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 namespace {
 
 const std::filesystem::path kTestKits = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "testdata" / "kits";
@@ -136,9 +136,9 @@ TEST(KitModel, MalformedJsonNamesTheFile) {
 }
 
 }  // namespace
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 namespace {
 
 TEST(KitModel, HoleOutsideTheOutlineIsAnError) {
@@ -151,4 +151,4 @@ TEST(KitModel, HoleOutsideTheOutlineIsAnError) {
 }
 
 }  // namespace
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits

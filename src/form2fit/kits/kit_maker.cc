@@ -1,4 +1,4 @@
-#include "form2fit/sim/kit_maker.h"
+#include "form2fit/kits/kit_maker.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,9 +7,9 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 namespace g = geometry;
 
 Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesystem::path& out, const KitMakerOptions& opt) {
@@ -114,4 +114,4 @@ Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesy
   return kit;
 }
 
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits

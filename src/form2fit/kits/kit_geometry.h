@@ -15,9 +15,9 @@
 
 #include <Eigen/Core>
 
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 
 /// A convex collision piece as points in K (MuJoCo takes the hull).
 using ConvexPiece = std::vector<Eigen::Vector3d>;
@@ -26,4 +26,4 @@ using ConvexPiece = std::vector<Eigen::Vector3d>;
 /// each other or themselves (cavities too close for the draft).
 std::vector<ConvexPiece> BuildPlatePieces(const KitModel& kit);
 
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits

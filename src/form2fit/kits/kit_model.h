@@ -13,7 +13,7 @@
 #include "form2fit/geometry/polygon.h"
 #include "form2fit/geometry/workspace.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 
 /// A flat gray decal on an object's top face, in O.
 struct Marking {
@@ -116,4 +116,4 @@ std::vector<KitModel> LoadKits(const std::string& comma_list, const geometry::Wo
 /// The kit as JSON for `kits show --json` (metres -> millimetres as in kit files).
 Json KitSummary(const KitModel& kit);
 
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits

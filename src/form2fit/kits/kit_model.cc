@@ -1,4 +1,4 @@
-#include "form2fit/sim/kit_model.h"
+#include "form2fit/kits/kit_model.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include "form2fit/common/strings.h"
 #include "form2fit/geometry/mesh.h"
 
-namespace form2fit::sim {
+namespace form2fit::kits {
 namespace {
 
 namespace g = geometry;
@@ -398,4 +398,4 @@ Json KitSummary(const KitModel& kit) {
   return j;
 }
 
-}  // namespace form2fit::sim
+}  // namespace form2fit::kits
