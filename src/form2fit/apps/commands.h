@@ -11,7 +11,7 @@ void AddDemoCommand(CLI::App& app);    ///< demo
 void AddHeightmapCommand(CLI::App& app);  ///< heightmap (from captured files)
 void AddCollectCommands(CLI::App& app);   ///< collect, data check
 void AddTrainCommands(CLI::App& app);     ///< train, model check
-void AddEvalCommands(CLI::App& app);      ///< plan, eval success
+void AddEvalCommands(CLI::App& app);      ///< plan, eval success | add-auc | tsne
 void AddLearnCommand(CLI::App& app);      ///< learn (collect + train + evaluate)
 
 }  // namespace form2fit::apps

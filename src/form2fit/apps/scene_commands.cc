@@ -55,7 +55,7 @@ void RenderCommand(const SceneFlags& f) {
     const Json j = ReadJsonFile(f.camera);
     const JsonField root(j, f.camera, "");
     cam.intrinsics = perception::PinholeCameraFromJson(root);
-    cam.X_WC = perception::RigidTransformFromJson(root.At("X_WC"));
+    cam.X_WC = geometry::RigidTransformFromJson(root.At("X_WC"));
   }
   cam.sensor = perception::LoadSensorProfile(f.sensor);
   sim::SimCamera camera(world, cam, f.seed);

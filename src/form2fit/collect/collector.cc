@@ -320,7 +320,7 @@ CollectionStats Collect(const kits::KitModel& kit, const std::filesystem::path& 
   info.sequences = opt.sequences;
   info.workspace = ws.config();
   info.camera = {{"intrinsics", perception::ToJson(opt.camera.intrinsics)},
-                 {"X_WC", perception::ToJson(opt.camera.X_WC)},
+                 {"X_WC", geometry::ToJson(opt.camera.X_WC)},
                  {"sensor", perception::ToJson(opt.camera.sensor)}};
   const g::Pose2 X_WK = sim::FixedKitPoses({kit}, ws).front();
   info.kit_pose = {X_WK.x * 1e3, X_WK.y * 1e3, X_WK.yaw * 180 / M_PI};

@@ -47,7 +47,7 @@ OrbMatch MatchOrb(const OrbView& observed, const OrbView& canonical, const OrbOp
     dst.push_back(canonical.points_W[static_cast<size_t>(m.trainIdx)]);
   }
   out.matches = static_cast<int>(matches.size());
-  out.fit = planning::FitRigid2Ransac(src, dst, options.ransac);
+  out.fit = geometry::FitRigid2Ransac(src, dst, options.ransac);
   out.valid = out.fit.valid;
   return out;
 }

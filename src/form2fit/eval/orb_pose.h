@@ -22,7 +22,7 @@ struct OrbOptions {
   int margin_cells = 12;   ///< crop: the mask's bounding box plus this many cells.
   int fast_threshold = 10; ///< ORB's FAST corner threshold (gray levels).
   int canonical_views = 12;  ///< the prior: views of each object type turned in equal steps.
-  planning::RansacOptions ransac{1000, 0.004, 4, 0};  ///< metres.
+  geometry::RansacOptions ransac{1000, 0.004, 4, 0};  ///< metres.
 };
 
 /// A view of one object on the object half: its gray heightmap crop with the ORB features, and
@@ -42,7 +42,7 @@ OrbView MakeOrbView(const perception::Heightmap& object_half, const cv::Mat& mas
 struct OrbMatch {
   bool valid = false;
   int matches = 0;
-  planning::RigidFit2 fit;  ///< observed xy -> canonical xy, metres in W.
+  geometry::RigidFit2 fit;  ///< observed xy -> canonical xy, metres in W.
 };
 
 /// Matches an observed view to the canonical view (Hamming distance, cross-checked) and fits the

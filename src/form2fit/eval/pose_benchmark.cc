@@ -202,7 +202,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
         p /= double(std::max<size_t>(1, footprint.size()));
         shape = planning::FitShape(footprint, p, e.fit.angle, e.fit.Apply(p), perception::KitHalf(after, ws), ws, opt.shape);
         if (shape.valid) {
-          planning::RigidFit2 fit = e.fit;
+          geometry::RigidFit2 fit = e.fit;
           fit.angle = shape.theta;
           fit.t = shape.q - Eigen::Rotation2Dd(shape.theta) * p;
           X_shape = planning::LiftToSpace(fit, e.dz) * X_after;

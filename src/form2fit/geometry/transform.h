@@ -6,6 +6,8 @@
 
 #include <Eigen/Geometry>
 
+#include "form2fit/common/json.h"
+
 namespace form2fit::geometry {
 
 using RigidTransform = Eigen::Isometry3d;
@@ -32,5 +34,11 @@ double YawOf(const RigidTransform& X);
 
 /// Smallest |yaw difference| modulo 2*pi/symmetry_order; order 0 means fully symmetric (returns 0).
 double YawErrorModuloSymmetry(double yaw_a, double yaw_b, int symmetry_order);
+
+/// {"rotation": 3x3 rows, "translation": [x, y, z]} (camera.json's X_WC, docs/SENSORS.md).
+Json ToJson(const RigidTransform& X);
+/// Reads what ToJson writes; checks that the rotation is orthonormal with determinant +1.
+/// @throws InputError naming the file and field.
+RigidTransform RigidTransformFromJson(const JsonField& json);
 
 }  // namespace form2fit::geometry

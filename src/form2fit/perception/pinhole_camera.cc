@@ -16,7 +16,6 @@
 namespace form2fit::perception {
 namespace {
 
-constexpr double kOrthonormalTol = 1e-6;  // rotation entries from JSON carry ~1e-16 error.
 
 }  // namespace
 
@@ -106,44 +105,6 @@ PinholeCamera PinholeCameraFromJson(const JsonField& json) {
   return camera;
 }
 
-Json ToJson(const geometry::RigidTransform& X) {
-  const Eigen::Matrix3d R = X.linear();
-  const Eigen::Vector3d t = X.translation();
-  Json rotation = Json::array();
-  for (int i = 0; i < 3; ++i) rotation.push_back(Json{R(i, 0), R(i, 1), R(i, 2)});
-  return Json{{"rotation", rotation}, {"translation", Json{t.x(), t.y(), t.z()}}};
-}
-
-geometry::RigidTransform RigidTransformFromJson(const JsonField& json) {
-  json.ExpectObject();
-  const JsonField rotation = json.At("rotation");
-  rotation.ExpectArray();
-  if (rotation.size() != 3) rotation.Fail(fmt::format("must have 3 rows, got {}", rotation.size()));
-  Eigen::Matrix3d R;
-  for (size_t i = 0; i < 3; ++i) {
-    const JsonField row = rotation.At(i);
-    row.ExpectArray();
-    if (row.size() != 3) row.Fail(fmt::format("must have 3 entries, got {}", row.size()));
-    for (size_t j = 0; j < 3; ++j) R(i, j) = row.At(j).Number();
-  }
-  const double orthonormal_error = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orthonormal_error > kOrthonormalTol)
-    rotation.Fail(fmt::format("must be orthonormal within {}, max |R^T R - I| is {:.3g}", kOrthonormalTol,
-                              orthonormal_error));
-  const double det = R.determinant();
-  if (std::abs(det - 1.0) > kOrthonormalTol)
-    rotation.Fail(fmt::format("must have determinant +1 (a rotation, not a reflection), got {:.6g}", det));
-
-  const JsonField translation = json.At("translation");
-  translation.ExpectArray();
-  if (translation.size() != 3)
-    translation.Fail(fmt::format("must have 3 entries, got {}", translation.size()));
-  geometry::RigidTransform X = geometry::RigidTransform::Identity();
-  X.linear() = R;
-  for (size_t i = 0; i < 3; ++i) X.translation()[i] = translation.At(i).Number();
-  return X;
-}
-
 // ---------------------------------------------------------------------------------------------
 // Files
 
@@ -159,7 +120,7 @@ void WriteRgbdFrame(const std::filesystem::path& dir, const RgbdFrame& frame) {
   WritePngFile(depth_path, depth_counts);
   // camera.json last: its presence marks a complete frame.
   Json json = ToJson(frame.camera);
-  json["X_WC"] = ToJson(frame.X_WC);
+  json["X_WC"] = geometry::ToJson(frame.X_WC);
   json[kDepthUnitKey] = kDepthUnit;
   if (frame.sensor) json["sensor"] = ToJson(*frame.sensor);
   WriteJsonFile(dir / "camera.json", json);
@@ -174,7 +135,7 @@ RgbdFrame ReadRgbdFrame(const std::filesystem::path& dir) {
   const Json json = ReadJsonFile(camera_path);
   const JsonField root(json, camera_path.string(), "");
   frame.camera = PinholeCameraFromJson(root);
-  frame.X_WC = RigidTransformFromJson(root.At("X_WC"));
+  frame.X_WC = geometry::RigidTransformFromJson(root.At("X_WC"));
   if (root.Has("sensor")) frame.sensor = SensorProfileFromJson(root.At("sensor"));
   const double depth_unit = DepthUnitFromJson(root);
   const int width = frame.camera.width, height = frame.camera.height;

@@ -52,8 +52,6 @@ struct RgbdFrame {
 Json ToJson(const PinholeCamera& camera);
 /// @throws InputError "CONTEXT: FIELD: ..." on missing or bad fields.
 PinholeCamera PinholeCameraFromJson(const JsonField& json);
-Json ToJson(const geometry::RigidTransform& X);  ///< {"rotation": 3x3 rows, "translation": [x,y,z]}
-geometry::RigidTransform RigidTransformFromJson(const JsonField& json);  ///< checks orthonormality.
 
 /// Writes DIR/intensity.png (8-bit), DIR/depth.png (uint16 counts of kDepthUnit, 0.1 mm; 0 =
 /// invalid) and DIR/camera.json (intrinsics, X_WC, "depth_unit_m": 0.0001 and the sensor profile

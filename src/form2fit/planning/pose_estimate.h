@@ -3,8 +3,7 @@
 /// object pixel is matched to its nearest hole pixel in descriptor space in each of the kit
 /// stream's rotations; the consensus rotation is the one whose matches agree best on a single
 /// shift between the object image and the rotated kit image (a vote); its matches give a rigid transform in the plane (RANSAC over two-point samples, then least squares
-/// on the inliers), lifted to 3D with the heights of the heightmap. Also the robust rigid fit
-/// itself, which the ORB baseline (eval/) shares.
+/// on the inliers), lifted to 3D with the heights of the heightmap (the rigid fit: geometry/rigid_fit.h).
 
 #include <cstdint>
 #include <vector>
@@ -13,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "form2fit/common/json.h"
+#include "form2fit/geometry/rigid_fit.h"
 #include "form2fit/geometry/transform.h"
 #include "form2fit/geometry/workspace.h"
 #include "form2fit/nn/model.h"
@@ -20,33 +20,8 @@
 
 namespace form2fit::planning {
 
-/// dst = R(angle) src + t in the plane.
-struct RigidFit2 {
-  bool valid = false;
-  double angle = 0;  ///< radians, counter-clockwise.
-  Eigen::Vector2d t = Eigen::Vector2d::Zero();
-  int inliers = 0;
-  double rms = 0;  ///< root-mean-square residual over the inliers.
-  Eigen::Vector2d Apply(const Eigen::Vector2d& p) const;
-};
-
-struct RansacOptions {
-  int iterations = 400;
-  double inlier_threshold = 0.006;  ///< residual (same unit as the points) below which a pair is an inlier.
-  int min_inliers = 3;
-  uint64_t seed = 0;
-};
-
-/// The least-squares rigid transform of paired points (2D Kabsch); invalid with fewer than 2 pairs.
-RigidFit2 FitRigid2(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst);
-
-/// RANSAC over two-point samples (pairs closer together than the threshold are skipped), the
-/// largest inlier set refit by least squares and its inliers recounted. Invalid when fewer than
-/// min_inliers agree. Deterministic for a seed. @throws InputError if the sizes differ.
-RigidFit2 FitRigid2Ransac(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, const RansacOptions& options);
-
 struct PoseEstimateOptions {
-  RansacOptions ransac;  ///< inlier threshold in metres.
+  geometry::RansacOptions ransac;  ///< inlier threshold in metres.
   /// Match only every stride-th object pixel in each direction (network pixels), to bound the cost.
   int stride = 1;
 };
@@ -57,7 +32,7 @@ struct PoseEstimate {
   std::vector<double> rotation_cost;  ///< mean nearest-descriptor distance per rotation.
   std::vector<int> rotation_votes;    ///< matches agreeing (within a pixel) on the rotation's best shift.
   int matches = 0;           ///< object pixels matched at the consensus rotation.
-  RigidFit2 fit;             ///< object xy -> kit xy, metres in W.
+  geometry::RigidFit2 fit;   ///< object xy -> kit xy, metres in W.
   double dz = 0;             ///< the object's rise (metres): hole floor minus the object's resting height.
   /// The change of the object's pose, object half -> kit hole: X_WO_in_kit = change * X_WO_outside.
   geometry::RigidTransform change = geometry::RigidTransform::Identity();
@@ -79,6 +54,6 @@ PoseEstimate EstimatePose(const nn::Model& model, const perception::Heightmap& f
 
 /// The pose change in 3D from a planar fit (object xy -> kit xy in W) and a rise: a turn about
 /// +z by fit.angle and a translation (fit.t, dz).
-geometry::RigidTransform LiftToSpace(const RigidFit2& fit, double dz);
+geometry::RigidTransform LiftToSpace(const geometry::RigidFit2& fit, double dz);
 
 }  // namespace form2fit::planning

@@ -82,7 +82,7 @@ perception::Heightmap WriteSceneSnapshot(const World& world, SimCamera& camera, 
   perception::WritePngFile(dir / "truth_labels.png", labels16);
   Json truth = SceneGroundTruth(world);
   truth["truth_labels_png"] = "heightmap grid, uint16: object index + 1 (objects[] order), 0 = table or kit";
-  truth["camera"] = {{"intrinsics", perception::ToJson(frame.camera)}, {"X_WC", perception::ToJson(frame.X_WC)}};
+  truth["camera"] = {{"intrinsics", perception::ToJson(frame.camera)}, {"X_WC", geometry::ToJson(frame.X_WC)}};
   WriteJsonFile(dir / "scene.json", truth);
   WriteFileAtomic(dir / "scene.xml", world.mjcf());
   return hm;

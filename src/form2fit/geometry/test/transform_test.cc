@@ -96,5 +96,38 @@ TEST(Workspace, OddColumnCountIsRejectedWithTheValue) {
   }
 }
 
+/// What RigidTransformFromJson says about `json` as c.json's X_WC ("" when it accepts it).
+std::string MessageOf(const Json& json) {
+  try {
+    RigidTransformFromJson(JsonField(json, "c.json", "X_WC"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+bool StartsWith(const std::string& text, const std::string& prefix) { return text.rfind(prefix, 0) == 0; }
+
+TEST(RigidTransform, JsonRoundTripIsExact) {
+  RigidTransform X = RigidTransform::Identity();
+  X.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(0.1, -0.25, 1.0 / 3.0);
+  const Json json = Json::parse(ToJson(X).dump());
+  ASSERT_EQ(json["rotation"].size(), 3u);
+  EXPECT_EQ(json["rotation"][1][2].get<double>(), X.linear()(1, 2));  // rows, not columns
+  const RigidTransform back = RigidTransformFromJson(JsonField(json, "pose.json", "X_WC"));
+  EXPECT_EQ(back.matrix(), X.matrix());
+}
+
+TEST(RigidTransform, JsonRejectsNonOrthonormalAndReflection) {
+  Json json = ToJson(RigidTransform(RigidTransform::Identity()));
+  json["rotation"][0][0] = 1.01;
+  EXPECT_PRED2(StartsWith, MessageOf(json), "c.json: X_WC.rotation: must be orthonormal");
+  json["rotation"][0][0] = -1.0;  // orthonormal, but a reflection
+  EXPECT_PRED2(StartsWith, MessageOf(json), "c.json: X_WC.rotation: must have determinant +1");
+  json = ToJson(RigidTransform(RigidTransform::Identity()));
+  json["translation"] = Json{1, 2};
+  EXPECT_PRED2(StartsWith, MessageOf(json), "c.json: X_WC.translation: must have 3 entries, got 2");
+}
+
 }  // namespace
 }  // namespace form2fit::geometry

@@ -123,31 +123,6 @@ TEST(PinholeCamera, JsonBadFieldNamesFileAndField) {
                        "DIR/camera.json: width: must be an integer"));
 }
 
-TEST(RigidTransform, JsonRoundTripIsExact) {
-  RigidTransform X = RigidTransform::Identity();
-  X.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  X.translation() = Eigen::Vector3d(0.1, -0.25, 1.0 / 3.0);
-  const Json json = Json::parse(ToJson(X).dump());
-  ASSERT_EQ(json["rotation"].size(), 3u);
-  EXPECT_EQ(json["rotation"][1][2].get<double>(), X.linear()(1, 2));  // rows, not columns
-  const RigidTransform back = RigidTransformFromJson(JsonField(json, "pose.json", "X_WC"));
-  EXPECT_EQ(back.matrix(), X.matrix());
-}
-
-TEST(RigidTransform, JsonRejectsNonOrthonormalAndReflection) {
-  Json json = ToJson(RigidTransform(RigidTransform::Identity()));
-  json["rotation"][0][0] = 1.01;
-  EXPECT_TRUE(Contains(MessageOf([&] { RigidTransformFromJson(JsonField(json, "c.json", "X_WC")); }),
-                       "c.json: X_WC.rotation: must be orthonormal"));
-  json["rotation"][0][0] = -1.0;  // orthonormal, but a reflection
-  EXPECT_TRUE(Contains(MessageOf([&] { RigidTransformFromJson(JsonField(json, "c.json", "X_WC")); }),
-                       "c.json: X_WC.rotation: must have determinant +1"));
-  json = ToJson(RigidTransform(RigidTransform::Identity()));
-  json["translation"] = Json{1, 2};
-  EXPECT_TRUE(Contains(MessageOf([&] { RigidTransformFromJson(JsonField(json, "c.json", "X_WC")); }),
-                       "c.json: X_WC.translation: must have 3 entries, got 2"));
-}
-
 TEST(RgbdFrame, ValidateRejectsNaNDepthNamingTheField) {
   RgbdFrame frame = MakeSmallFrame();
   frame.depth.at<float>(5, 7) = std::numeric_limits<float>::quiet_NaN();
