@@ -7,11 +7,12 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/apps/planner_flags.h"
+#include "form2fit/apps/workspace_flags.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/collect/collector.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/progress.h"
-#include "form2fit/data/dataset.h"
+#include "form2fit/data/dataset_check.h"
 #include "form2fit/nn/model.h"
 
 namespace form2fit::apps {
@@ -30,12 +31,14 @@ struct CollectFlags {
   bool online = false;
   bool json = false;
   std::string data_dir;
+  WorkspaceFlags workspace;
 };
 
 void CollectCommand(const CollectFlags& f) {
-  const auto kits = kits::LoadKits(f.kit);
-  if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': collection runs on one kit at a time", f.kit));
   collect::CollectorOptions opt;
+  opt.workspace = f.workspace.Config();
+  const auto kits = kits::LoadKits(f.kit, geometry::Workspace(opt.workspace));
+  if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': collection runs on one kit at a time", f.kit));
   opt.sequences = f.sequences;
   opt.seed = f.seed;
   opt.workers = f.workers;
@@ -51,6 +54,7 @@ void CollectCommand(const CollectFlags& f) {
     if (from_online) fmt::print(stderr, "collect: resuming the online-updated network in {}\n", online_dir.string());
     model.emplace(nn::Model::Load(from_online ? online_dir : std::filesystem::path(f.suction_model)));
     opt.suction_model = &*model;
+    opt.workspace = f.workspace.ForModel(model->info(), f.suction_model);
     opt.online = f.online;
   }
   Progress progress("sequences", f.sequences);
@@ -80,15 +84,16 @@ void CollectCommand(const CollectFlags& f) {
 
 void CheckCommand(const CollectFlags& f) {
   if (!std::filesystem::is_directory(f.data_dir)) throw InputError(fmt::format("{}: no such dataset folder", f.data_dir));
-  const Json report = data::CheckDataset(f.data_dir);
+  const data::DatasetCheck check = data::CheckDataset(f.data_dir);
+  const Json report = check.ToJson();
   if (f.json) {
     std::cout << report.dump(2) << "\n";
   } else {
     for (auto it = report.begin(); it != report.end(); ++it)
       if (it.key() != "problems") fmt::print("{:<28} {}\n", it.key(), it.value().dump());
-    for (const auto& p : report["problems"]) fmt::print("problem: {}\n", p.get<std::string>());
+    for (const auto& p : check.problems) fmt::print("problem: {}\n", p);
   }
-  if (!report["problems"].empty()) throw InputError(fmt::format("{}: {} problem(s) found", f.data_dir, report["problems"].size()));
+  if (!check.valid()) throw InputError(fmt::format("{}: {} problem(s) found", f.data_dir, check.problems.size()));
 }
 
 }  // namespace
@@ -102,6 +107,7 @@ void AddCollectCommands(CLI::App& app) {
   collect->add_option("--workers", f->workers, "Parallel workers (the data does not depend on it)")->capture_default_str();
   collect->add_option("--seed", f->seed, "Random seed")->capture_default_str();
   collect->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
+  f->workspace.Add(collect);
   collect->add_flag("--resume", f->resume, "Continue a killed run in --out");
   collect->add_option("--bootstrap-labels", f->bootstrap_labels, "First N suction choices from ground truth (the paper's hand labels)")
       ->capture_default_str();

@@ -5,6 +5,7 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/apps/planner_flags.h"
+#include "form2fit/apps/workspace_flags.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/collect/collector.h"
 #include "form2fit/common/data_dir.h"
@@ -30,6 +31,7 @@ struct DemoFlags {
   uint64_t seed = 0;
   bool from_scratch = false;
   std::string sensor = "structured-light";
+  WorkspaceFlags workspace;
 };
 
 double Since(std::chrono::steady_clock::time_point t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); }
@@ -38,14 +40,15 @@ double Since(std::chrono::steady_clock::time_point t) { return std::chrono::dura
 // the shipped model, or from nothing), and assemble the kit at random poses with what was learned.
 void DemoCommand(const DemoFlags& f) {
   const auto t0 = std::chrono::steady_clock::now();
-  const geometry::Workspace ws;
   const fs::path out = f.out, data = out / "data", model_dir = out / "model", pictures = out / "assembly";
   std::error_code ec;
   for (const auto& d : {data, model_dir, pictures}) fs::remove_all(d, ec);  // the demo's own folders: a rerun starts over
-  const auto kits = kits::LoadKits(f.kit, ws);
+  const auto kits = kits::LoadKits(f.kit, geometry::Workspace(f.workspace.Config()));
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': the demo runs on one kit", f.kit));
   const fs::path shipped = DataDir() / "models" / kits[0].name;
   const bool fine_tune = !f.from_scratch && fs::exists(shipped / "model.json", ec);
+  // Fine-tuning keeps the shipped model's grid; from scratch the flag's.
+  const geometry::Workspace ws(fine_tune ? f.workspace.ForModel(nn::ReadModelInfo(shipped), shipped.string()) : f.workspace.Config());
   const int sequences = f.sequences > 0 ? f.sequences : fine_tune ? 30 : 100;
   sim::SimCameraOptions camera_options;
   camera_options.sensor = perception::LoadSensorProfile(f.sensor);
@@ -65,6 +68,7 @@ void DemoCommand(const DemoFlags& f) {
   copt.seed = f.seed;
   copt.workers = 2;
   copt.camera = camera_options;
+  copt.workspace = ws.config();
   Progress cbar("sequences", sequences);
   const collect::CollectionStats cs = collect::Collect(kits[0], data, copt, [&](int done, int, const collect::CollectionStats&) { cbar.Update(done); });
   cbar.Finish();
@@ -97,6 +101,7 @@ void DemoCommand(const DemoFlags& f) {
   eopt.trials_per_kit_pose = std::max(1, f.trials / 4);
   eopt.seed = f.seed + 2;
   eopt.camera = camera_options;
+  eopt.workspace = ws.config();
   Progress ebar("trials (full planner)", f.trials);
   const eval::TrialReport full = eval::RunTrials(kits, eval::Form2FitPolicyFactory(model, planning::PlannerPreset("full"), pictures), eopt,
                                                  [&](int d, int, double rate) { ebar.Update(d, fmt::format("success {:.2f}", rate)); });
@@ -143,6 +148,7 @@ void AddDemoCommand(CLI::App& app) {
   demo->add_option("--seed", f->seed, "Random seed")->capture_default_str();
   demo->add_flag("--from-scratch", f->from_scratch, "Train from nothing instead of fine-tuning the shipped model");
   demo->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
+  f->workspace.Add(demo);
   demo->callback([f] { DemoCommand(*f); });
 }
 

@@ -5,6 +5,7 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/apps/planner_flags.h"
+#include "form2fit/apps/workspace_flags.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/progress.h"
@@ -30,14 +31,16 @@ struct EvalFlags {
   uint64_t seed = eval::kFirstTestSeed, tsne_seed = 0, test_seed = eval::kFirstTestSeed;
   bool novel = false, json = false, no_intervene = false, add_shape_fit = true;
   PlannerFlags plan_flags, success_flags, add_flags;
+  WorkspaceFlags plan_grid, success_grid;
 };
 
 void PlanCommand(const EvalFlags& f) {
   const nn::Model model = nn::Model::Load(f.model);
-  const geometry::Workspace ws;
+  const geometry::Workspace ws(f.plan_grid.ForModel(model.info(), f.model));
   const perception::Heightmap hm = perception::ReadHeightmap(f.heightmap, "heightmap");
   if (hm.rows() != ws.rows() || hm.cols() != ws.cols())
-    throw InputError(fmt::format("{}/heightmap_gray.png: is {}x{}, the workspace grid is {}x{}", f.heightmap, hm.rows(), hm.cols(), ws.rows(), ws.cols()));
+    throw InputError(fmt::format("{}/heightmap_gray.png: is {}x{}, the model's grid is {}", f.heightmap, hm.rows(), hm.cols(),
+                                 geometry::DescribeGrid(ws.config())));
   const planning::PlannerOptions po = f.plan_flags.Options();
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
   Json j = plan.ToJson();
@@ -66,9 +69,10 @@ void PlanCommand(const EvalFlags& f) {
 
 void SuccessCommand(const EvalFlags& f) {
   const nn::Model model = nn::Model::Load(f.model);
-  const auto kits = kits::LoadKits(f.kit);
   const planning::PlannerOptions planner = f.success_flags.Options();
   eval::RunOptions opt;
+  opt.workspace = f.success_grid.ForModel(model.info(), f.model);
+  const auto kits = kits::LoadKits(f.kit, geometry::Workspace(opt.workspace));
   opt.trials = f.trials;
   opt.trials_per_kit_pose = f.trials_per_pose;
   opt.seed = f.seed;
@@ -117,7 +121,7 @@ void AddAucCommand(const EvalFlags& f) {
   if (models.size() != 1 && models.size() != kits.size())
     throw InputError(fmt::format("--model: give one model or one per kit ({} kits, {} models)", kits.size(), models.size()));
   std::vector<eval::KitUnderTest> under_test;
-  for (size_t i = 0; i < kits.size(); ++i) under_test.push_back({kits[i], models[models.size() == 1 ? 0 : i]});
+  for (size_t i = 0; i < kits.size(); ++i) under_test.push_back({kits[i], nn::ResolveModelDir(models[models.size() == 1 ? 0 : i])});
   eval::AddAucOptions opt;
   opt.sequences = f.sequences;
   opt.seed = f.test_seed;
@@ -191,6 +195,7 @@ void AddEvalCommands(CLI::App& app) {
   plan->add_option("--heightmap", f->heightmap, "Folder with heightmap_gray.png, heightmap_depth.png and heightmap_depth.json (its depth_unit_m; without it, millimetres), as form2fit heightmap or scene render write them")
       ->required();
   f->plan_flags.Add(plan);
+  f->plan_grid.Add(plan);
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -205,6 +210,7 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--seed", f->seed, "Random seed (1000 and above: held-out test seeds; below: development)")->capture_default_str();
   success->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
   f->success_flags.Add(success);
+  f->success_grid.Add(success);
   success->add_option("--attempts", f->attempts, "Action budget per object")->capture_default_str();
   success->add_option("--kit-yaw-range", f->kit_yaw_deg, "Kit yaw drawn within +- this (degrees; the paper: 120)")->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
@@ -215,7 +221,7 @@ void AddEvalCommands(CLI::App& app) {
   success->callback([f] { SuccessCommand(*f); });
 
   CLI::App* add = eval->add_subcommand("add-auc", "Pose accuracy (ADD-AUC, Table I): Form2Fit's descriptors against the ORB-PE baseline");
-  add->add_option("--model", f->model, "Model directory, or a comma list with one model per kit")->required();
+  add->add_option("--model", f->model, "Model directory or a shipped model's name, or a comma list with one model per kit")->required();
   add->add_option("--kit", f->kit, "Kit name or file, or a comma list (the paper: the four training kits)")->required();
   add->add_option("--out", f->out, "Directory for the test sequences (OUT/KIT/data, reused), steps.json, add_auc.json, add_curves.png")
       ->required();

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/apps/commands.h"
+#include "form2fit/apps/workspace_flags.h"
 #include "form2fit/common/error.h"
 #include "form2fit/perception/heightmap.h"
 
@@ -14,12 +15,13 @@ struct HeightmapFlags {
   std::string out;
   int fill_radius = 3;
   double flying_step_mm = perception::HeightmapOptions{}.flying_pixel_step * 1e3;
+  WorkspaceFlags workspace;
 };
 
 // The perception path on captured files: the same function the simulated cell uses.
 void HeightmapCommand(const HeightmapFlags& f) {
   const perception::RgbdFrame frame = perception::ReadRgbdFrame(f.frame);
-  const geometry::Workspace ws;
+  const geometry::Workspace ws(f.workspace.Config());
   perception::HeightmapOptions opt;
   if (f.fill_radius < 0 || f.fill_radius > 20) throw InputError(fmt::format("--fill-radius: must be in [0, 20], got {}", f.fill_radius));
   opt.fill_radius = f.fill_radius;
@@ -50,6 +52,7 @@ void AddHeightmapCommand(CLI::App& app) {
                   "Drop readings that lie between the two sides of a depth jump of at least this much (flying pixels; 0: keep all)")
       ->capture_default_str();
   cmd->add_option("--out", f->out, "Output folder")->required();
+  f->workspace.Add(cmd);
   cmd->callback([f] { HeightmapCommand(*f); });
 }
 

@@ -5,6 +5,7 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/apps/planner_flags.h"
+#include "form2fit/apps/workspace_flags.h"
 #include "form2fit/common/error.h"
 #include "form2fit/learn/learn.h"
 #include "form2fit/kits/kit_model.h"
@@ -16,12 +17,15 @@ struct LearnFlags {
   std::string kit, out;
   learn::LearnOptions options;
   bool json = false;
+  WorkspaceFlags workspace;
 };
 
 void LearnCommand(const LearnFlags& f) {
-  const auto kits = kits::LoadKits(f.kit);
+  learn::LearnOptions options = f.options;
+  options.workspace = f.workspace.Config();
+  const auto kits = kits::LoadKits(f.kit, geometry::Workspace(options.workspace));
   if (kits.size() != 1) throw InputError(fmt::format("--kit '{}': learn takes one kit", f.kit));
-  const Json state = learn::Learn(kits[0], f.kit, f.out, f.options, [](const std::string& line) { fmt::print(stderr, "{}\n", line); });
+  const Json state = learn::Learn(kits[0], f.kit, f.out, options, [](const std::string& line) { fmt::print(stderr, "{}\n", line); });
   if (f.json) {
     std::cout << state.dump(2) << "\n";
     return;
@@ -62,6 +66,7 @@ void AddLearnCommand(CLI::App& app) {
   cmd->add_option("--steps", f->options.steps, "Optimiser steps per network (default: the profile's)");
   cmd->add_option("--seed", f->options.seed, "Collection and training seed (development seeds, below 1000)")->capture_default_str();
   cmd->add_option("--sensor", f->options.sensor, SensorFlagHelp())->capture_default_str();
+  f->workspace.Add(cmd);
   cmd->add_option("--profile", f->options.profile, "Network sizes: cpu (2-core machines) or paper (GPU)")->capture_default_str();
   cmd->add_option("--workers", f->options.workers, "Collection workers (the data does not depend on them)")->capture_default_str();
   cmd->add_option("--threads", f->options.threads, "libtorch threads for training (default: all cores)");

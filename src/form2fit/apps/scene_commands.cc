@@ -5,6 +5,7 @@
 
 #include "form2fit/apps/commands.h"
 #include "form2fit/apps/planner_flags.h"
+#include "form2fit/apps/workspace_flags.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/progress.h"
@@ -30,6 +31,7 @@ struct SceneFlags {
   double place_noise_mm = 0, place_noise_deg = 0;
   int attempts = 2, trials_per_pose = 1;
   bool no_intervene = false;
+  WorkspaceFlags workspace;
 };
 
 geometry::Pose2 ParseKitPose(const std::string& text) {
@@ -41,7 +43,7 @@ geometry::Pose2 ParseKitPose(const std::string& text) {
 }
 
 void RenderCommand(const SceneFlags& f) {
-  const geometry::Workspace ws;
+  const geometry::Workspace ws(f.workspace.Config());
   const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit, ws);
   Rng rng = MakeRng(f.seed);
   sim::SceneOptions opt;
@@ -65,8 +67,9 @@ void RenderCommand(const SceneFlags& f) {
 }
 
 void RunCommand(const SceneFlags& f) {
-  const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit);
   eval::RunOptions opt;
+  opt.workspace = f.workspace.Config();
+  const std::vector<kits::KitModel> kits = kits::LoadKits(f.kit, geometry::Workspace(opt.workspace));
   opt.trials = f.trials;
   opt.trials_per_kit_pose = f.trials_per_pose;
   opt.seed = f.seed;
@@ -111,6 +114,7 @@ void AddSceneCommands(CLI::App& app) {
   render->add_option("--camera", f->camera, "camera.json with intrinsics and pose X_WC (the format scene render writes); default overhead")
       ->check(CLI::ExistingFile);
   render->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
+  f->workspace.Add(render);
   render->add_option("--out", f->out, "Output folder")->required();
   render->callback([f] { RenderCommand(*f); });
 
@@ -123,6 +127,7 @@ void AddSceneCommands(CLI::App& app) {
   run->add_option("--trials-per-kit-pose", f->trials_per_pose, "Trials that share one random kit pose")->capture_default_str();
   run->add_option("--attempts", f->attempts, "Action budget per object in each trial")->capture_default_str();
   run->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
+  f->workspace.Add(run);
   run->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");
   run->add_option("--place-noise-mm", f->place_noise_mm, "Oracle only: land each object up to this far off its slot centre in x and y")->capture_default_str();
   run->add_option("--place-noise-deg", f->place_noise_deg, "Oracle only: and turned by up to this many degrees")->capture_default_str();

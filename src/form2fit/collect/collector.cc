@@ -10,8 +10,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
-#include "form2fit/data/dataset.h"
+#include "form2fit/data/dataset_writer.h"
 #include "form2fit/perception/heightmap.h"
+#include "form2fit/perception/heightmap_cues.h"
 #include "form2fit/sim/ground_truth.h"
 #include "form2fit/sim/policies.h"
 #include "form2fit/sim/scene.h"
@@ -24,37 +25,22 @@ namespace {
 namespace g = geometry;
 /// Cells around a failed attempt that exploration avoids for the rest of the step.
 constexpr int kFailedRadius = 3;
-/// Half-width (cells) of the window a candidate must be flat over: the 4 mm cup covers +-2 cells.
-constexpr int kFlatWindow = 2;
 /// Tries for a free place spot before shrinking the clearance disc.
 constexpr int kPlaceTries = 300;
-
-/// Height of the plate's top in the kit half: the most common height (1 mm bins) above the table.
-double PlateTop(const cv::Mat& kit_height, double min_height) {
-  std::vector<int> bins(400, 0);
-  for (int r = 0; r < kit_height.rows; ++r)
-    for (int c = 0; c < kit_height.cols; ++c) {
-      const float h = kit_height.at<float>(r, c);
-      if (h > min_height) ++bins[std::min(399, int(h * 1000))];
-    }
-  return (std::max_element(bins.begin(), bins.end()) - bins.begin() + 0.5) / 1000.0;
-}
 
 /// An exploration suction point (full-grid cell) from heightmap cues only, or nullopt.
 std::optional<Eigen::Vector2i> ExplorePoint(const perception::Heightmap& hm, const g::Workspace& ws,
                                             const std::vector<Eigen::Vector2d>& failed, const CollectorOptions& opt, Rng& rng) {
-  const cv::Mat kit = hm.height.colRange(0, ws.half_cols());
-  const double plate = PlateTop(kit, opt.min_object_height);
-  const cv::Mat window = cv::getStructuringElement(cv::MORPH_RECT, {2 * kFlatWindow + 1, 2 * kFlatWindow + 1});
-  cv::Mat hi, lo;
-  cv::dilate(kit, hi, window);
-  cv::erode(kit, lo, window);
+  const perception::Heightmap kit_half = perception::KitHalf(hm, ws);
+  const cv::Mat& kit = kit_half.height;
+  const double plate = perception::KitTopHeight(kit_half);
+  const cv::Mat flat = perception::FlatCells(kit, opt.flat_radius, ws.pixel_size(), opt.flatness);
   std::vector<Eigen::Vector2i> candidates;
   for (int r = 0; r < kit.rows; ++r)
     for (int c = 0; c < kit.cols; ++c) {
       const float h = kit.at<float>(r, c);
       if (h <= opt.min_object_height || std::fabs(h - plate) <= opt.plate_tolerance) continue;
-      if (hi.at<float>(r, c) - lo.at<float>(r, c) > opt.flatness) continue;
+      if (!flat.at<uint8_t>(r, c)) continue;
       bool near_failure = false;
       for (const auto& f : failed) near_failure |= (f - Eigen::Vector2d(r + 0.5, c + 0.5)).cwiseAbs().maxCoeff() <= kFailedRadius;
       if (!near_failure) candidates.emplace_back(r, c);
@@ -131,7 +117,7 @@ struct Shared {
 
 void RunSequence(const kits::KitModel& kit, int s, const CollectorOptions& opt, Shared& shared,
                  const std::function<void(int, int, const CollectionStats&)>& progress) {
-  const g::Workspace ws;
+  const g::Workspace ws(opt.workspace);
   Rng rng = MakeRng(opt.seed, uint64_t(s));
   sim::SceneOptions scene_opt;
   scene_opt.random_kit_pose = false;
@@ -311,8 +297,11 @@ CollectionStats Collect(const kits::KitModel& kit, const std::filesystem::path& 
   if (opt.online && opt.workers != 1) throw InputError("--online: the network learns in sequence order; use --workers 1");
   if (opt.suction_model && !opt.suction_model->Has("suction"))
     throw InputError("--suction-model: the model has no suction network (train it with --nets suction)");
+  if (opt.suction_model && !g::SameGrid(opt.suction_model->info().workspace, opt.workspace))
+    throw InputError(fmt::format("--suction-model: it was trained on {}, collection runs on {}", g::DescribeGrid(opt.suction_model->info().workspace),
+                                 g::DescribeGrid(opt.workspace)));
   const auto t0 = std::chrono::steady_clock::now();
-  const g::Workspace ws;
+  const g::Workspace ws(opt.workspace);
   data::DatasetInfo info;
   info.kit = kit.name;
   info.kit_file = kit.path.string();

@@ -3,7 +3,7 @@
 /// is affixed at one pose with its objects seated; the robot takes them out one by one by trial
 /// and error with the suction tool, placing each at a random free spot in the object half, then
 /// rewinds its actions in reverse to reset the kit. Every successful disassembly step is written
-/// to the dataset (data/dataset.h), from which labels follow by time reversal.
+/// to the dataset (data/dataset_writer.h), from which labels follow by time reversal.
 ///
 /// Without a suction network, suction points come from exploration over the kit half using only
 /// heightmap cues (cells above the table whose height differs from the plate's top, flat around
@@ -23,6 +23,7 @@
 #include <functional>
 
 #include "form2fit/common/json.h"
+#include "form2fit/geometry/workspace.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
@@ -37,11 +38,13 @@ struct CollectorOptions {
   int bootstrap_labels = 0;       ///< the first N steps of the run (in sequence order, s * objects + k < N) pick at ground-truth points.
   int max_attempts_per_step = 60;  ///< trial-and-error budget before a step gives up.
   double min_object_height = 0.005;  ///< metres above the table for a cell to be worth a try.
-  double plate_tolerance = 0.003;    ///< metres: cells this close to the plate's top are plate.
-  double flatness = 0.002;           ///< metres: height range allowed around a candidate point.
+  double plate_tolerance = 0.003;    ///< metres: cells this close to the plate's top (perception::KitTopHeight) are plate.
+  double flatness = 0.002;           ///< metres: height range allowed around a candidate point ...
+  double flat_radius = 0.004;        ///< ... within this radius (the 8 mm suction cup's).
   nn::Model* suction_model = nullptr;  ///< choose suction points with this network (not owned).
   bool online = false;                 ///< update it online; needs workers == 1 (sequence order).
   double online_learning_rate = 1e-4;
+  geometry::WorkspaceConfig workspace;  ///< the heightmap grid (recorded in the manifest).
   sim::SimCameraOptions camera;
   /// For kill-and-resume tests: abort (throw std::runtime_error) once this many steps were written
   /// in this run, as a killed process would stop; -1 never.

@@ -13,13 +13,13 @@
 #include "form2fit/common/error.h"
 #include "form2fit/common/random.h"
 #include "form2fit/common/version.h"
-#include "form2fit/data/dataset.h"
+#include "form2fit/data/dataset_reader.h"
 #include "form2fit/eval/add_metric.h"
 #include "form2fit/eval/paper_figures.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
-#include "form2fit/sim/scene.h"
-#include "form2fit/sim/world.h"
+#include "form2fit/perception/heightmap_cues.h"
+#include "form2fit/sim/object_alone.h"
 
 namespace form2fit::eval {
 namespace {
@@ -63,9 +63,9 @@ using Canonical = std::vector<CanonicalView>;
 CanonicalView MakeCanonicalView(const kits::KitModel& kit, int object_type, double yaw, const g::Workspace& ws, const AddAucOptions& opt) {
   const g::Rect2 half = ws.object_half();
   CanonicalView c;
-  const perception::Heightmap full = RenderObjectAlone(kit, object_type, g::Pose2{half.center().x(), half.center().y(), yaw}, opt.camera, &c.X_WC);
+  const perception::Heightmap full = sim::RenderObjectAlone(kit, object_type, g::Pose2{half.center().x(), half.center().y(), yaw}, ws, opt.camera, &c.X_WC);
   const perception::Heightmap obj = perception::ObjectHalf(full, ws);
-  c.view = MakeOrbView(obj, obj.height > kAloneObjectMinHeight, ws, opt.orb);
+  c.view = MakeOrbView(obj, obj.height > sim::kAloneObjectMinHeight, ws, opt.orb);
   return c;
 }
 
@@ -102,36 +102,16 @@ Json ErrorJson(double e) { return std::isfinite(e) ? Json(e * 1e3) : Json(); }
 
 }  // namespace
 
-perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const g::Pose2& X_WO, const sim::SimCameraOptions& camera_options,
-                                        g::RigidTransform* X_WO_settled) {
-  const g::Workspace ws;
-  int slot = -1;
-  for (size_t s = 0; s < kit.slots.size() && slot < 0; ++s)
-    if (kit.slots[s].object == object_type) slot = static_cast<int>(s);
-  if (slot < 0) throw InputError(fmt::format("{}: object type {} has no slot", kit.name, object_type));
-  Rng rng = MakeRng(0, 0);
-  sim::SceneOptions so;
-  so.random_kit_pose = false;
-  so.objects_seated = true;
-  sim::Scene scene = sim::SampleScene({kit}, ws, so, rng);
-  sim::SceneObject o;
-  o.kit = 0;
-  o.slot = slot;
-  o.X_WO = X_WO;
-  o.z = 0.0005;
-  scene.objects = {o};
-  sim::World world(scene);
-  world.Settle();
-  sim::SimCamera camera(world, camera_options, 0);
-  if (X_WO_settled) *X_WO_settled = world.ObjectPose(0);
-  return perception::ComputeHeightmap(camera.Capture(), ws);
-}
-
 Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt, const std::function<void(int, int)>& progress) {
   if (kits.empty()) throw InputError("eval add-auc: --kit: no kit given");
   if (opt.out.empty()) throw InputError("eval add-auc: --out: a directory is needed for the test sequences");
   if (opt.sequences < 1) throw InputError(fmt::format("eval add-auc: --sequences: must be >= 1, got {}", opt.sequences));
-  const g::Workspace ws;
+  // The grid: the models' (one for all kits, as their test sets are collected on it).
+  const g::Workspace ws(nn::ReadModelInfo(kits.front().model).workspace);
+  for (const auto& k : kits)
+    if (const nn::ModelInfo info = nn::ReadModelInfo(k.model); !g::SameGrid(info.workspace, ws.config()))
+      throw InputError(fmt::format("{}: trained on {}, {} on {}", k.model.string(), g::DescribeGrid(info.workspace), kits.front().model.string(),
+                                   g::DescribeGrid(ws.config())));
   const std::vector<double> thresholds = Thresholds();
 
   // 1. The test sets (collection is quick next to the networks).
@@ -144,6 +124,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     co.seed = opt.seed;
     co.workers = opt.workers;
     co.camera = opt.camera;
+    co.workspace = ws.config();
     co.resume = fs::exists(dir / "manifest.json");
     collect::Collect(k.kit, dir, co);
     data_dirs.push_back(dir);
@@ -196,7 +177,7 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
       std::optional<g::RigidTransform> X_shape = X_f2f;
       planning::ShapeFit shape;
       if (opt.shape_fit && e.valid) {
-        const std::vector<Eigen::Vector2d> footprint = planning::FootprintOf(s.labels.object_mask, ws, ws.half_cols());
+        const std::vector<Eigen::Vector2d> footprint = perception::FootprintOf(s.labels.object_mask, ws, ws.half_cols());
         Eigen::Vector2d p = Eigen::Vector2d::Zero();
         for (const auto& w : footprint) p += w;
         p /= double(std::max<size_t>(1, footprint.size()));

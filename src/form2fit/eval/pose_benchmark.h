@@ -53,15 +53,6 @@ struct KitUnderTest {
 Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& options,
                 const std::function<void(int, int)>& progress = {});
 
-/// Heights above this (metres) are the object in a RenderObjectAlone heightmap's object half.
-inline constexpr double kAloneObjectMinHeight = 0.002;
-
-/// A heightmap of one object of `kit` (type index `object_type`) alone on the table at X_WO (the
-/// kit at its collection pose, empty), settled; X_WO_settled receives its pose after settling.
-/// ORB-PE's canonical views are made this way.
-perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const geometry::Pose2& X_WO,
-                                        const sim::SimCameraOptions& camera = {}, geometry::RigidTransform* X_WO_settled = nullptr);
-
 /// Accuracy-threshold curves of every kit and both methods (BGR 8-bit), from EvalAddAuc's JSON.
 cv::Mat DrawAddCurves(const Json& result);
 

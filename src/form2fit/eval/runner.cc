@@ -153,7 +153,8 @@ TrialReport RunTrials(const std::vector<kits::KitModel>& kits, const PolicyFacto
                    {"actions_per_object", o.actions_per_object},
                    {"intervene", o.intervene},
                    {"success", "each object's first placement, judged right after it"},
-                   {"judge", sim::ToJson(RunJudge(o))}};
+                   {"judge", sim::ToJson(RunJudge(o))},
+                   {"workspace", geometry::ToJson(o.workspace)}};
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
 }

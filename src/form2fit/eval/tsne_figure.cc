@@ -11,7 +11,7 @@
 #include "form2fit/common/error.h"
 #include "form2fit/common/random.h"
 #include "form2fit/common/version.h"
-#include "form2fit/eval/pose_benchmark.h"
+#include "form2fit/sim/object_alone.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/perception/image_io.h"
@@ -37,7 +37,7 @@ Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const 
   if (!model.Has("matching")) throw InputError(fmt::format("{}: the model has no matching network", model_dir));
   if (opt.rotations < 1) throw InputError(fmt::format("eval tsne: --turns: must be >= 1, got {}", opt.rotations));
   if (opt.max_points < 10) throw InputError(fmt::format("eval tsne: --max-points: must be >= 10, got {}", opt.max_points));
-  const geometry::Workspace ws;
+  const geometry::Workspace ws(model.info().workspace);
   const int ds = model.info().network.downsample;
   Rng rng = MakeRng(opt.seed, 0x75E1);
   std::vector<Panel> panels;
@@ -53,13 +53,13 @@ Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const 
         const double yaw = start + 2 * M_PI * r / opt.rotations;
         p.yaw_deg = geometry::WrapAngle(yaw) * 180 / M_PI;
         const geometry::Rect2 half = ws.object_half();
-        const perception::Heightmap full = RenderObjectAlone(kit, static_cast<int>(t), {half.center().x(), half.center().y(), yaw}, opt.camera);
+        const perception::Heightmap full = sim::RenderObjectAlone(kit, static_cast<int>(t), {half.center().x(), half.center().y(), yaw}, ws, opt.camera);
         const perception::Heightmap obj = perception::ObjectHalf(full, ws);
         const cv::Mat input = nn::NetworkInput(obj, ds);
         cv::Mat channels[2];
         cv::split(input, channels);
         channels[0].convertTo(p.gray, CV_8UC1, 255.0);
-        const cv::Mat mask = nn::DownsampleMask(obj.height > kAloneObjectMinHeight, ds);
+        const cv::Mat mask = nn::DownsampleMask(obj.height > sim::kAloneObjectMinHeight, ds);
         const nn::DescriptorMap d = model.ObjectDescriptors(obj);
         Eigen::Vector2d sum = Eigen::Vector2d::Zero();
         p.first = descriptors.size();

@@ -1,6 +1,7 @@
 #pragma once
 /// Planar polygons with holes, in metres, and the operations kits and objects are built from:
-/// booleans and offsets (Clipper), convex decomposition, symmetry estimation.
+/// measures, booleans and offsets (Clipper), ring operations. Convex pieces are
+/// convex_decomposition.h, symmetry and interior points shape_analysis.h.
 ///
 /// Conventions: a Ring is a closed loop of vertices without the closing repeat. Polygon::outer is
 /// counter-clockwise and every hole clockwise after Normalized(); functions that return polygons
@@ -69,34 +70,5 @@ bool IsSimple(const Ring& ring);
 /// Douglas-Peucker simplification of a closed ring; keeps at least 3 vertices.
 Ring Simplify(const Ring& ring, double tolerance);
 Polygon Simplify(const Polygon& polygon, double tolerance);
-
-/// Splits a polygon (holes allowed) into convex, counter-clockwise, non-overlapping pieces whose
-/// union is the polygon: ear-clipping triangulation (holes bridged to the outer ring), then
-/// Hertel-Mehlhorn merging of triangles across diagonals while the result stays convex.
-/// Collinear vertices are allowed. @throws InputError for rings with < 3 vertices or zero area.
-std::vector<Ring> ConvexDecomposition(const Polygon& polygon);
-std::vector<Ring> ConvexDecomposition(const PolygonSet& polygons);
-
-/// Convex hull (Andrew's monotone chain), counter-clockwise, collinear points dropped.
-Ring ConvexHull(std::vector<Point2> points);
-
-/// Fewer, nearly convex pieces for collision: starts from ConvexDecomposition and greedily merges
-/// two pieces that share an edge into their convex hull while the area the hull adds (outside
-/// the polygon or over other pieces) stays below `tolerance` times the square root of the hull's
-/// area, i.e. a sliver about `tolerance` metres deep along the hull, and no part of the hull lies
-/// more than `tolerance` outside the polygon (so no sliver is deeper). Small concavities (a few
-/// millimetres of wiggle in an animal's outline) then cost no extra pieces; real features (legs,
-/// notches) keep theirs. Pieces are convex and counter-clockwise but may overlap slightly.
-std::vector<Ring> ApproximateConvexDecomposition(const PolygonSet& polygons, double tolerance);
-
-/// The order n of rotational symmetry of a shape about its centroid: the largest n in
-/// [1, max_order] such that rotating by 2*pi/n keeps IoU >= iou_threshold, or 0 ("continuous",
-/// e.g. a disc) if every order up to max_order passes. 1 means no symmetry.
-int EstimateRotationalSymmetry(const PolygonSet& shape, double iou_threshold = 0.97, int max_order = 12);
-
-/// A point inside the polygon far from its boundary (pole of inaccessibility, found on a grid of
-/// about `resolution` metres refined once): where a suction cup seals best on a flat extrusion.
-Point2 InteriorPoint(const Polygon& polygon, double resolution = 0.001);
-Point2 InteriorPoint(const PolygonSet& polygons, double resolution = 0.001);
 
 }  // namespace form2fit::geometry

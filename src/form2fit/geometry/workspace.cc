@@ -1,5 +1,8 @@
 #include "form2fit/geometry/workspace.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
@@ -41,6 +44,54 @@ Point2 Workspace::CellCenter(double row, double col) const {
 Eigen::Vector2d Workspace::CellOf(const Point2& p_W) const {
   const Rect2 b = bounds();
   return Eigen::Vector2d((p_W.y() - b.y_min) / config_.pixel_size, (p_W.x() - b.x_min) / config_.pixel_size);
+}
+
+namespace {
+constexpr double kMmPerMetre = 1000;
+}  // namespace
+
+WorkspaceConfig WorkspaceAtPixelSize(double pixel_size) {
+  constexpr double kMin = 0.0005, kMax = 0.010;
+  if (!(pixel_size >= kMin && pixel_size <= kMax))
+    throw InputError(fmt::format("--pixel-size-mm: must be in [{}, {}], got {}", kMin * kMmPerMetre, kMax * kMmPerMetre, pixel_size * kMmPerMetre));
+  const Workspace base;
+  WorkspaceConfig out = base.config();
+  out.pixel_size = pixel_size;
+  auto cells = [&](double extent) { return kGridCellMultiple * std::max(1, static_cast<int>(std::lround(extent / pixel_size / kGridCellMultiple))); };
+  out.rows = cells(base.rows() * base.pixel_size());
+  out.cols = 2 * cells(base.half_cols() * base.pixel_size());
+  return out;
+}
+
+bool SameGrid(const WorkspaceConfig& a, const WorkspaceConfig& b) {
+  return a.rows == b.rows && a.cols == b.cols && std::abs(a.pixel_size - b.pixel_size) < 1e-9;
+}
+
+std::string DescribeGrid(const WorkspaceConfig& config) {
+  return fmt::format("{} x {} cells of {} mm", config.rows, config.cols, config.pixel_size * kMmPerMetre);
+}
+
+Json ToJson(const WorkspaceConfig& config) {
+  return {{"pixel_size_mm", config.pixel_size * kMmPerMetre},
+          {"rows", config.rows},
+          {"cols", config.cols},
+          {"half_cols", config.cols / 2},
+          {"max_height_mm", config.max_height * kMmPerMetre}};
+}
+
+WorkspaceConfig WorkspaceConfigFromJson(const JsonField& json) {
+  json.ExpectObject();
+  WorkspaceConfig config;
+  config.pixel_size = json.At("pixel_size_mm").Number() / kMmPerMetre;
+  config.rows = json.At("rows").Integer();
+  config.cols = json.At("cols").Integer();
+  if (json.Has("max_height_mm")) config.max_height = json.At("max_height_mm").Number() / kMmPerMetre;
+  try {
+    static_cast<void>(Workspace(config));
+  } catch (const InputError& e) {
+    json.Fail(e.what());
+  }
+  return config;
 }
 
 }  // namespace form2fit::geometry

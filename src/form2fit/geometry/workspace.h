@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "form2fit/common/json.h"
 #include "form2fit/geometry/transform.h"
 
 namespace form2fit::geometry {
@@ -30,6 +31,24 @@ struct WorkspaceConfig {
   int cols = 464;             ///< cells along +x; must be even (two halves).
   double max_height = 0.3;    ///< heights above this (metres) are clipped in the heightmap.
 };
+
+/// Rows and each half's columns of WorkspaceAtPixelSize's grids are multiples of this, so that
+/// every network downsampling (1 to 8 cells per pixel) divides them, as it does the default's.
+inline constexpr int kGridCellMultiple = 8;
+/// The default grid's table (720 x 928 mm) at another cell edge: rows and each half's columns
+/// rounded to the nearest multiple of kGridCellMultiple cells (3 mm: 240 x 304 cells, 720 x 912
+/// mm). @throws InputError "--pixel-size-mm: ..." outside 0.5 to 10 mm.
+WorkspaceConfig WorkspaceAtPixelSize(double pixel_size);
+/// Same cells (size and count); max_height may differ.
+bool SameGrid(const WorkspaceConfig& a, const WorkspaceConfig& b);
+/// "360 x 464 cells of 2 mm", for messages.
+std::string DescribeGrid(const WorkspaceConfig& config);
+/// {"pixel_size_mm", "rows", "cols", "half_cols", "max_height_mm"}: how datasets and models
+/// record their grid.
+Json ToJson(const WorkspaceConfig& config);
+/// Reads what ToJson writes ("max_height_mm" optional) and checks it as Workspace does.
+/// @throws InputError "CONTEXT: FIELD: ..." naming the bad field.
+WorkspaceConfig WorkspaceConfigFromJson(const JsonField& json);
 
 /// The grid over the table, centred on W's origin. Cheap to copy.
 class Workspace {

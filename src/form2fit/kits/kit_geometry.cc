@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/geometry/convex_decomposition.h"
 
 namespace form2fit::kits {
 namespace {

@@ -9,7 +9,9 @@
 #include "form2fit/common/data_dir.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/strings.h"
+#include "form2fit/geometry/convex_decomposition.h"
 #include "form2fit/geometry/mesh.h"
+#include "form2fit/geometry/shape_analysis.h"
 
 namespace form2fit::kits {
 namespace {

@@ -26,7 +26,8 @@ double BudgetShare(const std::string& net) { return net == "suction" ? 0.15 : ne
 /// The options that decide the result; a rerun must repeat them.
 Json RunKey(const std::string& kit_spec, const LearnOptions& o) {
   return {{"kit", kit_spec}, {"sequences", o.sequences}, {"seed", o.seed},     {"sensor", o.sensor},
-          {"profile", o.profile}, {"steps", o.steps},   {"minutes", o.minutes}, {"eval_trials", o.eval_trials}};
+          {"profile", o.profile}, {"steps", o.steps},   {"minutes", o.minutes}, {"eval_trials", o.eval_trials},
+          {"workspace", geometry::ToJson(o.workspace)}};
 }
 
 void Validate(const LearnOptions& o) {
@@ -85,6 +86,7 @@ Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::pat
     co.seed = o.seed;
     co.workers = o.workers;
     co.resume = true;  // a fresh folder starts; a killed collection continues
+    co.workspace = o.workspace;
     co.camera.sensor = sensor;
     const collect::CollectionStats st = collect::Collect(kit, out / "data", co);
     stages["collect"] = st.ToJson();
@@ -143,6 +145,7 @@ Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::pat
     ro.trials_per_kit_pose = std::max(1, std::min(8, o.eval_trials / 5));
     ro.seed = eval::kFirstTestSeed;
     ro.camera.sensor = sensor;
+    ro.workspace = model.info().workspace;
     Json evaluation = Json::object();
     Json summary = Json::object();
     for (const char* name : {"paper", "full"}) {

@@ -18,6 +18,7 @@
 #include <string>
 
 #include "form2fit/common/json.h"
+#include "form2fit/geometry/workspace.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/kits/kit_model.h"
 
@@ -29,6 +30,7 @@ struct LearnOptions {
   int workers = 2;            ///< collection workers (the data does not depend on them).
   std::string sensor = "structured-light";  ///< a profile name or FILE.json (docs/SENSORS.md).
   std::string profile = "cpu";              ///< network profile (docs/NETWORKS.md).
+  geometry::WorkspaceConfig workspace;      ///< the heightmap grid of the data and the model.
   int steps = 0;              ///< optimiser steps per network (0: the profile's).
   /// A budget for the whole run in minutes (0: none). Training then gives each network a share of
   /// what collection left (suction 15%, place 10%, matching 75%) and ends a network at its first

@@ -49,7 +49,7 @@ KitWindow FindKitWindow(const cv::Mat& kit_input) {
   for (int r = 0; r < kit_input.rows; ++r) {
     const cv::Vec2f* row = kit_input.ptr<cv::Vec2f>(r);
     for (int c = 0; c < kit_input.cols; ++c)
-      if (row[c][1] > kKitMinHeight) {
+      if (row[c][1] > perception::kKitMinHeight) {
         r0 = std::min(r0, r);
         r1 = std::max(r1, r);
         c0 = std::min(c0, c);

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "form2fit/perception/heightmap.h"
+#include "form2fit/perception/heightmap_cues.h"
 
 namespace form2fit::nn {
 
@@ -51,8 +52,6 @@ struct KitWindow {
 };
 /// Network pixels of margin around the kits' bounding box.
 inline constexpr int kKitWindowMargin = 4;
-/// Heights above this (metres) count as kit.
-inline constexpr double kKitMinHeight = 0.005;
 /// The window of a kit-half network input (CV_32FC2); the whole half's diagonal when nothing is
 /// raised.
 KitWindow FindKitWindow(const cv::Mat& kit_input);

@@ -29,6 +29,7 @@ ModelInfo ReadModelInfo(const fs::path& dir) {
   if (root.At("format").String() != "form2fit-model") root.At("format").Fail("is not \"form2fit-model\"");
   if (root.At("version").Integer() != kModelVersion) root.At("version").Fail(fmt::format("is not {}", kModelVersion));
   info.network = NetworkOptionsFromJson(root.At("network"));
+  if (root.Has("workspace")) info.workspace = geometry::WorkspaceConfigFromJson(root.At("workspace"));
   info.normalisation = NormalisationFromJson(root.At("normalisation"));
   const JsonField nets = root.At("nets");
   nets.ExpectArray();

@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "form2fit/common/json.h"
+#include "form2fit/geometry/workspace.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/nn/options.h"
 #include "form2fit/perception/heightmap.h"
@@ -28,6 +29,10 @@ inline constexpr int kModelVersion = 1;
 
 struct ModelInfo {
   NetworkOptions network;
+  /// The heightmap grid the model was trained on (model.json "workspace", from its data); a model
+  /// written before models recorded it has the default grid, on which all of those were trained.
+  /// Plans and evaluations with the model run on this grid.
+  geometry::WorkspaceConfig workspace;
   Normalisation normalisation;
   std::vector<std::string> nets;  ///< trained networks present in the directory.
   Json json;                      ///< the whole model.json.
@@ -93,9 +98,8 @@ class Model {
 };
 
 /// Sets libtorch's intra-op threads for everything that follows (process-wide): `threads` > 0
-/// exactly, 0 = OMP_NUM_THREADS when set, else every core. libtorch's own default used one of
-/// this machine's two cores: one full plan took 282 ms on fruits against 149 ms with both
-/// (docs/BENCHMARKS.md). Returns the number now in use.
+/// exactly, 0 = OMP_NUM_THREADS when set, else every core (libtorch's own default may use fewer:
+/// docs/BENCHMARKS.md). Returns the number now in use.
 int SetThreads(int threads = 0);
 
 }  // namespace form2fit::nn

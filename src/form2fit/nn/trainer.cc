@@ -532,6 +532,9 @@ Json Train(const TrainConfig& cfg) {
       if (ToJson(init.network) != ToJson(o))
         throw InputError(fmt::format("--init {}: its network options ({} profile) differ from this run's ({} profile)", cfg.init.string(),
                                      init.network.profile, o.profile));
+      if (!geometry::SameGrid(init.workspace, set.workspace))
+        throw InputError(fmt::format("--init {}: it was trained on {}, the data has {}", cfg.init.string(), geometry::DescribeGrid(init.workspace),
+                                     geometry::DescribeGrid(set.workspace)));
       normalisation = ToJson(init.normalisation);
     }
     state = {{"format", kCheckpointFormat}, {"network", ToJson(o)},  {"train", ToJson(cfg.train)}, {"data", data_dirs},
@@ -714,6 +717,7 @@ Json Train(const TrainConfig& cfg) {
   Json model = {{"format", "form2fit-model"},
                 {"version", kModelVersion},
                 {"network", ToJson(o)},
+                {"workspace", geometry::ToJson(set.workspace)},
                 {"normalisation", state["normalisation"]},
                 {"nets", nets},
                 {"training",
@@ -740,6 +744,9 @@ Json EvaluateModel(const fs::path& model_dir, const std::vector<fs::path>& data,
   else if (split_name == "train") split = data::Split::kTrain;
   else throw InputError(fmt::format("--split: unknown split \"{}\" (train, valid or test)", split_name));
   const TrainingSet set = LoadTrainingSet(data, o.downsample, 2000, false);
+  if (!geometry::SameGrid(info.workspace, set.workspace))
+    throw InputError(fmt::format("{}/manifest.json: workspace: {} differs from the model's {} ({})", data.front().string(),
+                                 geometry::DescribeGrid(set.workspace), geometry::DescribeGrid(info.workspace), model_dir.string()));
   const geometry::Workspace ws(set.workspace);
   auto pick = [&](const auto& all) {
     std::vector<const std::remove_reference_t<decltype(all[0])>*> v;

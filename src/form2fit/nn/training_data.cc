@@ -17,10 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-bool SameGrid(const geometry::WorkspaceConfig& a, const geometry::WorkspaceConfig& b) {
-  return a.rows == b.rows && a.cols == b.cols && std::abs(a.pixel_size - b.pixel_size) < 1e-9;
-}
-
 cv::Mat Union(const cv::Mat& a, const cv::Mat& b) {
   if (a.empty()) return b.clone();
   cv::Mat out;
@@ -62,9 +58,9 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
     const geometry::Workspace ws = reader.workspace();
     if (source == 0) {
       set.workspace = ws.config();
-    } else if (!SameGrid(ws.config(), set.workspace)) {
-      throw InputError(fmt::format("{}/manifest.json: workspace: grid {}x{} at {} mm differs from {}'s", dirs[source].string(), ws.rows(),
-                                   ws.cols(), ws.pixel_size() * 1000, dirs[0].string()));
+    } else if (!geometry::SameGrid(ws.config(), set.workspace)) {
+      throw InputError(fmt::format("{}/manifest.json: workspace: {} differs from {}'s", dirs[source].string(), geometry::DescribeGrid(ws.config()),
+                                   dirs[0].string()));
     }
     set.sources.push_back(dirs[source].string());
     set.kits.push_back(reader.manifest().value("kit", std::string()));

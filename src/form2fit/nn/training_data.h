@@ -25,7 +25,9 @@
 #include <opencv2/core.hpp>
 
 #include "form2fit/common/random.h"
+#include "form2fit/data/augment.h"
 #include "form2fit/data/dataset.h"
+#include "form2fit/data/dataset_reader.h"
 #include "form2fit/geometry/workspace.h"
 #include "form2fit/nn/options.h"
 
@@ -71,7 +73,7 @@ TrainingSet LoadTrainingSet(const std::vector<std::filesystem::path>& dirs, int 
 /// Mean and standard deviation of gray and height over the training split's images.
 Normalisation ComputeNormalisation(const TrainingSet& set);
 
-/// The augmentation of AugmentKitHalf (data/dataset.h) at network resolution: the kit half turned
+/// The augmentation of AugmentKitHalf (data/augment.h) at network resolution: the kit half turned
 /// by `angle` and shifted by `shift_rc` cells (heightmap grid). Inputs are resampled bilinearly,
 /// masks nearest; positives and negatives that leave the half are dropped. Object-half samples
 /// are returned unchanged.

@@ -10,6 +10,7 @@
 #include "form2fit/common/error.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/planning/pose_estimate.h"
+#include "form2fit/perception/heightmap_cues.h"
 #include "form2fit/planning/shape_fit.h"
 
 namespace form2fit::planning {
@@ -72,12 +73,7 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
 }
 
 cv::Mat FlatPickPixels(const perception::Heightmap& object, int ds, double pixel_size, double radius, double flatness, double min_height) {
-  const int r = std::max(1, static_cast<int>(std::lround(radius / pixel_size)));
-  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
-  cv::Mat highest, lowest;
-  cv::dilate(object.height, highest, disc);
-  cv::erode(object.height, lowest, disc);
-  const cv::Mat flat = ((highest - lowest) < flatness) & (lowest > min_height);
+  const cv::Mat flat = perception::FlatCells(object.height, radius, pixel_size, flatness, min_height);
   cv::Mat out = cv::Mat::zeros(object.rows() / ds, object.cols() / ds, CV_8UC1);
   for (int pr = 0; pr < out.rows; ++pr)
     for (int pc = 0; pc < out.cols; ++pc) out.at<uint8_t>(pr, pc) = flat.at<uint8_t>(pr * ds + ds / 2, pc * ds + ds / 2);
@@ -335,7 +331,7 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
              cv::Scalar(255), cv::FILLED);
   // Only where the object can go: place candidates (the place network's answer) that are
   // recessed below the kit's top (a heightmap cue: not the rim around a hole).
-  region &= PlaceCellMask(plan.places, ds, ws.rows(), half) & RecessedCells(kit, o.pose_fit_recess);
+  region &= PlaceCellMask(plan.places, ds, ws.rows(), half) & perception::RecessedCells(kit, o.pose_fit_recess);
   PoseEstimateOptions po;
   po.ransac.inlier_threshold = ds * ws.pixel_size() * 1.5;
   const PoseEstimate e = EstimatePose(obj_desc, kit_set, object_mask, region, full, ws, ds, po);
@@ -353,6 +349,9 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
 Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o) {
   if (full.rows() != ws.rows() || full.cols() != ws.cols())
     throw InputError(fmt::format("planner: heightmap is {}x{}, the workspace grid {}x{}", full.rows(), full.cols(), ws.rows(), ws.cols()));
+  if (!geometry::SameGrid(model.info().workspace, ws.config()))
+    throw InputError(fmt::format("planner: the model was trained on {}, the heightmap is on {}", geometry::DescribeGrid(model.info().workspace),
+                                 geometry::DescribeGrid(ws.config())));
   const perception::Heightmap kit = perception::KitHalf(full, ws), object = perception::ObjectHalf(full, ws);
   const int ds = model.info().network.downsample;
   Plan plan;
@@ -416,7 +415,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
   const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
   if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, kit, object_mask, ws, ds, o);
-  const std::vector<Eigen::Vector2d> footprint = FootprintOf(object_mask, ws, ws.half_cols());
+  const std::vector<Eigen::Vector2d> footprint = perception::FootprintOf(object_mask, ws, ws.half_cols());
   // The W point of the place, continuous (row, col) of the grid.
   auto place_W = [&] { return ws.CellCenter(plan.place_rc.x() - 0.5, plan.place_rc.y() - 0.5); };
   if (o.shape_fit && !footprint.empty()) {

@@ -40,13 +40,9 @@ struct PlannerOptions {
   /// on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised region under
   /// the pick (a heightmap cue, the same connected region the pose fit takes), so the whole
   /// object's descriptors vote for each place and turn, with squared distances: the score the
-  /// placement cross-entropy trains (nn::LossOptions: the cpu profile's 20 network pixels, 80 mm, on
-  /// a 16 mm grid since 2026-12-18; 40 mm before, which the shipped models other than black-floss
-  /// were trained with). 80 mm (20 network pixels of the
-  /// cpu profile) takes in the whole of a long object, whose far ends break its near symmetry:
-  /// on tuning seeds 11 and 12 the paper's planner placed 0.22 / 0.28 of the deodorants at 40 mm
-  /// and 0.34 / 0.38 at 80, with the other kits within two trials of 40 mm's (docs/RESULTS.md).
-  /// 8 mm is 2 network pixels of the cpu profile. 0: the {-r,0,r}^2 patch.
+  /// placement cross-entropy trains (nn::LossOptions::placement_radius). 80 mm takes in the whole
+  /// of a long object, whose far ends break its near symmetry (the choice and its measurements:
+  /// docs/RESULTS.md, issue 13). 0: the {-r,0,r}^2 patch.
   double object_patch_radius = 0.080;
   double object_patch_stride = 0.008;
   /// The turn between bins: a parabola through the best pair's distances at its rotation and the
@@ -59,9 +55,8 @@ struct PlannerOptions {
   /// Then the whole object decides (EstimatePose): the raised region under the pick against the
   /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place that are
   /// place candidates and lie pose_fit_recess below the kit's top (the hole, not its rim); the
-  /// consensus rotation and the rigid fit give theta and where the pick point lands (q). With the
-  /// region so restricted it raised tape-runner from 0.65 to 0.95 and black-floss from 0.25 to
-  /// 0.55 (20 trials, docs/RESULTS.md). false: the best pair alone decides, as in the paper
+  /// consensus rotation and the rigid fit give theta and where the pick point lands (q)
+  /// (measured: docs/RESULTS.md, "Flips"). false: the best pair alone decides, as in the paper
   /// (`--no-pose-fit`).
   bool pose_fit = true;
   double pose_fit_margin = 4;          ///< cells.
@@ -185,7 +180,8 @@ struct Plan {
 };
 
 /// Plans one assembly step on a full heightmap (kit half and object half).
-/// @throws InputError if the heightmap does not match the workspace or the model lacks a network.
+/// @throws InputError if the heightmap does not match the workspace, the model was trained on
+/// another grid (ModelInfo::workspace) or the model lacks a network.
 Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& options = {});
 
 /// A picture of a plan: the full gray heightmap with the candidates, the pick (circle), the place

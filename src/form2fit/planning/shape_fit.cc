@@ -16,9 +16,6 @@ namespace {
 
 /// Depth given to points that leave the kit half (metres): well outside any recess.
 constexpr double kOffGridDepth = -0.02;
-/// The kit's top is read on its outermost band of cells, this wide: the plate's edge, which no
-/// placed object covers.
-constexpr int kTopBandCells = 3;
 /// The coarsest search grid (radians, metres), on which the other turns are screened too.
 constexpr double kScreenTurn = 3 * M_PI / 180, kScreenShift = 0.002;
 /// The coarser search levels use the footprint thinned to about this many points.
@@ -140,30 +137,6 @@ double HoleToFootprint(const cv::Mat& recess, const std::vector<Eigen::Vector2d>
 
 }  // namespace
 
-double KitTopHeight(const perception::Heightmap& kit) {
-  const cv::Mat raised = kit.height > nn::kKitMinHeight;
-  // The kit's outer silhouette (holes filled), then its outermost band of cells.
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(raised.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  if (contours.empty()) return std::numeric_limits<double>::quiet_NaN();
-  cv::Mat silhouette = cv::Mat::zeros(raised.size(), CV_8UC1), inner;
-  cv::drawContours(silhouette, contours, -1, cv::Scalar(255), cv::FILLED);
-  cv::erode(silhouette, inner, cv::Mat(), cv::Point(-1, -1), kTopBandCells);
-  const cv::Mat band = silhouette & ~inner & raised;
-  std::vector<double> heights;
-  for (int r = 0; r < band.rows; ++r)
-    for (int c = 0; c < band.cols; ++c)
-      if (band.at<uint8_t>(r, c)) heights.push_back(kit.height.at<float>(r, c));
-  if (heights.empty()) return std::numeric_limits<double>::quiet_NaN();
-  return Median(heights);
-}
-
-cv::Mat RecessedCells(const perception::Heightmap& kit, double recess) {
-  const double top = KitTopHeight(kit);
-  if (!std::isfinite(top)) return cv::Mat(kit.rows(), kit.cols(), CV_8UC1, cv::Scalar(255));
-  return kit.height < top - recess;
-}
-
 cv::Mat HoleDistance(const perception::Heightmap& kit, double level, double pixel_size) {
   cv::Mat field(kit.rows(), kit.cols(), CV_32FC1, cv::Scalar(kOffGridDepth));
   const cv::Mat low = kit.height < level;
@@ -187,14 +160,6 @@ cv::Mat HoleDistance(const perception::Heightmap& kit, double level, double pixe
       field.at<float>(r, c) = static_cast<float>(
           pixel_size * (hole.at<uint8_t>(r, c) ? inside.at<float>(r, c) - 0.5 : -(outside.at<float>(r, c) - 0.5)));
   return field;
-}
-
-std::vector<Eigen::Vector2d> FootprintOf(const cv::Mat& mask, const geometry::Workspace& ws, int col0) {
-  std::vector<Eigen::Vector2d> out;
-  for (int r = 0; r < mask.rows; ++r)
-    for (int c = 0; c < mask.cols; ++c)
-      if (mask.at<uint8_t>(r, c)) out.push_back(ws.CellCenter(r, c + col0));
-  return out;
 }
 
 ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, double theta, const Eigen::Vector2d& q,

@@ -9,6 +9,7 @@
 #include <mujoco/mujoco.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/geometry/convex_decomposition.h"
 #include "form2fit/kits/kit_geometry.h"
 
 namespace form2fit::sim {

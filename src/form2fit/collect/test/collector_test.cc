@@ -6,7 +6,8 @@
 #include <gtest/gtest.h>
 
 #include "form2fit/common/error.h"
-#include "form2fit/data/dataset.h"
+#include "form2fit/data/dataset_check.h"
+#include "form2fit/data/dataset_reader.h"
 #include "form2fit/nn/trainer.h"
 
 namespace form2fit::collect {
@@ -60,9 +61,9 @@ TEST(Collector, DisassemblesRewindsAndWritesEveryStep) {
   EXPECT_GE(st.suction_attempts, st.steps);
   EXPECT_EQ(st.suction_successes, st.steps);
   EXPECT_EQ(st.rewind_steps, 8);
-  const Json check = data::CheckDataset(dir);
-  EXPECT_TRUE(check["problems"].empty()) << check.dump(1);
-  EXPECT_EQ(check["steps"].get<int>(), 8);
+  const data::DatasetCheck check = data::CheckDataset(dir);
+  EXPECT_TRUE(check.valid()) << check.ToJson().dump(1);
+  EXPECT_EQ(check.steps, 8);
 }
 
 TEST(Collector, TwoWorkersWriteTheSameDataAsOne) {

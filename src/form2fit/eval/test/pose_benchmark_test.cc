@@ -7,6 +7,7 @@
 #include "form2fit/eval/add_metric.h"
 #include "form2fit/eval/orb_pose.h"
 #include "form2fit/planning/pose_estimate.h"
+#include "form2fit/sim/object_alone.h"
 
 namespace form2fit::eval {
 namespace {
@@ -17,9 +18,9 @@ TEST(OrbPose, RecoversTheTurnAndShiftBetweenTwoViewsOfTheFlossBox) {
   const geometry::Workspace ws;
   const kits::KitModel kit = kits::LoadKit(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "kits" / "black-floss.json");
   geometry::RigidTransform X_a, X_b;
-  const perception::Heightmap a = perception::ObjectHalf(RenderObjectAlone(kit, 0, {0.2, 0.0, 0.3}, {}, &X_a), ws);
-  const perception::Heightmap b = perception::ObjectHalf(RenderObjectAlone(kit, 0, {0.28, 0.08, 2.0}, {}, &X_b), ws);
-  const OrbView va = MakeOrbView(a, a.height > kAloneObjectMinHeight, ws), vb = MakeOrbView(b, b.height > kAloneObjectMinHeight, ws);
+  const perception::Heightmap a = perception::ObjectHalf(sim::RenderObjectAlone(kit, 0, {0.2, 0.0, 0.3}, ws, {}, &X_a), ws);
+  const perception::Heightmap b = perception::ObjectHalf(sim::RenderObjectAlone(kit, 0, {0.28, 0.08, 2.0}, ws, {}, &X_b), ws);
+  const OrbView va = MakeOrbView(a, a.height > sim::kAloneObjectMinHeight, ws), vb = MakeOrbView(b, b.height > sim::kAloneObjectMinHeight, ws);
   ASSERT_GT(vb.keypoints.size(), 20u);
   const OrbMatch m = MatchOrb(vb, va);
   ASSERT_TRUE(m.valid);

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/geometry/convex_decomposition.h"
 
 namespace form2fit::geometry {
 namespace {

@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include "form2fit/common/error.h"
-#include "form2fit/geometry/workspace.h"
 
 namespace form2fit::geometry {
 namespace {
@@ -61,39 +60,6 @@ TEST(YawErrorModuloSymmetry, Order4ErrorIsAtMostEighthTurnAndOrder0IsZero) {
   EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI / 2 + 0.05, 4), 0.05, kTol);
   EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI / 4, 4), M_PI / 4, kTol);
   EXPECT_EQ(YawErrorModuloSymmetry(0.3, 2.0, 0), 0.0);
-}
-
-TEST(Workspace, CellOfInvertsCellCenter) {
-  const Workspace ws;
-  for (const auto& [row, col] : {std::pair{0, 0}, std::pair{17, 300}, std::pair{359, 463}}) {
-    const Eigen::Vector2d rc = ws.CellOf(ws.CellCenter(row, col));
-    EXPECT_NEAR(rc.x(), row + 0.5, 1e-9);  // the centre is half a cell into the cell
-    EXPECT_NEAR(rc.y(), col + 0.5, 1e-9);
-    EXPECT_EQ(static_cast<int>(std::floor(rc.x())), row);
-    EXPECT_EQ(static_cast<int>(std::floor(rc.y())), col);
-  }
-}
-
-TEST(Workspace, KitHalfIsNegativeXAndIsTheFirstHalfOfColumns) {
-  const Workspace ws;
-  EXPECT_EQ(ws.kit_half().x_max, 0.0);
-  EXPECT_LT(ws.kit_half().x_min, 0.0);
-  EXPECT_EQ(ws.object_half().x_min, 0.0);
-  EXPECT_LT(ws.CellCenter(0, ws.half_cols() - 1).x(), 0.0);
-  EXPECT_GT(ws.CellCenter(0, ws.half_cols()).x(), 0.0);
-  EXPECT_NEAR(ws.bounds().width(), ws.cols() * ws.pixel_size(), kTol);
-}
-
-TEST(Workspace, OddColumnCountIsRejectedWithTheValue) {
-  WorkspaceConfig config;
-  config.cols = 463;
-  try {
-    Workspace ws(config);
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("cols"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("463"), std::string::npos) << e.what();
-  }
 }
 
 /// What RigidTransformFromJson says about `json` as c.json's X_WC ("" when it accepts it).

@@ -6,9 +6,12 @@
 #include <opencv2/core.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/json.h"
+#include "form2fit/data/test/test_heightmaps.h"
 #include "form2fit/geometry/workspace.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
+#include "form2fit/planning/planner.h"
 
 namespace form2fit::learn {
 namespace {
@@ -82,6 +85,43 @@ TEST(Learn, AKilledRunContinuesToTheSameModelAndOtherOptionsAreRefused) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("options.sequences"), std::string::npos) << e.what();
   }
+}
+
+// The whole pipeline on 3 mm cells instead of 2 mm: the data, the model and the evaluation
+// record that grid, the trials run on it, and the model refuses a heightmap of the default grid.
+TEST(Learn, AKitRunsEndToEndAtAnotherPixelSize) {
+  nn::SetThreads(1);
+  const geometry::WorkspaceConfig grid = geometry::WorkspaceAtPixelSize(0.003);
+  const auto kit = kits::LoadKits("tape-runner", geometry::Workspace(grid)).at(0);
+  const fs::path out = FreshDir("grid3");
+  LearnOptions o = Tiny();
+  o.workspace = grid;
+  o.eval_trials = 1;
+  const Json state = Learn(kit, "tape-runner", out, o);
+  const Json manifest = ReadJsonFile(out / "data" / "manifest.json");
+  EXPECT_EQ(manifest["workspace"]["rows"], 240);
+  EXPECT_EQ(manifest["workspace"]["cols"], 304);
+  EXPECT_DOUBLE_EQ(manifest["workspace"]["pixel_size_mm"].get<double>(), 3.0);
+  const nn::Model model = nn::Model::Load(out);
+  EXPECT_TRUE(geometry::SameGrid(model.info().workspace, grid));
+  const Json evaluation = ReadJsonFile(out / "evaluation.json");
+  for (const char* planner : {"paper", "full"}) {
+    EXPECT_EQ(evaluation[planner]["config"]["workspace"], geometry::ToJson(grid)) << planner;
+    EXPECT_EQ(evaluation[planner]["trials"], 1) << planner;
+    EXPECT_GT(evaluation[planner]["actions"].get<int>(), 0) << planner;
+  }
+  EXPECT_TRUE(state["stages"].contains("evaluate"));
+
+  const geometry::Workspace fine, coarse(grid);
+  const perception::Heightmap on_default = data::testing::Empty(fine);
+  try {
+    planning::PlanStep(model, on_default, fine);
+    ADD_FAILURE() << "a model of 3 mm cells planned on 2 mm cells";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("trained on 240 x 304 cells of 3 mm"), std::string::npos) << e.what();
+  }
+  const planning::Plan plan = planning::PlanStep(model, data::testing::Empty(coarse), coarse);
+  EXPECT_EQ(plan.suction_logits.cols * model.info().network.downsample, coarse.half_cols());
 }
 
 TEST(Learn, TestSeedsAreRefusedForTraining) {

@@ -9,7 +9,7 @@
 #include <Eigen/Core>
 
 #include "form2fit/common/random.h"
-#include "form2fit/data/dataset.h"
+#include "form2fit/data/dataset_writer.h"
 #include "form2fit/data/test/test_heightmaps.h"
 #include "form2fit/data/time_reversal.h"
 #include "form2fit/geometry/workspace.h"

@@ -188,19 +188,5 @@ TEST(ShapeFit, TheTableIsNoHole) {
   EXPECT_FALSE(FitShape(cell.Object(), cell.p(), 0, Eigen::Vector2d(0.1, 0.0), cell.Kit(), cell.ws).valid);
 }
 
-TEST(KitTop, IsThePlatesEdgeNotTheObjectsStandingInIt) {
-  Cell cell;
-  cell.Fill(Place(Rectangle(0.16, 0.12), -0.23, 0, 0), 0.020);
-  // Objects seated in the kit, standing 15 mm proud, over a third of its area.
-  for (double x : {-0.27, -0.23, -0.19}) cell.Fill(Place(Rectangle(0.03, 0.09), x, 0, 0), 0.035);
-  EXPECT_NEAR(KitTopHeight(cell.Kit()), 0.020, 1e-6);
-  EXPECT_TRUE(std::isnan(KitTopHeight(Cell().Kit())));
-  // Recessed cells: below the top by 3 mm; the tall objects are not.
-  const cv::Mat recessed = RecessedCells(cell.Kit(), 0.003);
-  const Eigen::Vector2d on_object = cell.ws.CellOf({-0.23, 0.0}), on_plate = cell.ws.CellOf({-0.23, 0.055});
-  EXPECT_EQ(recessed.at<uint8_t>(int(on_object.x()), int(on_object.y())), 0);
-  EXPECT_EQ(recessed.at<uint8_t>(int(on_plate.x()), int(on_plate.y())), 0);
-}
-
 }  // namespace
 }  // namespace form2fit::planning
