@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <numeric>
 #include <set>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "form2fit/common/progress.h"
 #include "form2fit/common/random.h"
 #include "form2fit/common/version.h"
+#include "form2fit/nn/checkpoint.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/nn/losses.h"
 #include "form2fit/nn/model.h"
@@ -27,7 +29,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr const char* kCheckpointFormat = "form2fit-checkpoint";
 const std::vector<std::string> kNetOrder = {"suction", "place", "matching"};
 /// Validation metrics in the CSV log, in column order (empty where a network has none).
 const std::vector<std::string> kMetricColumns = {"top1",           "top1_kit",          "top1_object",
@@ -463,18 +464,16 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
 
 fs::path CheckpointDir(const fs::path& out) { return out / "checkpoint"; }
 
-void WriteCsvLog(const fs::path& out, const Json& log) {
+void WriteCsvLog(const fs::path& out, const std::vector<LogRow>& log) {
   std::ostringstream csv;
   csv << "net,step,train_loss,seconds";
   for (const auto& m : kMetricColumns) csv << "," << m;
   csv << "\n";
-  for (const Json& row : log) {
-    csv << row.at("net").get<std::string>() << "," << row.at("step").get<int>() << "," << fmt::format("{:.6g}", row.at("train_loss").get<double>())
-        << "," << fmt::format("{:.1f}", row.at("seconds").get<double>());
-    const Json& v = row.at("valid");
+  for (const LogRow& row : log) {
+    csv << row.net << "," << row.step << "," << fmt::format("{:.6g}", row.train_loss) << "," << fmt::format("{:.1f}", row.seconds);
     for (const auto& m : kMetricColumns) {
       csv << ",";
-      if (v.contains(m) && v[m].is_number()) csv << fmt::format("{:.6g}", v[m].get<double>());
+      if (row.valid.contains(m) && row.valid[m].is_number()) csv << fmt::format("{:.6g}", row.valid[m].get<double>());
     }
     csv << "\n";
   }
@@ -492,6 +491,252 @@ Json DataSummary(const TrainingSet& set) {
   return data;
 }
 
+/// The samples of one run: the training split, and the validation split capped and turned and
+/// shifted once each as at test time (the kit is affixed during collection, so unaugmented
+/// held-out pairs would not show whether rotation is learned).
+struct RunSamples {
+  std::vector<const MapSample*> suction_train, suction_valid, place_train, place_valid;
+  std::vector<const MatchSample*> match_train, match_valid;
+  std::vector<MapSample> suction_aug, place_aug;  // own the augmented validation samples
+  std::vector<MatchSample> match_aug;
+};
+
+std::unique_ptr<RunSamples> SplitSamples(const TrainingSet& set, const TrainConfig& cfg, const geometry::Workspace& ws) {
+  auto out = std::make_unique<RunSamples>();
+  RunSamples& r = *out;
+  for (const auto& s : set.suction) (s.split == data::Split::kTrain ? r.suction_train : r.suction_valid).push_back(&s);
+  for (const auto& s : set.place) (s.split == data::Split::kTrain ? r.place_train : r.place_valid).push_back(&s);
+  for (const auto& s : set.matching) (s.split == data::Split::kTrain ? r.match_train : r.match_valid).push_back(&s);
+  auto cap = [&](auto& v) {
+    v.erase(std::remove_if(v.begin(), v.end(), [](const auto* s) { return s->split != data::Split::kValid; }), v.end());
+    v = Spread(v, cfg.train.valid_samples);
+  };
+  cap(r.suction_valid);
+  cap(r.place_valid);
+  cap(r.match_valid);
+  // One fixed random augmentation per held-out sample.
+  auto augment_all = [&](const auto& from, auto& store, auto& to) {
+    store.reserve(from.size());
+    for (size_t i = 0; i < from.size(); ++i) {
+      Rng rng = MakeRng(cfg.train.seed ^ 0x5eedULL, 7000000ULL + i);
+      store.push_back(RandomAugment(*from[i], ws, cfg.network.downsample, cfg.train, rng));
+    }
+    to.clear();
+    for (const auto& x : store) to.push_back(&x);
+  };
+  augment_all(std::vector<const MapSample*>(r.suction_valid), r.suction_aug, r.suction_valid);
+  augment_all(std::vector<const MapSample*>(r.place_valid), r.place_aug, r.place_valid);
+  augment_all(std::vector<const MatchSample*>(r.match_valid), r.match_aug, r.match_valid);
+  if (r.suction_train.empty() || r.match_train.empty()) throw InputError("--data: no training-split steps (sequence ids with id % 10 < 8)");
+  return out;
+}
+
+/// The state a fresh run starts from; --init lends its normalisation and must match the options
+/// and the data's grid.
+CheckpointState FreshState(const TrainConfig& cfg, const TrainingSet& set, const std::vector<std::string>& data_dirs) {
+  const NetworkOptions& o = cfg.network;
+  CheckpointState state;
+  state.network = ToJson(o);
+  state.train = ToJson(cfg.train);
+  state.data = data_dirs;
+  state.init = cfg.init.string();
+  state.normalisation = ToJson(ComputeNormalisation(set));
+  if (!cfg.init.empty()) {
+    const ModelInfo init = ReadModelInfo(cfg.init);
+    if (ToJson(init.network) != ToJson(o))
+      throw InputError(fmt::format("--init {}: its network options ({} profile) differ from this run's ({} profile)", cfg.init.string(),
+                                   init.network.profile, o.profile));
+    if (!geometry::SameGrid(init.workspace, set.workspace))
+      throw InputError(fmt::format("--init {}: it was trained on {}, the data has {}", cfg.init.string(), geometry::DescribeGrid(init.workspace),
+                                   geometry::DescribeGrid(set.workspace)));
+    state.normalisation = ToJson(init.normalisation);
+  }
+  return state;
+}
+
+/// Where one run writes: the model folder, its checkpoint folder and state.json.
+struct RunFiles {
+  fs::path out, checkpoint_dir, state_path;
+  explicit RunFiles(const fs::path& model_dir)
+      : out(model_dir), checkpoint_dir(CheckpointDir(model_dir)), state_path(CheckpointDir(model_dir) / "state.json") {}
+  void WriteState(const CheckpointState& state) const { WriteJsonFile(state_path, state.ToJson()); }
+  /// Removes the checkpoint files `before` named that `now` no longer does.
+  void RemoveStale(const CheckpointState& before, const CheckpointState& now) const {
+    std::error_code rm;
+    for (const auto& old : {before.weights, before.optimizer})
+      if (old && old != now.weights && old != now.optimizer) fs::remove(checkpoint_dir / *old, rm);
+  }
+};
+
+/// Everything one network's training needs besides its name.
+struct RunContext {
+  const TrainConfig& cfg;
+  const RunSamples& samples;
+  const Normalisation& norm;
+  const geometry::Workspace& ws;
+  const torch::Device& device;
+  const RunFiles& files;
+  int* steps_this_run;  // optimiser steps of this process (the abort test hook)
+};
+
+/// Trains (or continues) network `name` and records it in `state` as finished.
+void TrainNetwork(const std::string& name, const RunContext& run, CheckpointState& state) {
+  const TrainConfig& cfg = run.cfg;
+  const NetworkOptions& o = cfg.network;
+  const RunSamples& samples = run.samples;
+  const int net_index = NetIndex(name);
+  std::error_code ec;
+  torch::manual_seed(cfg.train.seed * 31 + net_index);
+  Fcn net = MakeNetwork(name, o);
+  net->to(run.device);
+  ApplyMemoryFormat(net);
+  if (!cfg.init.empty() && fs::exists(cfg.init / (name + ".pt"), ec)) {
+    LoadNetwork(net, cfg.init / (name + ".pt"));
+    net->to(run.device);
+    ApplyMemoryFormat(net);
+  }
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.train.learning_rate).weight_decay(cfg.train.weight_decay));
+  int start = 0;
+  double seconds_before = 0;
+  if (state.current == name) {
+    start = state.step;
+    seconds_before = state.seconds;
+    LoadNetwork(net, run.files.checkpoint_dir / *state.weights);
+    const fs::path opt_path = run.files.checkpoint_dir / *state.optimizer;
+    try {
+      torch::load(opt, opt_path.string());
+    } catch (const c10::Error& e) {
+      throw InputError(fmt::format("{}: cannot read the optimiser state: {}", opt_path.string(), e.what_without_backtrace()));
+    }
+  }
+  const int steps = cfg.train.steps;
+  const int valid_every = cfg.train.valid_every > 0 ? cfg.train.valid_every : std::max(1, steps / 10);
+  const auto net_start = Clock::now();
+  auto elapsed = [&] { return seconds_before + Seconds(net_start); };
+  auto validate = [&]() -> Json {
+    if (name == "matching") return ValidateMatching(net, samples.match_valid, run.norm, o, run.ws, run.device, cfg.train.seed);
+    return ValidateMaps(net, name == "place" ? samples.place_valid : samples.suction_valid, name == "place", run.norm, o, run.device);
+  };
+  auto checkpoint = [&](int done) {
+    const std::string weights = fmt::format("{}_step{:06d}.pt", name, done), optim = fmt::format("{}_step{:06d}_optimizer.pt", name, done);
+    SaveNetwork(net, run.files.checkpoint_dir / weights);
+    const fs::path opt_tmp = run.files.checkpoint_dir / (optim + ".tmp");
+    torch::save(opt, opt_tmp.string());
+    fs::rename(opt_tmp, run.files.checkpoint_dir / optim);
+    const CheckpointState before = state;
+    state.current = name;
+    state.step = done;
+    state.weights = weights;
+    state.optimizer = optim;
+    state.seconds = elapsed();
+    run.files.WriteState(state);
+    run.files.RemoveStale(before, state);
+  };
+  auto log_row = [&](int done, double loss) {
+    Json valid = validate();
+    state.log.push_back({name, done, loss, elapsed(), valid});
+    WriteCsvLog(cfg.out, state.log);
+    return valid;
+  };
+
+  Progress bar(fmt::format("{} steps", name), steps, cfg.progress, start);
+  double loss_sum = 0;
+  int loss_n = 0, images = 0, final_steps = steps;
+  Json last_valid;
+  for (int step = start; step < steps; ++step) {
+    if (cfg.abort_after_steps >= 0 && *run.steps_this_run >= cfg.abort_after_steps) throw TrainingAborted("training aborted (test hook)");
+    Rng rng = MakeRng(cfg.train.seed, static_cast<uint64_t>(net_index) * 100000000ULL + static_cast<uint64_t>(step));
+    const StepResult r = name == "matching" ? MatchStep(net, opt, samples.match_train, cfg, run.norm, run.ws, run.device, rng)
+                                            : MapStep(net, opt, name == "place" ? samples.place_train : samples.suction_train, name == "place",
+                                                      cfg, run.norm, run.ws, run.device, rng);
+    ++*run.steps_this_run;
+    loss_sum += r.loss;
+    ++loss_n;
+    images += r.images;
+    const int done = step + 1;
+    const double rate = images / std::max(1e-9, Seconds(net_start));
+    bar.Update(done, fmt::format("loss {:.4f}  {:.1f} img/s", r.loss, rate));
+    if (done % valid_every == 0 || done == steps) {
+      last_valid = log_row(done, loss_sum / loss_n);
+      loss_sum = 0;
+      loss_n = 0;
+    }
+    if (done % cfg.train.checkpoint_every == 0 && done != steps) {
+      if (cfg.stop_early && cfg.stop_early(name, done)) {
+        final_steps = done;
+        if (done % valid_every != 0) last_valid = log_row(done, loss_sum / std::max(1, loss_n));
+        break;
+      }
+      checkpoint(done);
+    }
+  }
+  bar.Finish();
+  if (last_valid.is_null()) last_valid = validate();
+  SaveNetwork(net, cfg.out / (name + ".pt"));
+  const double secs = elapsed();
+  state.finished[name] = {{"steps", final_steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
+                          {"parameters", ParameterCount(*net)}, {"valid", last_valid}};
+  if (final_steps != steps) state.finished[name]["stopped_early"] = true;
+  const CheckpointState before = state;
+  state.current.reset();
+  state.step = 0;
+  state.seconds = 0.0;
+  state.weights.reset();
+  state.optimizer.reset();
+  run.files.WriteState(state);
+  run.files.RemoveStale(before, state);
+  if (cfg.progress) {
+    std::string metrics;
+    for (const auto& [k, v] : last_valid.items())
+      if (v.is_number_float()) metrics += fmt::format(" {} {:.3f}", k, v.get<double>());
+    fmt::print(stderr, "train: {} done in {:.0f} s; validation:{}\n", name, secs, metrics.empty() ? " none (no validation split)" : metrics);
+  }
+}
+
+/// Fine-tuning some networks: the others come along unchanged from --init (same normalisation),
+/// so the result is a whole model.
+void CarryOverFromInit(const TrainConfig& cfg, CheckpointState& state) {
+  if (cfg.init.empty()) return;
+  const ModelInfo init = ReadModelInfo(cfg.init);
+  const Json per_net = init.json.contains("training") ? init.json["training"].value("per_net", Json::object()) : Json::object();
+  for (const std::string& name : init.nets) {
+    if (state.finished.contains(name)) continue;
+    const fs::path tmp = cfg.out / (name + ".pt.tmp");
+    fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
+    fs::rename(tmp, cfg.out / (name + ".pt"));
+    Json entry = per_net.is_object() && per_net.contains(name) ? per_net[name] : Json::object();
+    entry["from_init"] = cfg.init.string();
+    entry["seconds"] = 0.0;  // no training time in this run
+    state.finished[name] = entry;
+  }
+}
+
+/// model.json of a finished run.
+Json ModelJson(const TrainConfig& cfg, const TrainingSet& set, const CheckpointState& state, const std::string& commit) {
+  double total_seconds = 0;
+  std::vector<std::string> nets;
+  for (const std::string& name : kNetOrder)
+    if (state.finished.contains(name)) {
+      nets.push_back(name);
+      total_seconds += state.finished[name]["seconds"].get<double>();
+    }
+  return {{"format", "form2fit-model"},
+          {"version", kModelVersion},
+          {"network", ToJson(cfg.network)},
+          {"workspace", geometry::ToJson(set.workspace)},
+          {"normalisation", state.normalisation},
+          {"nets", nets},
+          {"training",
+           {{"data", DataSummary(set)},
+            {"init", cfg.init.empty() ? Json(nullptr) : Json(cfg.init.string())},
+            {"options", ToJson(cfg.train)},
+            {"per_net", state.finished},
+            {"seconds", total_seconds},
+            {"threads", torch::get_num_threads()},
+            {"device", cfg.train.device},
+            {"commit", commit}}}};
+}
+
 }  // namespace
 
 Json Train(const TrainConfig& cfg) {
@@ -502,236 +747,36 @@ Json Train(const TrainConfig& cfg) {
   for (const auto& n : cfg.train.nets) NetIndex(n);
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
-  const NetworkOptions& o = cfg.network;
 
+  const RunFiles files(cfg.out);
   std::error_code ec;
-  const fs::path state_path = CheckpointDir(cfg.out) / "state.json";
-  if (!cfg.resume && (fs::exists(cfg.out / "model.json", ec) || fs::exists(state_path, ec)))
+  if (!cfg.resume && (fs::exists(cfg.out / "model.json", ec) || fs::exists(files.state_path, ec)))
     throw InputError(fmt::format("{}: already holds a model or a checkpoint; use --resume or another --out", cfg.out.string()));
-  fs::create_directories(CheckpointDir(cfg.out), ec);
+  fs::create_directories(files.checkpoint_dir, ec);
   if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", cfg.out.string(), ec.message()));
 
-  const TrainingSet set = LoadTrainingSet(cfg.data, o.downsample, 2000, cfg.progress);
+  const TrainingSet set = LoadTrainingSet(cfg.data, cfg.network.downsample, 2000, cfg.progress);
   const geometry::Workspace ws(set.workspace);
   std::vector<std::string> data_dirs;
   for (const auto& d : cfg.data) data_dirs.push_back(d.string());
+  CheckpointState state = cfg.resume && fs::exists(files.state_path, ec)
+                              ? CheckpointState::Resume(files.state_path, ToJson(cfg.network), ToJson(cfg.train), data_dirs)
+                              : FreshState(cfg, set, data_dirs);
+  const Normalisation norm = NormalisationFromJson(JsonField(state.normalisation, files.state_path.string(), "normalisation"));
+  const std::unique_ptr<RunSamples> samples = SplitSamples(set, cfg, ws);
 
-  Json state;
-  if (cfg.resume && fs::exists(state_path, ec)) {
-    state = ReadJsonFile(state_path);
-    const JsonField f(state, state_path.string(), "");
-    if (f.At("format").String() != kCheckpointFormat) f.At("format").Fail(fmt::format("is not \"{}\"", kCheckpointFormat));
-    if (state.at("network") != ToJson(o)) f.At("network").Fail("differs from this run's network options (profile and sizes)");
-    Json saved_train = state.at("train"), now_train = ToJson(cfg.train);
-    if (saved_train != now_train) f.At("train").Fail("differs from this run's training options");
-    if (state.at("data") != Json(data_dirs)) f.At("data").Fail("differs from this run's --data");
-  } else {
-    Json normalisation = ToJson(ComputeNormalisation(set));
-    if (!cfg.init.empty()) {
-      const ModelInfo init = ReadModelInfo(cfg.init);
-      if (ToJson(init.network) != ToJson(o))
-        throw InputError(fmt::format("--init {}: its network options ({} profile) differ from this run's ({} profile)", cfg.init.string(),
-                                     init.network.profile, o.profile));
-      if (!geometry::SameGrid(init.workspace, set.workspace))
-        throw InputError(fmt::format("--init {}: it was trained on {}, the data has {}", cfg.init.string(), geometry::DescribeGrid(init.workspace),
-                                     geometry::DescribeGrid(set.workspace)));
-      normalisation = ToJson(init.normalisation);
-    }
-    state = {{"format", kCheckpointFormat}, {"network", ToJson(o)},  {"train", ToJson(cfg.train)}, {"data", data_dirs},
-             {"init", cfg.init.string()}, {"normalisation", normalisation}, {"finished", Json::object()}, {"log", Json::array()},
-             {"current", nullptr}, {"step", 0}, {"weights", nullptr}, {"optimizer", nullptr}, {"seconds", 0.0}};
-  }
-  const Normalisation norm = NormalisationFromJson(JsonField(state.at("normalisation"), state_path.string(), "normalisation"));
-
-  std::vector<const MapSample*> suction_train, suction_valid, place_train, place_valid;
-  std::vector<const MatchSample*> match_train, match_valid;
-  for (const auto& s : set.suction) (s.split == data::Split::kTrain ? suction_train : suction_valid).push_back(&s);
-  for (const auto& s : set.place) (s.split == data::Split::kTrain ? place_train : place_valid).push_back(&s);
-  for (const auto& s : set.matching) (s.split == data::Split::kTrain ? match_train : match_valid).push_back(&s);
-  auto cap = [&](auto& v) {
-    v.erase(std::remove_if(v.begin(), v.end(), [](const auto* s) { return s->split != data::Split::kValid; }), v.end());
-    v = Spread(v, cfg.train.valid_samples);
-  };
-  cap(suction_valid);
-  cap(place_valid);
-  cap(match_valid);
-  // Validation sees the kit half turned and shifted as at test time (the kit is affixed during
-  // collection, so unaugmented held-out pairs would not show whether rotation is learned): one
-  // fixed random augmentation per held-out sample.
-  std::vector<MapSample> suction_aug, place_aug;
-  std::vector<MatchSample> match_aug;
-  auto augment_all = [&](const auto& from, auto& store, auto& to) {
-    store.reserve(from.size());
-    for (size_t i = 0; i < from.size(); ++i) {
-      Rng rng = MakeRng(cfg.train.seed ^ 0x5eedULL, 7000000ULL + i);
-      store.push_back(RandomAugment(*from[i], ws, o.downsample, cfg.train, rng));
-    }
-    to.clear();
-    for (const auto& x : store) to.push_back(&x);
-  };
-  augment_all(std::vector<const MapSample*>(suction_valid), suction_aug, suction_valid);
-  augment_all(std::vector<const MapSample*>(place_valid), place_aug, place_valid);
-  augment_all(std::vector<const MatchSample*>(match_valid), match_aug, match_valid);
-  if (suction_train.empty() || match_train.empty()) throw InputError("--data: no training-split steps (sequence ids with id % 10 < 8)");
-
-  int aborted_after = 0;
+  int steps_this_run = 0;
+  const RunContext run{cfg, *samples, norm, ws, device, files, &steps_this_run};
   for (const std::string& name : kNetOrder) {
     if (std::find(cfg.train.nets.begin(), cfg.train.nets.end(), name) == cfg.train.nets.end()) continue;
-    if (state["finished"].contains(name)) continue;
-    const int net_index = NetIndex(name);
-    torch::manual_seed(cfg.train.seed * 31 + net_index);
-    Fcn net = MakeNetwork(name, o);
-    net->to(device);
-    ApplyMemoryFormat(net);
-    if (!cfg.init.empty() && fs::exists(cfg.init / (name + ".pt"), ec)) {
-      LoadNetwork(net, cfg.init / (name + ".pt"));
-      net->to(device);
-      ApplyMemoryFormat(net);
-    }
-    torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.train.learning_rate).weight_decay(cfg.train.weight_decay));
-    int start = 0;
-    double seconds_before = 0;
-    if (state["current"] == name) {
-      start = state["step"].get<int>();
-      seconds_before = state["seconds"].get<double>();
-      LoadNetwork(net, CheckpointDir(cfg.out) / state["weights"].get<std::string>());
-      const fs::path opt_path = CheckpointDir(cfg.out) / state["optimizer"].get<std::string>();
-      try {
-        torch::load(opt, opt_path.string());
-      } catch (const c10::Error& e) {
-        throw InputError(fmt::format("{}: cannot read the optimiser state: {}", opt_path.string(), e.what_without_backtrace()));
-      }
-    }
-    const int steps = cfg.train.steps;
-    const int valid_every = cfg.train.valid_every > 0 ? cfg.train.valid_every : std::max(1, steps / 10);
-    const auto net_start = Clock::now();
-    auto elapsed = [&] { return seconds_before + Seconds(net_start); };
-    auto validate = [&]() -> Json {
-      if (name == "matching") return ValidateMatching(net, match_valid, norm, o, ws, device, cfg.train.seed);
-      return ValidateMaps(net, name == "place" ? place_valid : suction_valid, name == "place", norm, o, device);
-    };
-    auto checkpoint = [&](int done) {
-      const std::string weights = fmt::format("{}_step{:06d}.pt", name, done), optim = fmt::format("{}_step{:06d}_optimizer.pt", name, done);
-      SaveNetwork(net, CheckpointDir(cfg.out) / weights);
-      const fs::path opt_tmp = CheckpointDir(cfg.out) / (optim + ".tmp");
-      torch::save(opt, opt_tmp.string());
-      fs::rename(opt_tmp, CheckpointDir(cfg.out) / optim);
-      const Json old_w = state["weights"], old_o = state["optimizer"];
-      state["current"] = name;
-      state["step"] = done;
-      state["weights"] = weights;
-      state["optimizer"] = optim;
-      state["seconds"] = elapsed();
-      WriteJsonFile(state_path, state);
-      std::error_code rm;
-      for (const Json& old : {old_w, old_o})
-        if (old.is_string() && old.get<std::string>() != weights && old.get<std::string>() != optim)
-          fs::remove(CheckpointDir(cfg.out) / old.get<std::string>(), rm);
-    };
-
-    Progress bar(fmt::format("{} steps", name), steps, cfg.progress, start);
-    double loss_sum = 0;
-    int loss_n = 0, images = 0, final_steps = steps;
-    Json last_valid;
-    for (int step = start; step < steps; ++step) {
-      if (cfg.abort_after_steps >= 0 && aborted_after >= cfg.abort_after_steps) throw TrainingAborted("training aborted (test hook)");
-      Rng rng = MakeRng(cfg.train.seed, static_cast<uint64_t>(net_index) * 100000000ULL + static_cast<uint64_t>(step));
-      const StepResult r = name == "matching" ? MatchStep(net, opt, match_train, cfg, norm, ws, device, rng)
-                                              : MapStep(net, opt, name == "place" ? place_train : suction_train, name == "place", cfg, norm, ws,
-                                                        device, rng);
-      ++aborted_after;
-      loss_sum += r.loss;
-      ++loss_n;
-      images += r.images;
-      const int done = step + 1;
-      const double rate = images / std::max(1e-9, Seconds(net_start));
-      bar.Update(done, fmt::format("loss {:.4f}  {:.1f} img/s", r.loss, rate));
-      if (done % valid_every == 0 || done == steps) {
-        last_valid = validate();
-        state["log"].push_back({{"net", name}, {"step", done}, {"train_loss", loss_sum / loss_n}, {"seconds", elapsed()}, {"valid", last_valid}});
-        loss_sum = 0;
-        loss_n = 0;
-        WriteCsvLog(cfg.out, state["log"]);
-      }
-      if (done % cfg.train.checkpoint_every == 0 && done != steps) {
-        if (cfg.stop_early && cfg.stop_early(name, done)) {
-          final_steps = done;
-          if (done % valid_every != 0) {
-            last_valid = validate();
-            state["log"].push_back({{"net", name}, {"step", done}, {"train_loss", loss_sum / std::max(1, loss_n)}, {"seconds", elapsed()}, {"valid", last_valid}});
-            WriteCsvLog(cfg.out, state["log"]);
-          }
-          break;
-        }
-        checkpoint(done);
-      }
-    }
-    bar.Finish();
-    if (last_valid.is_null()) last_valid = validate();
-    SaveNetwork(net, cfg.out / (name + ".pt"));
-    const double secs = elapsed();
-    state["finished"][name] = {{"steps", final_steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
-                               {"parameters", ParameterCount(*net)}, {"valid", last_valid}};
-    if (final_steps != steps) state["finished"][name]["stopped_early"] = true;
-    state["current"] = nullptr;
-    state["step"] = 0;
-    state["seconds"] = 0.0;
-    const Json old_w = state["weights"], old_o = state["optimizer"];
-    state["weights"] = nullptr;
-    state["optimizer"] = nullptr;
-    WriteJsonFile(state_path, state);
-    std::error_code rm;
-    for (const Json& old : {old_w, old_o})
-      if (old.is_string()) fs::remove(CheckpointDir(cfg.out) / old.get<std::string>(), rm);
-    if (cfg.progress) {
-      std::string metrics;
-      for (const auto& [k, v] : last_valid.items())
-        if (v.is_number_float()) metrics += fmt::format(" {} {:.3f}", k, v.get<double>());
-      fmt::print(stderr, "train: {} done in {:.0f} s; validation:{}\n", name, secs, metrics.empty() ? " none (no validation split)" : metrics);
-    }
+    if (state.finished.contains(name)) continue;
+    TrainNetwork(name, run, state);
   }
-
-  // Fine-tuning some networks: the others come along unchanged from --init (same normalisation),
-  // so the result is a whole model.
-  if (!cfg.init.empty()) {
-    const ModelInfo init = ReadModelInfo(cfg.init);
-    const Json per_net = init.json.contains("training") ? init.json["training"].value("per_net", Json::object()) : Json::object();
-    for (const std::string& name : init.nets) {
-      if (state["finished"].contains(name)) continue;
-      const fs::path tmp = cfg.out / (name + ".pt.tmp");
-      fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
-      fs::rename(tmp, cfg.out / (name + ".pt"));
-      Json entry = per_net.is_object() && per_net.contains(name) ? per_net[name] : Json::object();
-      entry["from_init"] = cfg.init.string();
-      entry["seconds"] = 0.0;  // no training time in this run
-      state["finished"][name] = entry;
-    }
-  }
-  double total_seconds = 0;
-  std::vector<std::string> nets;
-  for (const std::string& name : kNetOrder)
-    if (state["finished"].contains(name)) {
-      nets.push_back(name);
-      total_seconds += state["finished"][name]["seconds"].get<double>();
-    }
-  Json model = {{"format", "form2fit-model"},
-                {"version", kModelVersion},
-                {"network", ToJson(o)},
-                {"workspace", geometry::ToJson(set.workspace)},
-                {"normalisation", state["normalisation"]},
-                {"nets", nets},
-                {"training",
-                 {{"data", DataSummary(set)},
-                  {"init", cfg.init.empty() ? Json(nullptr) : Json(cfg.init.string())},
-                  {"options", ToJson(cfg.train)},
-                  {"per_net", state["finished"]},
-                  {"seconds", total_seconds},
-                  {"threads", torch::get_num_threads()},
-                  {"device", cfg.train.device},
-                  {"commit", commit}}}};
+  CarryOverFromInit(cfg, state);
+  const Json model = ModelJson(cfg, set, state, commit);
   WriteJsonFile(cfg.out / "model.json", model);
-  WriteCsvLog(cfg.out, state["log"]);
-  fs::remove_all(CheckpointDir(cfg.out), ec);
+  WriteCsvLog(cfg.out, state.log);
+  fs::remove_all(files.checkpoint_dir, ec);
   return model;
 }
 
