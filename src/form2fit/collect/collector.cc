@@ -115,18 +115,146 @@ struct Shared {
   std::filesystem::path out;
 };
 
+/// One sequence's cell: the kit affixed at its collection pose with its objects seated, the
+/// camera (seeded per sequence) and the suction tool.
+struct SequenceCell {
+  sim::World world;
+  sim::SimCamera camera;
+  sim::SuctionTool tool;
+  SequenceCell(const kits::KitModel& kit, const g::Workspace& ws, const CollectorOptions& opt, int s, Rng& rng)
+      : world(sim::SampleScene({kit}, ws, CollectionScene(), rng)), camera(world, opt.camera, opt.seed * 7919 + uint64_t(s)), tool(world) {
+    world.Settle();
+  }
+  static sim::SceneOptions CollectionScene() {
+    sim::SceneOptions o;
+    o.random_kit_pose = false;
+    o.objects_seated = true;
+    o.train_slots_only = true;
+    return o;
+  }
+};
+
+/// What the rewind needs of a disassembly step.
+struct DoneStep {
+  Eigen::Vector3d p_W, q_W;
+  double theta;
+};
+
+/// The stand-in for a person's label: a sealing point on some object still in the kit.
+std::optional<Eigen::Vector2i> BootstrapPoint(const sim::World& world, const g::Workspace& ws) {
+  for (int i = 0; i < world.num_objects(); ++i) {
+    if (world.ObjectPose(i).translation().x() > 0) continue;  // already in the object half
+    if (const auto s_O = sim::OracleSuctionPoint(world, i)) {
+      const Eigen::Vector2d rc = ws.CellOf((world.ObjectPose(i) * *s_O).head<2>());
+      return Eigen::Vector2i(int(rc.x()), int(rc.y()));
+    }
+  }
+  return std::nullopt;
+}
+
+/// Disassembly step k of sequence s: trial and error until one object is out of the kit (the
+/// step written unless an earlier run wrote it) or the attempts are spent. `hm` and `truth`
+/// are the cell's heightmap and label map, updated after a success. Returns false when the
+/// step gave up.
+bool DisassembleStep(SequenceCell& cell, int s, int k, int completed, double reach, const CollectorOptions& opt, Shared& shared, Rng& rng,
+                     perception::Heightmap& hm, cv::Mat& truth, CollectionStats& st, std::vector<DoneStep>& done) {
+  const g::Workspace ws(opt.workspace);
+  const int n = cell.world.num_objects();
+  std::vector<Eigen::Vector2d> failed;
+  for (int attempt = 0; attempt < opt.max_attempts_per_step; ++attempt) {
+    const bool bootstrap = s * n + k < opt.bootstrap_labels;
+    std::optional<Eigen::Vector2i> p_cell;
+    if (bootstrap) {
+      p_cell = BootstrapPoint(cell.world, ws);
+    } else if (opt.suction_model) {
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      p_cell = ModelPoint(hm, ws, failed, *opt.suction_model);
+    } else {
+      p_cell = ExplorePoint(hm, ws, failed, opt, rng);
+    }
+    if (!p_cell) return false;
+    const Eigen::Vector2i q_cell = SamplePlace(hm, ws, reach, opt.min_object_height, rng);
+    robot::PickPlaceAction a;
+    a.p_W = CellPoint(hm, ws, *p_cell);
+    a.q_W = CellPoint(hm, ws, q_cell);
+    a.theta = Uniform(rng, -M_PI, M_PI);
+    Json poses_before = PosesJson(cell.world);
+    const robot::PickPlaceResult r = cell.tool.Execute(a);
+    ++st.suction_attempts;
+    st.bootstrap_attempts += bootstrap;
+    const Eigen::Vector2d p_rc(p_cell->x() + 0.5, p_cell->y() + 0.5);
+    if (opt.online) {
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      const std::vector<Eigen::Vector2d> hit = {p_rc}, none;
+      opt.suction_model->UpdateSuction(perception::KitHalf(hm, ws), r.suction_sealed ? hit : none, r.suction_sealed ? none : hit,
+                                       opt.online_learning_rate, opt.min_object_height, opt.seed * 1000003ULL + uint64_t(s));
+      ++st.online_updates;
+    }
+    if (!r.suction_sealed) {
+      failed.push_back(p_rc);
+      continue;
+    }
+    ++st.suction_successes;
+    st.bootstrap_successes += bootstrap;
+    data::StepRecord rec;
+    rec.step.before = hm;
+    rec.step.p_rc = p_rc;
+    rec.step.q_rc = Eigen::Vector2d(q_cell.x() + 0.5, q_cell.y() + 0.5);
+    rec.step.theta = a.theta;
+    rec.step.failed_rc = failed;
+    rec.p_W = a.p_W;
+    rec.q_W = a.q_W;
+    rec.truth.labels_before = truth;
+    rec.truth.object = cell.tool.last_object();
+    hm = perception::ComputeHeightmap(cell.camera.Capture(), ws);
+    truth = sim::HeightmapLabelMap(cell.camera, ws);
+    rec.step.after = hm;
+    rec.truth.labels_after = truth;
+    rec.truth.poses = {{"before", std::move(poses_before)}, {"after", PosesJson(cell.world)}};
+    if (k >= completed) {
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      if (opt.abort_after_steps >= 0 && shared.written >= opt.abort_after_steps) throw std::runtime_error("collection aborted (test hook)");
+      shared.writer->WriteStep(s, k, rec);
+      ++shared.written;
+    }
+    done.push_back({a.p_W, a.q_W, a.theta});
+    ++st.steps;
+    return true;
+  }
+  return false;
+}
+
+/// The rewind: each object back from its place point to its pick point, turned back, in reverse
+/// order; then the judge says whether the kit is whole again.
+data::RewindRecord Rewind(SequenceCell& cell, const g::Workspace& ws, const std::vector<DoneStep>& done, perception::Heightmap& hm,
+                          CollectionStats& st) {
+  for (int k = int(done.size()) - 1; k >= 0; --k) {
+    robot::PickPlaceAction a;
+    const Eigen::Vector2d q_rc = ws.CellOf(done[k].q_W.head<2>());
+    a.p_W = CellPoint(hm, ws, Eigen::Vector2i(int(q_rc.x()), int(q_rc.y())));
+    a.q_W = done[k].p_W;
+    a.theta = -done[k].theta;
+    const robot::PickPlaceResult r = cell.tool.Execute(a);
+    ++st.rewind_steps;
+    if (r.suction_sealed) {
+      const auto verdicts = sim::JudgeAll(cell.world);
+      st.rewind_successes += cell.tool.last_object() >= 0 && verdicts[cell.tool.last_object()].success;
+    }
+    hm = perception::ComputeHeightmap(cell.camera.Capture(), ws);
+  }
+  const auto verdicts = sim::JudgeAll(cell.world);
+  data::RewindRecord rewind;
+  rewind.steps = st.rewind_steps;
+  rewind.corrections = int(std::count_if(verdicts.begin(), verdicts.end(), [](const auto& v) { return !v.success; }));
+  rewind.reset_by_rewind = rewind.corrections == 0;
+  return rewind;
+}
+
 void RunSequence(const kits::KitModel& kit, int s, const CollectorOptions& opt, Shared& shared,
                  const std::function<void(int, int, const CollectionStats&)>& progress) {
   const g::Workspace ws(opt.workspace);
   Rng rng = MakeRng(opt.seed, uint64_t(s));
-  sim::SceneOptions scene_opt;
-  scene_opt.random_kit_pose = false;
-  scene_opt.objects_seated = true;
-  scene_opt.train_slots_only = true;
-  sim::World world(sim::SampleScene({kit}, ws, scene_opt, rng));
-  world.Settle();
-  sim::SimCamera camera(world, opt.camera, opt.seed * 7919 + uint64_t(s));
-  sim::SuctionTool tool(world);
+  SequenceCell cell(kit, ws, opt, s, rng);
   int completed = 0;
   {
     std::lock_guard<std::mutex> lock(shared.mutex);
@@ -138,110 +266,16 @@ void RunSequence(const kits::KitModel& kit, int s, const CollectorOptions& opt, 
     const g::Rect2 b = g::BoundingBox(o.footprint);
     reach = std::max(reach, std::hypot(b.width(), b.height()));
   }
-  const int n = world.num_objects();
   CollectionStats st;
-  struct Done {
-    Eigen::Vector3d p_W, q_W;
-    double theta;
-  };
-  std::vector<Done> done;
-  perception::Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
-  cv::Mat truth = sim::HeightmapLabelMap(camera, ws);
-  for (int k = 0; k < n; ++k) {
-    std::vector<Eigen::Vector2d> failed;
-    bool success = false;
-    for (int attempt = 0; attempt < opt.max_attempts_per_step && !success; ++attempt) {
-      const bool bootstrap = s * n + k < opt.bootstrap_labels;
-      std::optional<Eigen::Vector2i> p_cell;
-      if (bootstrap) {
-        // The stand-in for a person's label: a sealing point on some object still in the kit.
-        for (int i = 0; i < n && !p_cell; ++i) {
-          if (world.ObjectPose(i).translation().x() > 0) continue;  // already in the object half
-          if (const auto s_O = sim::OracleSuctionPoint(world, i)) {
-            const Eigen::Vector2d rc = ws.CellOf((world.ObjectPose(i) * *s_O).head<2>());
-            p_cell = Eigen::Vector2i(int(rc.x()), int(rc.y()));
-          }
-        }
-      } else if (opt.suction_model) {
-        std::lock_guard<std::mutex> lock(shared.mutex);
-        p_cell = ModelPoint(hm, ws, failed, *opt.suction_model);
-      } else {
-        p_cell = ExplorePoint(hm, ws, failed, opt, rng);
-      }
-      if (!p_cell) break;
-      const Eigen::Vector2i q_cell = SamplePlace(hm, ws, reach, opt.min_object_height, rng);
-      robot::PickPlaceAction a;
-      a.p_W = CellPoint(hm, ws, *p_cell);
-      a.q_W = CellPoint(hm, ws, q_cell);
-      a.theta = Uniform(rng, -M_PI, M_PI);
-      Json poses_before = PosesJson(world);
-      const robot::PickPlaceResult r = tool.Execute(a);
-      ++st.suction_attempts;
-      st.bootstrap_attempts += bootstrap;
-      const Eigen::Vector2d p_rc(p_cell->x() + 0.5, p_cell->y() + 0.5);
-      if (opt.online) {
-        std::lock_guard<std::mutex> lock(shared.mutex);
-        const std::vector<Eigen::Vector2d> hit = {p_rc}, none;
-        opt.suction_model->UpdateSuction(perception::KitHalf(hm, ws), r.suction_sealed ? hit : none, r.suction_sealed ? none : hit,
-                                         opt.online_learning_rate, opt.min_object_height, opt.seed * 1000003ULL + uint64_t(s));
-        ++st.online_updates;
-      }
-      if (!r.suction_sealed) {
-        failed.push_back(p_rc);
-        continue;
-      }
-      success = true;
-      ++st.suction_successes;
-      st.bootstrap_successes += bootstrap;
-      data::StepRecord rec;
-      rec.step.before = hm;
-      rec.step.p_rc = p_rc;
-      rec.step.q_rc = Eigen::Vector2d(q_cell.x() + 0.5, q_cell.y() + 0.5);
-      rec.step.theta = a.theta;
-      rec.step.failed_rc = failed;
-      rec.p_W = a.p_W;
-      rec.q_W = a.q_W;
-      rec.truth.labels_before = truth;
-      rec.truth.object = tool.last_object();
-      hm = perception::ComputeHeightmap(camera.Capture(), ws);
-      truth = sim::HeightmapLabelMap(camera, ws);
-      rec.step.after = hm;
-      rec.truth.labels_after = truth;
-      rec.truth.poses = {{"before", std::move(poses_before)}, {"after", PosesJson(world)}};
-      if (k >= completed) {
-        std::lock_guard<std::mutex> lock(shared.mutex);
-        if (opt.abort_after_steps >= 0 && shared.written >= opt.abort_after_steps) throw std::runtime_error("collection aborted (test hook)");
-        shared.writer->WriteStep(s, k, rec);
-        ++shared.written;
-      }
-      done.push_back({a.p_W, a.q_W, a.theta});
-      ++st.steps;
-    }
-    if (!success) {
+  std::vector<DoneStep> done;
+  perception::Heightmap hm = perception::ComputeHeightmap(cell.camera.Capture(), ws);
+  cv::Mat truth = sim::HeightmapLabelMap(cell.camera, ws);
+  for (int k = 0; k < cell.world.num_objects(); ++k)
+    if (!DisassembleStep(cell, s, k, completed, reach, opt, shared, rng, hm, truth, st, done)) {
       ++st.gave_up;
       break;
     }
-  }
-  // Rewind: each object back from its place point to its pick point, turned back, in reverse.
-  for (int k = int(done.size()) - 1; k >= 0; --k) {
-    robot::PickPlaceAction a;
-    const Eigen::Vector2d q_rc = ws.CellOf(done[k].q_W.head<2>());
-    a.p_W = CellPoint(hm, ws, Eigen::Vector2i(int(q_rc.x()), int(q_rc.y())));
-    a.q_W = done[k].p_W;
-    a.theta = -done[k].theta;
-    const robot::PickPlaceResult r = tool.Execute(a);
-    ++st.rewind_steps;
-    if (r.suction_sealed) {
-      const auto verdicts = sim::JudgeAll(world);
-      st.rewind_successes += tool.last_object() >= 0 && verdicts[tool.last_object()].success;
-    }
-    hm = perception::ComputeHeightmap(camera.Capture(), ws);
-  }
-  const auto verdicts = sim::JudgeAll(world);
-  data::RewindRecord rewind;
-  rewind.steps = st.rewind_steps;
-  rewind.corrections = int(std::count_if(verdicts.begin(), verdicts.end(), [](const auto& v) { return !v.success; }));
-  rewind.reset_by_rewind = rewind.corrections == 0;
+  const data::RewindRecord rewind = Rewind(cell, ws, done, hm, st);
   st.resets_by_rewind = rewind.reset_by_rewind;
   st.corrections = rewind.corrections;
   st.sequences = 1;
@@ -252,24 +286,28 @@ void RunSequence(const kits::KitModel& kit, int s, const CollectorOptions& opt, 
                                  {"gave_up", st.gave_up}, {"online_updates", st.online_updates},
                                  {"suction_source", opt.suction_model ? "model" : "exploration"}});
   if (opt.online) opt.suction_model->Save(shared.out / "online_model");
-  CollectionStats& t = shared.total;
-  t.sequences += st.sequences;
-  t.steps += st.steps;
-  t.suction_attempts += st.suction_attempts;
-  t.suction_successes += st.suction_successes;
-  t.bootstrap_attempts += st.bootstrap_attempts;
-  t.bootstrap_successes += st.bootstrap_successes;
-  t.rewind_steps += st.rewind_steps;
-  t.rewind_successes += st.rewind_successes;
-  t.resets_by_rewind += st.resets_by_rewind;
-  t.corrections += st.corrections;
-  t.gave_up += st.gave_up;
-  t.online_updates += st.online_updates;
+  shared.total += st;
   ++shared.done;
-  if (progress) progress(shared.done, opt.sequences, t);
+  if (progress) progress(shared.done, opt.sequences, shared.total);
 }
 
 }  // namespace
+
+CollectionStats& CollectionStats::operator+=(const CollectionStats& o) {
+  sequences += o.sequences;
+  steps += o.steps;
+  suction_attempts += o.suction_attempts;
+  suction_successes += o.suction_successes;
+  bootstrap_attempts += o.bootstrap_attempts;
+  bootstrap_successes += o.bootstrap_successes;
+  rewind_steps += o.rewind_steps;
+  rewind_successes += o.rewind_successes;
+  resets_by_rewind += o.resets_by_rewind;
+  corrections += o.corrections;
+  gave_up += o.gave_up;
+  online_updates += o.online_updates;
+  return *this;
+}
 
 Json CollectionStats::ToJson() const {
   return {{"sequences", sequences},

@@ -61,6 +61,8 @@ struct CollectionStats {
   int gave_up = 0;  ///< steps abandoned after max_attempts_per_step.
   int online_updates = 0;
   double seconds = 0;
+  /// Adds every count (not the seconds).
+  CollectionStats& operator+=(const CollectionStats& other);
   Json ToJson() const;
 };
 
