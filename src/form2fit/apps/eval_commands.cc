@@ -132,11 +132,12 @@ void AddAucCommand(const EvalFlags& f) {
   opt.shape = planner.shape;
   opt.camera.sensor = perception::LoadSensorProfile(f.sensor);
   std::unique_ptr<Progress> bar;
-  Json r = eval::EvalAddAuc(under_test, opt, [&](int done, int total) {
+  const eval::AddAucResult result = eval::EvalAddAuc(under_test, opt, [&](int done, int total) {
     if (!bar) bar = std::make_unique<Progress>("steps", total);
     bar->Update(done, "");
   });
   if (bar) bar->Finish();
+  Json r = result.ToJson();
   r["sensor"] = opt.camera.sensor.name;
   r["planner"] = eval::PlannerName(planner);
   const std::filesystem::path out(f.out);
@@ -147,23 +148,22 @@ void AddAucCommand(const EvalFlags& f) {
     return;
   }
   fmt::print("## eval add-auc ({} test sequences per kit, seed {}, sensor {}, commit {})\n\n", f.sequences, f.test_seed, opt.camera.sensor.name,
-             r["commit"].get<std::string>());
+             result.commit);
   fmt::print("| kit | steps | Form2Fit AUC | ORB-PE AUC | Form2Fit median ADD | ORB-PE median ADD | flips Form2Fit / ORB-PE | paper Form2Fit / ORB-PE |\n"
              "|---|---|---|---|---|---|---|---|\n");
-  auto mm = [](const Json& j) { return j.is_null() ? std::string("-") : fmt::format("{:.1f} mm", j.get<double>()); };
-  for (const auto& [name, kj] : r["kits"].items()) {
-    const std::string paper = kj.contains("paper") ? fmt::format("{:.3f} / {:.3f}", kj["paper"]["form2fit"].get<double>(), kj["paper"]["orb_pe"].get<double>()) : "-";
-    fmt::print("| {} | {} | {:.3f} | {:.3f} | {} | {} | {} / {} | {} |\n", name, kj["steps"].get<int>(), kj["form2fit"]["auc"].get<double>(),
-               kj["orb_pe"]["auc"].get<double>(), mm(kj["form2fit"]["add_median_mm"]), mm(kj["orb_pe"]["add_median_mm"]),
-               kj["form2fit"]["flips"].get<int>(), kj["orb_pe"]["flips"].get<int>(), paper);
+  auto mm = [](const std::optional<double>& v) { return v ? fmt::format("{:.1f} mm", *v) : std::string("-"); };
+  for (const eval::KitAddAuc& k : result.kits) {
+    const std::string paper = k.paper ? fmt::format("{:.3f} / {:.3f}", k.paper->form2fit, k.paper->orb_pe) : "-";
+    fmt::print("| {} | {} | {:.3f} | {:.3f} | {} | {} | {} / {} | {} |\n", k.kit, k.steps, k.form2fit.auc, k.orb_pe.auc, mm(k.form2fit.add_median_mm),
+               mm(k.orb_pe.add_median_mm), k.form2fit.flips, k.orb_pe.flips, paper);
   }
-  fmt::print("| **mean** | | **{:.3f}** | **{:.3f}** | | | | 0.094 / 0.089 |\n\n", r["mean"]["form2fit"].get<double>(), r["mean"]["orb_pe"].get<double>());
-  if (r["mean"].contains("form2fit_shape_fit")) {
+  fmt::print("| **mean** | | **{:.3f}** | **{:.3f}** | | | | 0.094 / 0.089 |\n\n", result.mean_form2fit, result.mean_orb_pe);
+  if (result.mean_form2fit_shape_fit) {
     fmt::print("Form2Fit finished by the planner's shape fit (not in the paper):");
-    for (const auto& [name, kj] : r["kits"].items())
-      fmt::print(" {} {:.3f} (median {}, {} flips);", name, kj["form2fit_shape_fit"]["auc"].get<double>(), mm(kj["form2fit_shape_fit"]["add_median_mm"]),
-                 kj["form2fit_shape_fit"]["flips"].get<int>());
-    fmt::print(" mean {:.3f}\n\n", r["mean"]["form2fit_shape_fit"].get<double>());
+    for (const eval::KitAddAuc& k : result.kits)
+      fmt::print(" {} {:.3f} (median {}, {} flips);", k.kit, k.form2fit_shape_fit->auc, mm(k.form2fit_shape_fit->add_median_mm),
+                 k.form2fit_shape_fit->flips);
+    fmt::print(" mean {:.3f}\n\n", *result.mean_form2fit_shape_fit);
   }
   fmt::print("AUC up to 10 cm, unnormalised (perfect: 0.100). Written: {}/add_auc.json, {}/add_curves.png, {}/KIT/steps.json\n", f.out, f.out, f.out);
 }

@@ -86,37 +86,40 @@ struct MethodStats {
     errors.push_back(error);
     if (X_est && g::YawErrorModuloSymmetry(g::YawOf(*X_est), g::YawOf(X_true), symmetry) * 180 / M_PI > kFlipDeg) ++flips;
   }
-  Json Summary(const std::vector<double>& thresholds) const {
+  MethodAddAuc Summary(const std::vector<double>& thresholds) const {
     const auto valid = std::count_if(errors.begin(), errors.end(), [](double e) { return std::isfinite(e); });
     std::vector<double> sorted = errors;
     std::sort(sorted.begin(), sorted.end());
-    return {{"auc", AreaUnderCurve(errors)},
-            {"valid", errors.empty() ? 0.0 : double(valid) / double(errors.size())},
-            {"add_median_mm", sorted.empty() || !std::isfinite(sorted[sorted.size() / 2]) ? Json() : Json(sorted[sorted.size() / 2] * 1e3)},
-            {"flips", flips},
-            {"accuracy", AccuracyCurve(errors, thresholds)}};
+    MethodAddAuc out;
+    out.auc = AreaUnderCurve(errors);
+    out.valid = errors.empty() ? 0.0 : double(valid) / double(errors.size());
+    if (!sorted.empty() && std::isfinite(sorted[sorted.size() / 2])) out.add_median_mm = sorted[sorted.size() / 2] * 1e3;
+    out.flips = flips;
+    out.accuracy = AccuracyCurve(errors, thresholds);
+    return out;
   }
 };
 
+Json ToJson(const MethodAddAuc& m) {
+  return {{"auc", m.auc}, {"valid", m.valid}, {"add_median_mm", m.add_median_mm ? Json(*m.add_median_mm) : Json()}, {"flips", m.flips},
+          {"accuracy", m.accuracy}};
+}
+
 Json ErrorJson(double e) { return std::isfinite(e) ? Json(e * 1e3) : Json(); }
 
-}  // namespace
-
-Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt, const std::function<void(int, int)>& progress) {
-  if (kits.empty()) throw InputError("eval add-auc: --kit: no kit given");
-  if (opt.out.empty()) throw InputError("eval add-auc: --out: a directory is needed for the test sequences");
-  if (opt.sequences < 1) throw InputError(fmt::format("eval add-auc: --sequences: must be >= 1, got {}", opt.sequences));
-  // The grid: the models' (one for all kits, as their test sets are collected on it).
-  const g::Workspace ws(nn::ReadModelInfo(kits.front().model).workspace);
+/// The grid of every model (they must agree: the test sets are collected on it).
+g::WorkspaceConfig ModelsGrid(const std::vector<KitUnderTest>& kits) {
+  const g::WorkspaceConfig grid = nn::ReadModelInfo(kits.front().model).workspace;
   for (const auto& k : kits)
-    if (const nn::ModelInfo info = nn::ReadModelInfo(k.model); !g::SameGrid(info.workspace, ws.config()))
+    if (const nn::ModelInfo info = nn::ReadModelInfo(k.model); !g::SameGrid(info.workspace, grid))
       throw InputError(fmt::format("{}: trained on {}, {} on {}", k.model.string(), g::DescribeGrid(info.workspace), kits.front().model.string(),
-                                   g::DescribeGrid(ws.config())));
-  const std::vector<double> thresholds = Thresholds();
+                                   g::DescribeGrid(grid)));
+  return grid;
+}
 
-  // 1. The test sets (collection is quick next to the networks).
-  std::vector<fs::path> data_dirs;
-  std::vector<data::DatasetReader> readers;
+/// OUT/KIT/data for every kit, collected (or completed) by disassembly on the test seed.
+std::vector<fs::path> CollectTestSets(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt, const g::Workspace& ws) {
+  std::vector<fs::path> dirs;
   for (const auto& k : kits) {
     const fs::path dir = opt.out / k.kit.name / "data";
     collect::CollectorOptions co;
@@ -127,140 +130,199 @@ Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt,
     co.workspace = ws.config();
     co.resume = fs::exists(dir / "manifest.json");
     collect::Collect(k.kit, dir, co);
-    data_dirs.push_back(dir);
-    readers.emplace_back(dir);
+    dirs.push_back(dir);
   }
+  return dirs;
+}
+
+/// One method's estimate of a step's pose change and its ADD error (infinite without one).
+struct Estimate {
+  std::optional<g::RigidTransform> X;
+  double error = kInf;
+};
+
+/// What one kit's evaluation carries from step to step: the model, ORB-PE's canonical views and
+/// the model points of each object type met so far, the three methods' statistics and the
+/// steps' records.
+struct KitRun {
+  const kits::KitModel& kit;
+  const nn::Model& model;
+  const AddAucOptions& opt;
+  const g::Workspace& ws;
+  std::map<std::string, int> type_of;
+  std::map<int, Canonical> canonical;
+  std::map<int, std::vector<Eigen::Vector3d>> points;
+  MethodStats f2f, orb, shaped;
+  Json steps = Json::array();
+
+  KitRun(const kits::KitModel& k, const nn::Model& m, const AddAucOptions& o, const g::Workspace& w) : kit(k), model(m), opt(o), ws(w) {
+    for (size_t t = 0; t < kit.objects.size(); ++t) type_of[kit.objects[t].name] = static_cast<int>(t);
+  }
+
+  /// The three estimates of one test step, added to the statistics and the steps' records.
+  void Step(const data::StepSample& s, int seq, int step) {
+    const std::string where = s.dir.string();
+    const int obj = s.record.truth.object;
+    const Json& poses = s.record.truth.poses;
+    if (obj < 0 || !poses.is_object() || !poses.contains("before") || !poses.contains("after"))
+      throw InputError(fmt::format("{}: truth.json: poses: needs the moved object's poses before and after", where));
+    const std::string name = NameOf(poses.at("after"), obj, where);
+    const auto t = type_of.find(name);
+    if (t == type_of.end()) throw InputError(fmt::format("{}: truth.json: object type \"{}\" is not in kit {}", where, name, kit.name));
+    const int type_index = t->second;
+    const kits::ObjectModel& type = kit.objects[type_index];
+    if (!canonical.count(type_index)) {
+      canonical[type_index] = MakeCanonical(kit, type_index, ws, opt);
+      points[type_index] = ModelPoints(type);
+    }
+    const g::RigidTransform X_before = PoseOf(poses.at("before"), obj, where), X_after = PoseOf(poses.at("after"), obj, where);
+    const perception::Heightmap& after = s.record.step.after;
+    auto error_of = [&](const std::optional<g::RigidTransform>& X) { return X ? AddError(points[type_index], *X, X_before, type.symmetry) : kInf; };
+
+    // Form2Fit: descriptors of the object and the hole it came from.
+    planning::PoseEstimateOptions po = opt.pose;
+    po.ransac.seed = MakeRng(opt.seed, uint64_t(seq) * 100 + uint64_t(step))();
+    const planning::PoseEstimate e = planning::EstimatePose(model, after, s.labels.object_mask, s.labels.hole_mask, ws, po);
+    Estimate f2f_e;
+    if (e.valid) f2f_e.X = e.change * X_after;
+    f2f_e.error = error_of(f2f_e.X);
+    // The same, finished by the planner's shape fit: the footprint nudged into the empty hole.
+    Estimate shape_e = f2f_e;
+    planning::ShapeFit shape;
+    if (opt.shape_fit && e.valid) {
+      const std::vector<Eigen::Vector2d> footprint = perception::FootprintOf(s.labels.object_mask, ws, ws.half_cols());
+      Eigen::Vector2d p = Eigen::Vector2d::Zero();
+      for (const auto& w : footprint) p += w;
+      p /= double(std::max<size_t>(1, footprint.size()));
+      shape = planning::FitShape(footprint, p, e.fit.angle, e.fit.Apply(p), perception::KitHalf(after, ws), ws, opt.shape);
+      if (shape.valid) {
+        geometry::RigidFit2 fit = e.fit;
+        fit.angle = shape.theta;
+        fit.t = shape.q - Eigen::Rotation2Dd(shape.theta) * p;
+        shape_e.X = planning::LiftToSpace(fit, e.dz) * X_after;
+      }
+    }
+    shape_e.error = error_of(shape_e.X);
+
+    // ORB-PE: the observed object against the canonical view with the most RANSAC inliers, whose
+    // way into the slot is known (here: the object's true seat, so the baseline's prior is exact).
+    OrbOptions oo = opt.orb;
+    oo.ransac.seed = po.ransac.seed;
+    const OrbView observed = MakeOrbView(perception::ObjectHalf(after, ws), s.labels.object_mask, ws, oo);
+    OrbMatch m;
+    const CanonicalView* best_view = nullptr;
+    for (const CanonicalView& v : canonical[type_index]) {
+      const OrbMatch mv = MatchOrb(observed, v.view, oo);
+      if (mv.valid && (!m.valid || mv.fit.inliers > m.fit.inliers)) m = mv, best_view = &v;
+    }
+    Estimate orb_e;
+    if (m.valid) {
+      const g::RigidTransform observed_to_canonical = planning::LiftToSpace(m.fit, 0.0);  // both rest on the table
+      orb_e.X = X_before * best_view->X_WC.inverse() * observed_to_canonical * X_after;
+      orb_e.error = error_of(orb_e.X);
+    }
+    f2f.Add(f2f_e.error, f2f_e.X, X_before, type.symmetry);
+    orb.Add(orb_e.error, orb_e.X, X_before, type.symmetry);
+    shaped.Add(shape_e.error, shape_e.X, X_before, type.symmetry);
+    steps.push_back({{"sequence", seq},
+                     {"step", step},
+                     {"object", name},
+                     {"form2fit_add_mm", ErrorJson(f2f_e.error)},
+                     {"form2fit_shape_fit_add_mm", ErrorJson(shape_e.error)},
+                     {"shape_fit", shape.ToJson()},
+                     {"orb_pe_add_mm", ErrorJson(orb_e.error)},
+                     {"form2fit", e.ToJson()},
+                     {"orb_pe", {{"keypoints", observed.keypoints.size()}, {"matches", m.matches}, {"inliers", m.fit.inliers}, {"valid", m.valid}}},
+                     {"true_turn_deg", g::WrapAngle(g::YawOf(X_before) - g::YawOf(X_after)) * 180 / M_PI}});
+  }
+};
+
+Json ConfigJson(const AddAucOptions& opt) {
+  return {{"sequences", opt.sequences},
+          {"seed", opt.seed},
+          {"max_threshold_m", kAddMaxThreshold},
+          {"form2fit_ransac_threshold_mm", opt.pose.ransac.inlier_threshold * 1e3},
+          {"orb_features", opt.orb.features},
+          {"orb_upsample", opt.orb.upsample},
+          {"orb_canonical_views", opt.orb.canonical_views},
+          {"orb_ransac_threshold_mm", opt.orb.ransac.inlier_threshold * 1e3},
+          {"shape_fit", opt.shape_fit},
+          {"shape_turns", opt.shape.turns},
+          {"symmetry", "ADD over the object's declared rotational symmetries (kit file 'symmetry')"}};
+}
+
+}  // namespace
+
+Json AddAucResult::ToJson() const {
+  Json out;
+  out["kits"] = Json::object();
+  for (const KitAddAuc& k : kits) {
+    Json kj;
+    kj["form2fit"] = eval::ToJson(k.form2fit);
+    kj["orb_pe"] = eval::ToJson(k.orb_pe);
+    if (k.form2fit_shape_fit) kj["form2fit_shape_fit"] = eval::ToJson(*k.form2fit_shape_fit);
+    kj["steps"] = k.steps;
+    kj["model"] = k.model.string();
+    kj["data"] = k.data.string();
+    if (k.paper) kj["paper"] = {{"form2fit", k.paper->form2fit}, {"orb_pe", k.paper->orb_pe}};
+    out["kits"][k.kit] = kj;
+  }
+  out["mean"] = {{"form2fit", mean_form2fit}, {"orb_pe", mean_orb_pe}};
+  if (mean_form2fit_shape_fit) out["mean"]["form2fit_shape_fit"] = *mean_form2fit_shape_fit;
+  out["paper_mean"] = {{"form2fit", 0.094}, {"orb_pe", 0.089}};
+  out["thresholds_m"] = thresholds_m;
+  out["config"] = config;
+  out["commit"] = commit;
+  return out;
+}
+
+AddAucResult EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& opt, const std::function<void(int, int)>& progress) {
+  if (kits.empty()) throw InputError("eval add-auc: --kit: no kit given");
+  if (opt.out.empty()) throw InputError("eval add-auc: --out: a directory is needed for the test sequences");
+  if (opt.sequences < 1) throw InputError(fmt::format("eval add-auc: --sequences: must be >= 1, got {}", opt.sequences));
+  const g::Workspace ws(ModelsGrid(kits));
+  AddAucResult out;
+  out.thresholds_m = Thresholds();
+
+  // 1. The test sets (collection is quick next to the networks).
+  const std::vector<fs::path> data_dirs = CollectTestSets(kits, opt, ws);
+  std::vector<data::DatasetReader> readers;
+  for (const auto& d : data_dirs) readers.emplace_back(d);
   int total = 0, done = 0;
   for (const auto& r : readers) total += static_cast<int>(r.Steps().size());
 
-  Json out;
-  out["kits"] = Json::object();
+  // 2. Every step of every kit by the three methods.
   double sum_f2f = 0, sum_orb = 0, sum_shape = 0;
   for (size_t ki = 0; ki < kits.size(); ++ki) {
     const kits::KitModel& kit = kits[ki].kit;
     const nn::Model model = nn::Model::Load(kits[ki].model);
     if (!model.Has("matching")) throw InputError(fmt::format("{}: the model has no matching network", kits[ki].model.string()));
-    std::map<std::string, int> type_of;
-    for (size_t t = 0; t < kit.objects.size(); ++t) type_of[kit.objects[t].name] = static_cast<int>(t);
-    std::map<int, Canonical> canonical;
-    std::map<int, std::vector<Eigen::Vector3d>> points;
-
-    const data::DatasetReader& reader = readers[ki];
-    MethodStats f2f, orb, shaped;
-    Json steps = Json::array();
-    for (const auto& [seq, step] : reader.Steps()) {
-      const data::StepSample s = reader.ReadStep(seq, step);
-      const std::string where = s.dir.string();
-      const int obj = s.record.truth.object;
-      const Json& poses = s.record.truth.poses;
-      if (obj < 0 || !poses.is_object() || !poses.contains("before") || !poses.contains("after"))
-        throw InputError(fmt::format("{}: truth.json: poses: needs the moved object's poses before and after", where));
-      const std::string name = NameOf(poses.at("after"), obj, where);
-      const auto t = type_of.find(name);
-      if (t == type_of.end()) throw InputError(fmt::format("{}: truth.json: object type \"{}\" is not in kit {}", where, name, kit.name));
-      const kits::ObjectModel& type = kit.objects[t->second];
-      if (!canonical.count(t->second)) {
-        canonical[t->second] = MakeCanonical(kit, t->second, ws, opt);
-        points[t->second] = ModelPoints(type);
-      }
-      const g::RigidTransform X_before = PoseOf(poses.at("before"), obj, where), X_after = PoseOf(poses.at("after"), obj, where);
-      const perception::Heightmap& after = s.record.step.after;
-
-      // Form2Fit: descriptors of the object and the hole it came from.
-      planning::PoseEstimateOptions po = opt.pose;
-      po.ransac.seed = MakeRng(opt.seed, uint64_t(seq) * 100 + uint64_t(step))();
-      const planning::PoseEstimate e = planning::EstimatePose(model, after, s.labels.object_mask, s.labels.hole_mask, ws, po);
-      std::optional<g::RigidTransform> X_f2f;
-      if (e.valid) X_f2f = e.change * X_after;
-      const double e_f2f = X_f2f ? AddError(points[t->second], *X_f2f, X_before, type.symmetry) : kInf;
-      // The same, finished by the planner's shape fit: the footprint nudged into the empty hole.
-      std::optional<g::RigidTransform> X_shape = X_f2f;
-      planning::ShapeFit shape;
-      if (opt.shape_fit && e.valid) {
-        const std::vector<Eigen::Vector2d> footprint = perception::FootprintOf(s.labels.object_mask, ws, ws.half_cols());
-        Eigen::Vector2d p = Eigen::Vector2d::Zero();
-        for (const auto& w : footprint) p += w;
-        p /= double(std::max<size_t>(1, footprint.size()));
-        shape = planning::FitShape(footprint, p, e.fit.angle, e.fit.Apply(p), perception::KitHalf(after, ws), ws, opt.shape);
-        if (shape.valid) {
-          geometry::RigidFit2 fit = e.fit;
-          fit.angle = shape.theta;
-          fit.t = shape.q - Eigen::Rotation2Dd(shape.theta) * p;
-          X_shape = planning::LiftToSpace(fit, e.dz) * X_after;
-        }
-      }
-      const double e_shape = X_shape ? AddError(points[t->second], *X_shape, X_before, type.symmetry) : kInf;
-
-      // ORB-PE: the observed object against the canonical view, whose way into the slot is known
-      // (here: the object's true seat, so the baseline's prior is exact).
-      OrbOptions oo = opt.orb;
-      oo.ransac.seed = po.ransac.seed;
-      const OrbView observed = MakeOrbView(perception::ObjectHalf(after, ws), s.labels.object_mask, ws, oo);
-      // The canonical view with the most RANSAC inliers.
-      OrbMatch m;
-      const CanonicalView* best_view = nullptr;
-      for (const CanonicalView& v : canonical[t->second]) {
-        const OrbMatch mv = MatchOrb(observed, v.view, oo);
-        if (mv.valid && (!m.valid || mv.fit.inliers > m.fit.inliers)) m = mv, best_view = &v;
-      }
-      double e_orb = kInf;
-      std::optional<g::RigidTransform> X_orb;
-      if (m.valid) {
-        const CanonicalView& c = *best_view;
-        const g::RigidTransform observed_to_canonical = planning::LiftToSpace(m.fit, 0.0);  // both rest on the table
-        X_orb = X_before * c.X_WC.inverse() * observed_to_canonical * X_after;
-        e_orb = AddError(points[t->second], *X_orb, X_before, type.symmetry);
-      }
-      f2f.Add(e_f2f, X_f2f, X_before, type.symmetry);
-      orb.Add(e_orb, X_orb, X_before, type.symmetry);
-      shaped.Add(e_shape, X_shape, X_before, type.symmetry);
-      steps.push_back({{"sequence", seq},
-                       {"step", step},
-                       {"object", name},
-                       {"form2fit_add_mm", ErrorJson(e_f2f)},
-                       {"form2fit_shape_fit_add_mm", ErrorJson(e_shape)},
-                       {"shape_fit", shape.ToJson()},
-                       {"orb_pe_add_mm", ErrorJson(e_orb)},
-                       {"form2fit", e.ToJson()},
-                       {"orb_pe",
-                        {{"keypoints", observed.keypoints.size()},
-                         {"matches", m.matches},
-                         {"inliers", m.fit.inliers},
-                         {"valid", m.valid}}},
-                       {"true_turn_deg", g::WrapAngle(g::YawOf(X_before) - g::YawOf(X_after)) * 180 / M_PI}});
+    KitRun run(kit, model, opt, ws);
+    for (const auto& [seq, step] : readers[ki].Steps()) {
+      run.Step(readers[ki].ReadStep(seq, step), seq, step);
       ++done;
       if (progress) progress(done, total);
     }
-    Json kj;
-    kj["form2fit"] = f2f.Summary(thresholds);
-    kj["orb_pe"] = orb.Summary(thresholds);
-    if (opt.shape_fit) kj["form2fit_shape_fit"] = shaped.Summary(thresholds);
-    kj["steps"] = static_cast<int>(steps.size());
-    kj["model"] = kits[ki].model.string();
-    kj["data"] = data_dirs[ki].string();
-    if (const auto paper = PaperAddAuc(kit.name)) kj["paper"] = {{"form2fit", paper->form2fit}, {"orb_pe", paper->orb_pe}};
-    WriteJsonFile(opt.out / kit.name / "steps.json", steps);
-    sum_f2f += kj["form2fit"]["auc"].get<double>();
-    sum_orb += kj["orb_pe"]["auc"].get<double>();
-    if (opt.shape_fit) sum_shape += kj["form2fit_shape_fit"]["auc"].get<double>();
-    out["kits"][kit.name] = kj;
+    KitAddAuc k;
+    k.kit = kit.name;
+    k.steps = static_cast<int>(run.steps.size());
+    k.form2fit = run.f2f.Summary(out.thresholds_m);
+    k.orb_pe = run.orb.Summary(out.thresholds_m);
+    if (opt.shape_fit) k.form2fit_shape_fit = run.shaped.Summary(out.thresholds_m);
+    k.model = kits[ki].model;
+    k.data = data_dirs[ki];
+    k.paper = PaperAddAuc(kit.name);
+    WriteJsonFile(opt.out / kit.name / "steps.json", run.steps);
+    sum_f2f += k.form2fit.auc;
+    sum_orb += k.orb_pe.auc;
+    if (opt.shape_fit) sum_shape += k.form2fit_shape_fit->auc;
+    out.kits.push_back(std::move(k));
   }
-  out["mean"] = {{"form2fit", sum_f2f / double(kits.size())}, {"orb_pe", sum_orb / double(kits.size())}};
-  if (opt.shape_fit) out["mean"]["form2fit_shape_fit"] = sum_shape / double(kits.size());
-  out["paper_mean"] = {{"form2fit", 0.094}, {"orb_pe", 0.089}};
-  out["thresholds_m"] = thresholds;
-  out["config"] = {{"sequences", opt.sequences},
-                   {"seed", opt.seed},
-                   {"max_threshold_m", kAddMaxThreshold},
-                   {"form2fit_ransac_threshold_mm", opt.pose.ransac.inlier_threshold * 1e3},
-                   {"orb_features", opt.orb.features},
-                   {"orb_upsample", opt.orb.upsample},
-                   {"orb_canonical_views", opt.orb.canonical_views},
-                   {"orb_ransac_threshold_mm", opt.orb.ransac.inlier_threshold * 1e3},
-                   {"shape_fit", opt.shape_fit},
-                   {"shape_turns", opt.shape.turns},
-                   {"symmetry", "ADD over the object's declared rotational symmetries (kit file 'symmetry')"}};
-  out["commit"] = BuildCommit();
+  out.mean_form2fit = sum_f2f / double(kits.size());
+  out.mean_orb_pe = sum_orb / double(kits.size());
+  if (opt.shape_fit) out.mean_form2fit_shape_fit = sum_shape / double(kits.size());
+  out.config = ConfigJson(opt);
+  out.commit = BuildCommit();
   return out;
 }
 

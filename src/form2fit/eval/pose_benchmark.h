@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,10 +14,11 @@
 
 #include "form2fit/common/json.h"
 #include "form2fit/eval/orb_pose.h"
+#include "form2fit/eval/paper_figures.h"
+#include "form2fit/kits/kit_model.h"
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/planning/pose_estimate.h"
 #include "form2fit/planning/shape_fit.h"
-#include "form2fit/kits/kit_model.h"
 #include "form2fit/sim/sim_camera.h"
 
 namespace form2fit::eval {
@@ -43,17 +45,46 @@ struct KitUnderTest {
   std::filesystem::path model;
 };
 
-/// Runs the benchmark. The JSON has "kits" (per kit: "form2fit" and "orb_pe", and
-/// "form2fit_shape_fit" when options.shape_fit, each with "auc",
-/// "valid" (fraction with an estimate), "add_median_mm", "flips" (estimates turned by more than
-/// 150 degrees, modulo the object's symmetry), "accuracy" (at "thresholds_m"); "steps";
-/// the paper's figures), "mean" (AUC over kits per method), the configuration, seeds
-/// and commit. `progress(done, total)` after each step.
-/// @throws InputError on a model without a matching network or an unreadable test set.
-Json EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& options,
-                const std::function<void(int, int)>& progress = {});
+/// One method's figures on one kit.
+struct MethodAddAuc {
+  double auc = 0;                       ///< unnormalised, up to kAddMaxThreshold (perfect 0.100).
+  double valid = 0;                     ///< fraction of steps with an estimate.
+  std::optional<double> add_median_mm;  ///< none when the median step has no estimate.
+  int flips = 0;                        ///< estimates turned by more than 150 degrees, modulo symmetry.
+  std::vector<double> accuracy;         ///< at AddAucResult::thresholds_m.
+};
 
-/// Accuracy-threshold curves of every kit and both methods (BGR 8-bit), from EvalAddAuc's JSON.
+struct KitAddAuc {
+  std::string kit;
+  int steps = 0;
+  MethodAddAuc form2fit, orb_pe;
+  std::optional<MethodAddAuc> form2fit_shape_fit;  ///< with AddAucOptions::shape_fit.
+  std::filesystem::path model, data;
+  std::optional<AucFigures> paper;  ///< the paper's Table I row.
+};
+
+struct AddAucResult {
+  std::vector<KitAddAuc> kits;  ///< in the order given.
+  double mean_form2fit = 0, mean_orb_pe = 0;
+  std::optional<double> mean_form2fit_shape_fit;
+  std::vector<double> thresholds_m;
+  Json config;  ///< sequences, seed and the methods' settings.
+  std::string commit;
+  /// add_auc.json: "kits" (by name: "form2fit", "orb_pe", "form2fit_shape_fit" with "auc",
+  /// "valid", "add_median_mm", "flips", "accuracy"; "steps", "model", "data", "paper"), "mean",
+  /// "paper_mean", "thresholds_m", "config", "commit".
+  Json ToJson() const;
+};
+
+/// Runs the benchmark: collects (or completes) each kit's test sequences on the models' grid,
+/// then every step's pose change by Form2Fit's descriptors, by them finished by the shape fit,
+/// and by ORB-PE; writes OUT/KIT/steps.json. `progress(done, total)` after each step.
+/// @throws InputError on a model without a matching network, models of different grids or an
+/// unreadable test set.
+AddAucResult EvalAddAuc(const std::vector<KitUnderTest>& kits, const AddAucOptions& options,
+                        const std::function<void(int, int)>& progress = {});
+
+/// Accuracy-threshold curves of every kit and method (BGR 8-bit), from add_auc.json's content.
 cv::Mat DrawAddCurves(const Json& result);
 
 }  // namespace form2fit::eval

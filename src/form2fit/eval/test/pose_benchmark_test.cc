@@ -42,5 +42,37 @@ TEST(OrbPose, AnEmptyMaskHasNoFeaturesAndAWrongSizeIsAnError) {
   EXPECT_ANY_THROW(MakeOrbView(h, cv::Mat::zeros(3, 3, CV_8UC1), ws));
 }
 
+// add_auc.json, which scripts and DrawAddCurves read: kits by name with the three methods, the
+// means, the paper's figures and the thresholds; a median without an estimate is null.
+TEST(AddAucResult, WritesTheFileFormatScriptsRead) {
+  AddAucResult r;
+  KitAddAuc k;
+  k.kit = "fruits";
+  k.steps = 40;
+  k.form2fit = {0.088, 1.0, 7.9, 3, {0.0, 0.5, 1.0}};
+  k.orb_pe = {0.097, 0.5, std::nullopt, 0, {0.0, 0.9, 1.0}};
+  k.form2fit_shape_fit = MethodAddAuc{0.091, 1.0, 3.6, 3, {0.0, 0.7, 1.0}};
+  k.paper = PaperAddAuc("fruits");
+  r.kits = {k};
+  r.mean_form2fit = 0.088;
+  r.mean_orb_pe = 0.097;
+  r.mean_form2fit_shape_fit = 0.091;
+  r.thresholds_m = {0.0, 0.05, 0.1};
+  const Json j = r.ToJson();
+  EXPECT_EQ(j.at("kits").at("fruits").at("steps"), 40);
+  EXPECT_EQ(j.at("kits").at("fruits").at("form2fit").at("auc"), 0.088);
+  EXPECT_TRUE(j.at("kits").at("fruits").at("orb_pe").at("add_median_mm").is_null());
+  EXPECT_EQ(j.at("kits").at("fruits").at("form2fit_shape_fit").at("flips"), 3);
+  EXPECT_EQ(j.at("kits").at("fruits").at("paper").at("form2fit"), 0.089);
+  EXPECT_EQ(j.at("mean").at("form2fit_shape_fit"), 0.091);
+  EXPECT_EQ(j.at("paper_mean").at("orb_pe"), 0.089);
+  EXPECT_EQ(j.at("thresholds_m").size(), 3u);
+  const cv::Mat curves = DrawAddCurves(j);
+  EXPECT_EQ(curves.type(), CV_8UC3);
+  r.mean_form2fit_shape_fit.reset();
+  r.kits[0].form2fit_shape_fit.reset();
+  EXPECT_FALSE(r.ToJson().at("mean").contains("form2fit_shape_fit"));
+}
+
 }  // namespace
 }  // namespace form2fit::eval
