@@ -77,7 +77,6 @@ void SuccessCommand(const EvalFlags& f) {
   opt.trials_per_kit_pose = f.trials_per_pose;
   opt.seed = f.seed;
   opt.novel = f.novel;
-  if (!(f.kit_yaw_deg >= 0 && f.kit_yaw_deg <= 180)) throw InputError(fmt::format("--kit-yaw-range: must be in [0, 180] degrees, got {}", f.kit_yaw_deg));
   opt.scene.kit_yaw_range = f.kit_yaw_deg * M_PI / 180;
   opt.actions_per_object = f.attempts;
   opt.intervene = !f.no_intervene;

@@ -23,12 +23,9 @@ void HeightmapCommand(const HeightmapFlags& f) {
   const perception::RgbdFrame frame = perception::ReadRgbdFrame(f.frame);
   const geometry::Workspace ws(f.workspace.Config());
   perception::HeightmapOptions opt;
-  if (f.fill_radius < 0 || f.fill_radius > 20) throw InputError(fmt::format("--fill-radius: must be in [0, 20], got {}", f.fill_radius));
   opt.fill_radius = f.fill_radius;
-  if (!(f.flying_step_mm == 0 || (f.flying_step_mm > 4 * opt.flying_pixel_tolerance * 1e3 && f.flying_step_mm <= 1000)))
-    throw InputError(fmt::format("--flying-pixel-step-mm: must be 0 (off) or in ({}, 1000], got {}", 4 * opt.flying_pixel_tolerance * 1e3,
-                                 f.flying_step_mm));
   opt.flying_pixel_step = f.flying_step_mm * 1e-3;
+  opt.Validate();
   const perception::Heightmap hm = perception::ComputeHeightmap(frame, ws, opt);
   std::filesystem::create_directories(f.out);
   perception::WriteHeightmap(f.out, "heightmap", hm);

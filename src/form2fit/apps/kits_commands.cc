@@ -86,11 +86,8 @@ void MakeKitCommand(const KitsFlags& f) {
   opt.symmetry = f.symmetry;
   if (f.up != "x" && f.up != "y" && f.up != "z") throw InputError(fmt::format("--up '{}': expected x, y or z", f.up));
   opt.up = f.up[0];
-  if (f.size_mm < 0 || (f.size_mm > 0 && f.size_mm < 5)) throw InputError(fmt::format("--size-mm: must be >= 5, got {}", f.size_mm));
   opt.fit_size = f.size_mm * 1e-3;
   opt.depth_fraction = f.depth_fraction;
-  if (!(opt.depth_fraction > 0.1 && opt.depth_fraction < 1.0))
-    throw InputError(fmt::format("--depth-fraction: must be in (0.1, 1), got {}", opt.depth_fraction));
   std::vector<std::filesystem::path> meshes(f.objects.begin(), f.objects.end());
   const Json kit = kits::MakeKit(meshes, f.out, opt);
   WriteJsonFile(f.out, kit);

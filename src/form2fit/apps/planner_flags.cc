@@ -63,18 +63,7 @@ planning::PlannerOptions PlannerFlags::Options() const {
   planning::PlannerOptions o = planning::PlannerPreset(planner_);
   for (const auto& [option, apply] : overrides_)
     if (option->count() > 0) apply(o);
-  if (!(o.threshold_fraction >= 0 && o.threshold_fraction <= 1))
-    throw InputError(fmt::format("--threshold: must be in [0, 1], got {}", o.threshold_fraction));
-  if (o.top_k < 0) throw InputError(fmt::format("--top-k: must be >= 0, got {}", o.top_k));
-  if (o.pick_top_k < 0) throw InputError(fmt::format("--pick-top-k: must be >= 0, got {}", o.pick_top_k));
-  if (o.patch_radius < 0) throw InputError(fmt::format("--patch-radius: must be >= 0, got {}", o.patch_radius));
-  if (!(o.object_patch_radius >= 0)) throw InputError(fmt::format("--object-patch-radius-mm: must be >= 0, got {}", patch_radius_mm_));
-  if (!(o.pick_flat_radius >= 0)) throw InputError(fmt::format("--pick-flat-radius-mm: must be >= 0, got {}", flat_radius_mm_));
-  if (!(o.shape.turn_margin >= 0)) throw InputError(fmt::format("--shape-margin-mm: must be >= 0, got {}", shape_margin_mm_));
-  if (!(o.shape.half_turn_margin >= 0))
-    throw InputError(fmt::format("--shape-half-turn-margin-mm: must be >= 0, got {}", half_turn_margin_mm_));
-  if (!(o.shape.min_hole >= 0)) throw InputError(fmt::format("--shape-min-hole: must be >= 0, got {}", o.shape.min_hole));
-  if (o.shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", o.shape.turns));
+  o.Validate();
   return o;
 }
 

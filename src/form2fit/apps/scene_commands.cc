@@ -75,8 +75,6 @@ void RunCommand(const SceneFlags& f) {
   opt.seed = f.seed;
   opt.scene.random_kit_pose = !f.fixed_kit;
   opt.novel = f.novel;
-  if (f.place_noise_mm < 0 || f.place_noise_mm > 50) throw InputError(fmt::format("--place-noise-mm: must be in [0, 50], got {}", f.place_noise_mm));
-  if (f.place_noise_deg < 0 || f.place_noise_deg > 180) throw InputError(fmt::format("--place-noise-deg: must be in [0, 180], got {}", f.place_noise_deg));
   opt.actions_per_object = f.attempts;
   opt.intervene = !f.no_intervene;
   opt.camera.sensor = perception::LoadSensorProfile(f.sensor);

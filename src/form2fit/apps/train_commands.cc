@@ -35,16 +35,14 @@ std::vector<std::filesystem::path> DataDirs(const std::string& list) {
   return dirs;
 }
 
-void PrintMetrics(const Json& per_net) {
-  for (const auto& [net, m] : per_net.items()) {
-    std::string line = fmt::format("  {:<9}", net);
-    const Json& v = m.contains("valid") ? m["valid"] : m;
-    for (const auto& [k, x] : v.items())
+void PrintMetrics(const std::vector<nn::NetTraining>& nets) {
+  for (const nn::NetTraining& n : nets) {
+    std::string line = fmt::format("  {:<9}", n.net);
+    for (const auto& [k, x] : n.valid.items())
       if (x.is_number_float()) line += fmt::format(" {} {:.3f}", k, x.get<double>());
       else if (x.is_null()) line += fmt::format(" {} -", k);
-    if (m.contains("from_init")) line += fmt::format("  (unchanged from {})", m["from_init"].get<std::string>());
-    else if (m.contains("seconds") && m.contains("images_per_s"))
-      line += fmt::format("  ({:.0f} s, {:.1f} img/s)", m["seconds"].get<double>(), m["images_per_s"].get<double>());
+    if (!n.from_init.empty()) line += fmt::format("  (unchanged from {})", n.from_init);
+    else if (n.images_per_s > 0) line += fmt::format("  ({:.0f} s, {:.1f} img/s)", n.seconds, n.images_per_s);
     fmt::print("{}\n", line);
   }
 }
@@ -70,14 +68,13 @@ void TrainCommand(const TrainFlags& f) {
   if (f.rotations_per_sample > 0) cfg.train.loss.rotations_per_sample = f.rotations_per_sample;
   cfg.resume = f.resume;
   cfg.init = f.init.empty() ? std::filesystem::path() : nn::ResolveModelDir(f.init);
-  const Json model = nn::Train(cfg);
+  const nn::TrainResult result = nn::Train(cfg);
   if (f.json) {
-    std::cout << model.dump(2) << "\n";
+    std::cout << result.model.dump(2) << "\n";
     return;
   }
-  fmt::print("wrote {} ({} profile, {:.0f} s); validation on the held-out split:\n", f.out, f.profile,
-             model["training"]["seconds"].get<double>());
-  PrintMetrics(model["training"]["per_net"]);
+  fmt::print("wrote {} ({} profile, {:.0f} s); validation on the held-out split:\n", f.out, f.profile, result.seconds);
+  PrintMetrics(result.nets);
   fmt::print("  log: {}/train_log.csv\n", f.out);
 }
 
@@ -88,9 +85,9 @@ void ModelCheckCommand(const TrainFlags& f) {
     return;
   }
   fmt::print("{} on the {} split of {}:\n", f.model, f.split, f.data);
-  Json nets = Json::object();
-  for (const auto& n : {"suction", "place", "matching"})
-    if (report.contains(n)) nets[n] = report[n];
+  std::vector<nn::NetTraining> nets;
+  for (const char* n : {"suction", "place", "matching"})
+    if (report.contains(n)) nets.push_back({n, 0, 0, 0, report[n], false, ""});
   PrintMetrics(nets);
 }
 

@@ -22,11 +22,12 @@ class WorkspaceFlags {
   geometry::WorkspaceConfig Config() const;
   /// The model's grid. @throws InputError when --pixel-size-mm was given and differs from it.
   geometry::WorkspaceConfig ForModel(const nn::ModelInfo& model, const std::string& model_dir) const;
+  /// Whether --pixel-size-mm was given.
+  bool Given() const;
 
  private:
   double pixel_size_mm_ = geometry::WorkspaceConfig{}.pixel_size * 1e3;
   std::vector<CLI::Option*> options_;
-  bool Given() const;
 };
 
 }  // namespace form2fit::apps

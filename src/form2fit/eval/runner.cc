@@ -160,7 +160,10 @@ TrialReport RunTrials(const std::vector<kits::KitModel>& kits, const PolicyFacto
 }
 
 PolicyFactory ScriptedPolicyFactory(const std::string& name, double place_noise, double place_yaw_noise) {
-  sim::MakePolicy(name);  // check the name before any work
+  sim::MakePolicy(name);  // check the name and the noise before any work
+  if (!(place_noise >= 0 && place_noise <= 0.050)) throw InputError(fmt::format("--place-noise-mm: must be in [0, 50], got {}", place_noise * 1e3));
+  if (!(place_yaw_noise >= 0 && place_yaw_noise <= M_PI))
+    throw InputError(fmt::format("--place-noise-deg: must be in [0, 180], got {}", place_yaw_noise * 180 / M_PI));
   return [=](const sim::World& world, int) -> std::unique_ptr<Policy> {
     return std::make_unique<ScriptedPolicy>(world, sim::MakePolicy(name, place_noise, place_yaw_noise));
   };

@@ -14,6 +14,10 @@ namespace g = geometry;
 
 Json MakeKit(const std::vector<std::filesystem::path>& meshes, const std::filesystem::path& out, const KitMakerOptions& opt) {
   if (meshes.empty()) throw InputError("--objects: give at least one mesh file");
+  if (opt.fit_size < 0 || (opt.fit_size > 0 && opt.fit_size < 0.005))
+    throw InputError(fmt::format("--size-mm: must be >= 5, got {}", opt.fit_size * 1e3));
+  if (!(opt.depth_fraction > 0.1 && opt.depth_fraction < 1.0))
+    throw InputError(fmt::format("--depth-fraction: must be in (0.1, 1), got {}", opt.depth_fraction));
   if (!opt.symmetry.empty() && opt.symmetry.size() != meshes.size())
     throw InputError(fmt::format("--symmetry: {} values for {} meshes", opt.symmetry.size(), meshes.size()));
   const std::filesystem::path out_dir = std::filesystem::absolute(out).parent_path();

@@ -127,14 +127,14 @@ Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::pat
     // A run killed after training wrote the model but before learn.json recorded it: the model
     // stands (Train removes its checkpoint once the model is written).
     const bool trained = fs::exists(out / "model.json", ec) && !cfg.resume;
-    const Json model = trained ? ReadJsonFile(out / "model.json") : nn::Train(cfg);
-    const Json& per_net = model["training"]["per_net"];
-    Json summary = {{"seconds", model["training"]["seconds"]}, {"per_net", Json::object()}};
-    for (const auto& [net, m] : per_net.items())
-      summary["per_net"][net] = {{"steps", m.value("steps", 0)}, {"seconds", m.value("seconds", 0.0)}, {"stopped_early", m.value("stopped_early", false)}};
+    const nn::TrainResult trained_model =
+        trained ? nn::TrainResult::FromModelJson(ReadJsonFile(out / "model.json"), (out / "model.json").string()) : nn::Train(cfg);
+    Json summary = {{"seconds", trained_model.seconds}, {"per_net", Json::object()}};
+    for (const nn::NetTraining& n : trained_model.nets)
+      summary["per_net"][n.net] = {{"steps", n.steps}, {"seconds", n.seconds}, {"stopped_early", n.stopped_early}};
     stages["train"] = summary;
     WriteJsonFile(state_path, state);
-    say(fmt::format("[2/3] train: done ({} s)", static_cast<int>(model["training"]["seconds"].get<double>())));
+    say(fmt::format("[2/3] train: done ({} s)", static_cast<int>(trained_model.seconds)));
   }
 
   // 3. Held-out test trials, both planners (reported, never used to choose anything here).

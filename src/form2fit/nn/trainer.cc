@@ -739,7 +739,29 @@ Json ModelJson(const TrainConfig& cfg, const TrainingSet& set, const CheckpointS
 
 }  // namespace
 
-Json Train(const TrainConfig& cfg) {
+TrainResult TrainResult::FromModelJson(const Json& model, const std::string& where) {
+  const JsonField root(model, where, "");
+  const JsonField training = root.At("training");
+  const JsonField per_net = training.At("per_net");
+  per_net.ExpectObject();
+  TrainResult out;
+  out.model = model;
+  out.seconds = training.At("seconds").Number();
+  for (const auto& [name, m] : per_net.json().items()) {
+    NetTraining n;
+    n.net = name;
+    n.steps = m.value("steps", 0);
+    n.seconds = m.value("seconds", 0.0);
+    n.images_per_s = m.value("images_per_s", 0.0);
+    n.valid = m.value("valid", Json::object());
+    n.stopped_early = m.value("stopped_early", false);
+    n.from_init = m.value("from_init", std::string());
+    out.nets.push_back(std::move(n));
+  }
+  return out;
+}
+
+TrainResult Train(const TrainConfig& cfg) {
   const std::string commit = BuildCommit();  // the source this run started from
   const torch::Device device = DeviceOf(cfg.train.device);
   SetThreads(cfg.train.threads);
@@ -777,7 +799,7 @@ Json Train(const TrainConfig& cfg) {
   WriteJsonFile(cfg.out / "model.json", model);
   WriteCsvLog(cfg.out, state.log);
   fs::remove_all(files.checkpoint_dir, ec);
-  return model;
+  return TrainResult::FromModelJson(model, (cfg.out / "model.json").string());
 }
 
 Json EvaluateModel(const fs::path& model_dir, const std::vector<fs::path>& data, const std::string& split_name, int max_samples) {

@@ -34,12 +34,33 @@ struct TrainingAborted : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// One network of a trained model, as model.json's training.per_net records it.
+struct NetTraining {
+  std::string net;
+  int steps = 0;
+  double seconds = 0;       ///< training time in this model's run (0 when carried over).
+  double images_per_s = 0;  ///< 0 when not recorded.
+  Json valid;               ///< validation metrics: name -> number (null where none).
+  bool stopped_early = false;
+  std::string from_init;    ///< the model it was carried over from unchanged, or empty.
+};
+
+/// What Train did, typed; `model` is the model.json it wrote.
+struct TrainResult {
+  std::vector<NetTraining> nets;  ///< in model.json's order.
+  double seconds = 0;
+  Json model;
+  /// From a model.json's "training" (a model written earlier). @throws InputError naming
+  /// `where` on a missing "training" or "per_net".
+  static TrainResult FromModelJson(const Json& model, const std::string& where);
+};
+
 /// Trains the networks of `config.train.nets` in turn (suction, place, matching) and writes the
-/// model directory; returns its model.json. Steps are seeded by (seed, network, step), so a
+/// model directory. Steps are seeded by (seed, network, step), so a
 /// resumed run continues exactly where the checkpoint left it.
 /// @throws InputError on bad data, options, an existing model without --resume, or a checkpoint
 /// that does not match the options.
-Json Train(const TrainConfig& config);
+TrainResult Train(const TrainConfig& config);
 
 /// Validation metrics of a model directory on a dataset's split ("valid" or "test"): what Train
 /// reports at its end, recomputed (docs/NETWORKS.md).

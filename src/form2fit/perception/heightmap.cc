@@ -149,11 +149,18 @@ Heightmap Heightmap::Columns(int col0, int ncols) const {
   return Heightmap{gray(all, range).clone(), height(all, range).clone()};
 }
 
+void HeightmapOptions::Validate() const {
+  if (fill_radius < 0 || fill_radius > 20) throw InputError(fmt::format("--fill-radius: must be in [0, 20], got {}", fill_radius));
+  if (!(flying_pixel_tolerance > 0)) throw InputError(fmt::format("flying_pixel_tolerance: must be > 0, got {}", flying_pixel_tolerance));
+  if (!(flying_pixel_step == 0 || (flying_pixel_step > 4 * flying_pixel_tolerance && flying_pixel_step <= 1.0)))
+    throw InputError(fmt::format("--flying-pixel-step-mm: must be 0 (off) or in ({}, 1000], got {}", 4 * flying_pixel_tolerance * 1e3,
+                                 flying_pixel_step * 1e3));
+}
+
 Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace,
                            const HeightmapOptions& options) {
   frame.Validate("ComputeHeightmap: frame");
-  if (options.fill_radius < 0)
-    throw InputError(fmt::format("ComputeHeightmap: fill_radius: must be >= 0, got {}", options.fill_radius));
+  options.Validate();
   const cv::Mat flying =
       options.flying_pixel_step > 0 ? FlyingPixels(frame.depth, options.flying_pixel_step, options.flying_pixel_tolerance) : cv::Mat();
 

@@ -33,6 +33,9 @@ struct HeightmapOptions {
   /// deodorants jammed on their 60 mm holes' rims; docs/SENSORS.md).
   double flying_pixel_step = 0.010;
   double flying_pixel_tolerance = 0.002;
+  /// @throws InputError "--fill-radius: must be in [0, 20], ..." or "--flying-pixel-step-mm: must
+  /// be 0 (off) or in (4 x tolerance, 1000] ...", named as the CLI's flags.
+  void Validate() const;
 };
 
 /// Flying pixels of a depth image (CV_32FC1, metres along the optical axis, 0: no reading):

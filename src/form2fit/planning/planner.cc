@@ -346,7 +346,24 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
 
 }  // namespace
 
+void PlannerOptions::Validate() const {
+  if (!(threshold_fraction >= 0 && threshold_fraction <= 1))
+    throw InputError(fmt::format("--threshold: must be in [0, 1], got {}", threshold_fraction));
+  if (top_k < 0) throw InputError(fmt::format("--top-k: must be >= 0, got {}", top_k));
+  if (pick_top_k < 0) throw InputError(fmt::format("--pick-top-k: must be >= 0, got {}", pick_top_k));
+  if (patch_radius < 0) throw InputError(fmt::format("--patch-radius: must be >= 0, got {}", patch_radius));
+  if (!(object_patch_radius >= 0)) throw InputError(fmt::format("--object-patch-radius-mm: must be >= 0, got {}", object_patch_radius * 1e3));
+  if (!(object_patch_stride > 0)) throw InputError(fmt::format("object_patch_stride: must be > 0, got {}", object_patch_stride));
+  if (!(pick_flat_radius >= 0)) throw InputError(fmt::format("--pick-flat-radius-mm: must be >= 0, got {}", pick_flat_radius * 1e3));
+  if (!(shape.turn_margin >= 0)) throw InputError(fmt::format("--shape-margin-mm: must be >= 0, got {}", shape.turn_margin * 1e3));
+  if (!(shape.half_turn_margin >= 0))
+    throw InputError(fmt::format("--shape-half-turn-margin-mm: must be >= 0, got {}", shape.half_turn_margin * 1e3));
+  if (!(shape.min_hole >= 0)) throw InputError(fmt::format("--shape-min-hole: must be >= 0, got {}", shape.min_hole));
+  if (shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", shape.turns));
+}
+
 Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o) {
+  o.Validate();
   if (full.rows() != ws.rows() || full.cols() != ws.cols())
     throw InputError(fmt::format("planner: heightmap is {}x{}, the workspace grid {}x{}", full.rows(), full.cols(), ws.rows(), ws.cols()));
   if (!geometry::SameGrid(model.info().workspace, ws.config()))

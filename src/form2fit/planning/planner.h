@@ -77,6 +77,8 @@ struct PlannerOptions {
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
   /// may be.
   cv::Mat pick_mask, place_mask;
+  /// @throws InputError on a value out of range, named as the CLI's flag ("--threshold: ...").
+  void Validate() const;
 };
 
 /// The two planners every results table reports side by side:

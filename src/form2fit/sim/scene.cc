@@ -68,6 +68,8 @@ bool SampleFreePose(const g::PolygonSet& footprint_O, const g::PolygonSet& occup
 
 Scene SampleScene(const std::vector<kits::KitModel>& kits, const g::Workspace& ws, const SceneOptions& options, Rng& rng) {
   if (kits.empty()) throw InputError("scene: no kits given");
+  if (!(options.kit_yaw_range >= 0 && options.kit_yaw_range <= M_PI))
+    throw InputError(fmt::format("--kit-yaw-range: must be in [0, 180] degrees, got {}", options.kit_yaw_range * 180 / M_PI));
   Scene scene;
   scene.workspace = ws;
   scene.kits = kits;

@@ -23,6 +23,7 @@ namespace form2fit::nn {
 namespace {
 
 namespace fs = std::filesystem;
+using perception::testing::Contains;
 using perception::testing::MessageOf;
 using perception::testing::TempDir;
 using testing::kPick;
@@ -164,7 +165,7 @@ torch::Tensor Fingerprint(const fs::path& model_dir) {
 
 TEST_F(SyntheticData, TrainWritesAModelThatLoadsAndResumeAfterAKillGivesTheSameModel) {
   TempDir dir("nn_train");
-  const Json model = Train(TinyConfig(data(), dir.path() / "whole"));
+  const Json model = Train(TinyConfig(data(), dir.path() / "whole")).model;
   for (const auto* f : {"model.json", "suction.pt", "place.pt", "matching.pt", "train_log.csv"})
     EXPECT_TRUE(fs::exists(dir.path() / "whole" / f)) << f;
   EXPECT_FALSE(fs::exists(dir.path() / "whole" / "checkpoint"));
@@ -172,6 +173,9 @@ TEST_F(SyntheticData, TrainWritesAModelThatLoadsAndResumeAfterAKillGivesTheSameM
   EXPECT_TRUE(model["training"]["per_net"]["suction"]["valid"]["top1"].is_number());
   EXPECT_TRUE(model["training"]["per_net"]["matching"]["valid"]["rotation_within_one"].is_number());
   EXPECT_EQ(model["training"]["data"][0]["train_steps"], 8);
+  const TrainResult again = TrainResult::FromModelJson(ReadJsonFile(dir.path() / "whole" / "model.json"), "model.json");
+  ASSERT_EQ(again.nets.size(), 3u);
+  for (const NetTraining& n : again.nets) EXPECT_EQ(n.steps, TinyConfig(data(), dir.path() / "whole").train.steps) << n.net;
   {
     std::ifstream csv(dir.path() / "whole" / "train_log.csv");
     std::string header, line;
@@ -213,7 +217,7 @@ TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
   tune.train.nets = {"matching"};
   tune.train.steps = 3;
   tune.train.loss.flip_non_matches = 16;
-  const Json model = Train(tune);
+  const Json model = Train(tune).model;
   EXPECT_EQ(model["nets"], Json({"suction", "place", "matching"}));
   EXPECT_EQ(model["training"]["per_net"]["suction"]["from_init"], (dir.path() / "base").string());
   EXPECT_TRUE(model["training"]["per_net"]["matching"]["valid"]["flip_resolved"].is_number());
@@ -233,7 +237,7 @@ TEST_F(SyntheticData, AStopHookEndsOneNetworkAtACheckpointAndTheModelSaysSo) {
     asked.emplace_back(net, done);
     return net == "place";
   };
-  const Json model = Train(cfg);
+  const Json model = Train(cfg).model;
   const Json& per_net = model["training"]["per_net"];
   EXPECT_EQ(per_net["place"]["steps"], 2);
   EXPECT_EQ(per_net["place"]["stopped_early"], true);
@@ -258,6 +262,26 @@ TEST_F(SyntheticData, ResumeWithOtherOptionsNamesTheCheckpointField) {
   other.network.base_channels = 8;
   EXPECT_EQ(MessageOf([&] { Train(other); }),
             (dir.path() / "m" / "checkpoint" / "state.json").string() + ": network: differs from this run's network options (profile and sizes)");
+}
+
+// Train's typed result is what model.json's "training" says, network by network.
+TEST(TrainResult, ReadsEveryNetworkOfAModelJsonAndNamesAMissingField) {
+  const Json model = {{"training",
+                       {{"seconds", 12.5},
+                        {"per_net",
+                         {{"matching", {{"steps", 400}, {"seconds", 10.0}, {"images_per_s", 3.5}, {"valid", {{"top1", 0.5}}}, {"stopped_early", true}}},
+                          {"suction", {{"steps", 100}, {"seconds", 0.0}, {"from_init", "models/fruits"}}}}}}}};
+  const TrainResult r = TrainResult::FromModelJson(model, "m/model.json");
+  EXPECT_DOUBLE_EQ(r.seconds, 12.5);
+  ASSERT_EQ(r.nets.size(), 2u);
+  EXPECT_EQ(r.nets[0].net, "matching");
+  EXPECT_EQ(r.nets[0].steps, 400);
+  EXPECT_TRUE(r.nets[0].stopped_early);
+  EXPECT_EQ(r.nets[0].valid.at("top1"), 0.5);
+  EXPECT_EQ(r.nets[1].from_init, "models/fruits");
+  EXPECT_EQ(r.nets[1].images_per_s, 0.0);
+  EXPECT_EQ(r.model, model);
+  EXPECT_TRUE(Contains(MessageOf([] { TrainResult::FromModelJson(Json::object(), "m/model.json"); }), "m/model.json: training"));
 }
 
 TEST(ModelFiles, MissingOrMalformedFilesAreNamed) {

@@ -396,9 +396,15 @@ TEST(Heightmap, RejectsNaNDepthNamingTheField) {
       Contains(message, "depth: 1 pixel(s) are NaN, infinite or negative (first at u=20, v=10: nan)"));
 }
 
-TEST(Heightmap, RejectsNegativeFillRadius) {
+TEST(Heightmap, RejectsAFillRadiusOrFlyingPixelStepOutOfRange) {
   EXPECT_TRUE(Contains(MessageOf([&] { ComputeHeightmap(DownLookingFrame(1.0f), Workspace(), Fill(-1)); }),
-                       "fill_radius: must be >= 0, got -1"));
+                       "--fill-radius: must be in [0, 20], got -1"));
+  EXPECT_TRUE(Contains(MessageOf([&] { ComputeHeightmap(DownLookingFrame(1.0f), Workspace(), Fill(21)); }), "got 21"));
+  HeightmapOptions o;
+  o.flying_pixel_step = 0.005;  // not above 4 x the 2 mm tolerance
+  EXPECT_TRUE(Contains(MessageOf([&] { o.Validate(); }), "--flying-pixel-step-mm: must be 0 (off) or in (8, 1000], got 5"));
+  o.flying_pixel_step = 0;
+  EXPECT_NO_THROW(o.Validate());
 }
 
 // Flying pixels on one image row of a 9 x 40 depth image (metres), every row alike, so that the
