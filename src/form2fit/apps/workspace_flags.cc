@@ -7,9 +7,10 @@
 namespace form2fit::apps {
 
 void WorkspaceFlags::Add(CLI::App* app) {
-  options_.push_back(app->add_option("--pixel-size-mm", pixel_size_mm_,
-                            "Heightmap cell edge; the grid covers the same 720 x 928 mm table (a model's grid when a model is given)")
-                ->capture_default_str());
+  options_.push_back(
+      app->add_option("--pixel-size-mm", pixel_size_mm_,
+                      "Heightmap cell edge; the grid covers the same 720 x 928 mm table (a model's grid when a model is given)")
+          ->capture_default_str());
 }
 
 bool WorkspaceFlags::Given() const {

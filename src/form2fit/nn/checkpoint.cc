@@ -23,10 +23,19 @@ Json ToJson(const LogRow& row) {
 Json CheckpointState::ToJson() const {
   Json rows = Json::array();
   for (const LogRow& r : log) rows.push_back(nn::ToJson(r));
-  return {{"format", kCheckpointFormat}, {"network", network},       {"train", train},     {"data", data},
-          {"init", init},               {"normalisation", normalisation}, {"finished", finished}, {"log", rows},
-          {"current", OptionalJson(current)}, {"step", step},         {"weights", OptionalJson(weights)},
-          {"optimizer", OptionalJson(optimizer)}, {"seconds", seconds}};
+  return {{"format", kCheckpointFormat},
+          {"network", network},
+          {"train", train},
+          {"data", data},
+          {"init", init},
+          {"normalisation", normalisation},
+          {"finished", finished},
+          {"log", rows},
+          {"current", OptionalJson(current)},
+          {"step", step},
+          {"weights", OptionalJson(weights)},
+          {"optimizer", OptionalJson(optimizer)},
+          {"seconds", seconds}};
 }
 
 CheckpointState CheckpointState::FromJson(const Json& json, const std::string& where) {
@@ -56,7 +65,8 @@ CheckpointState CheckpointState::FromJson(const Json& json, const std::string& w
   if (s.step < 0) root.At("step").Fail(fmt::format("must be >= 0, got {}", s.step));
   s.weights = OptionalString(root.At("weights"));
   s.optimizer = OptionalString(root.At("optimizer"));
-  if (s.current && (!s.weights || !s.optimizer)) root.At("weights").Fail(fmt::format("names no file for the network in progress ({})", *s.current));
+  if (s.current && (!s.weights || !s.optimizer))
+    root.At("weights").Fail(fmt::format("names no file for the network in progress ({})", *s.current));
   s.seconds = root.At("seconds").Number();
   return s;
 }

@@ -44,7 +44,8 @@ struct CheckpointState {
   /// @throws InputError "PATH: FIELD: ..." on another format or a missing or mistyped field.
   static CheckpointState FromJson(const Json& json, const std::string& where);
   /// Reads and checks `path`; its options must equal these (else "PATH: network: differs ...").
-  static CheckpointState Resume(const std::filesystem::path& path, const Json& network, const Json& train, const std::vector<std::string>& data);
+  static CheckpointState Resume(const std::filesystem::path& path, const Json& network, const Json& train,
+                                const std::vector<std::string>& data);
 };
 
 Json ToJson(const LogRow& row);

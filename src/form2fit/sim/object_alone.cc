@@ -9,8 +9,9 @@
 
 namespace form2fit::sim {
 
-perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const geometry::Pose2& X_WO, const geometry::Workspace& ws,
-                                        const SimCameraOptions& camera_options, geometry::RigidTransform* X_WO_settled) {
+perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const geometry::Pose2& X_WO,
+                                        const geometry::Workspace& ws, const SimCameraOptions& camera_options,
+                                        geometry::RigidTransform* X_WO_settled) {
   int slot = -1;
   for (size_t s = 0; s < kit.slots.size() && slot < 0; ++s)
     if (kit.slots[s].object == object_type) slot = static_cast<int>(s);

@@ -16,7 +16,8 @@ inline constexpr double kAloneObjectMinHeight = 0.002;
 /// A heightmap on `ws` of one object of `kit` (type index `object_type`) alone on the table at
 /// X_WO (the kit empty at its collection pose), settled; X_WO_settled receives its pose after
 /// settling. @throws InputError if the kit has no slot for the type.
-perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const geometry::Pose2& X_WO, const geometry::Workspace& ws,
-                                        const SimCameraOptions& camera = {}, geometry::RigidTransform* X_WO_settled = nullptr);
+perception::Heightmap RenderObjectAlone(const kits::KitModel& kit, int object_type, const geometry::Pose2& X_WO,
+                                        const geometry::Workspace& ws, const SimCameraOptions& camera = {},
+                                        geometry::RigidTransform* X_WO_settled = nullptr);
 
 }  // namespace form2fit::sim

@@ -53,7 +53,7 @@ TEST(FlatCells, AreWhereTheWholeDiscIsFlatOnAnyGrid) {
     const cv::Mat flat = FlatCells(kit.half.height, 0.004, pixel, 0.002, 0.005);
     EXPECT_EQ(kit.At(flat, -0.2, 0), 255);
     EXPECT_EQ(kit.At(flat, -0.2 + 0.030 - 0.5 * pixel, 0), 0);  // the edge cell
-    EXPECT_EQ(kit.At(flat, -0.35, 0.1), 0);                       // the table: below min_height
+    EXPECT_EQ(kit.At(flat, -0.35, 0.1), 0);                     // the table: below min_height
     EXPECT_EQ(kit.At(FlatCells(kit.half.height, 0.004, pixel, 0.002), -0.35, 0.1), 255);
   }
   KitHalfBuilder coarse{geometry::Workspace(geometry::WorkspaceAtPixelSize(0.003))};
