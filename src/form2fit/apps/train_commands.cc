@@ -22,7 +22,7 @@ struct TrainFlags {
   int rotations_per_sample = 0;
   unsigned long long seed = 1;
   double learning_rate = 0;
-  bool resume = false, json = false;
+  bool resume = false, json = false, balance_kits = false;
   // model check
   std::string model, split = "valid";
   int max_samples = 200;
@@ -62,6 +62,7 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train.device = f.device;
   cfg.train.threads = f.threads;
   if (f.flip_non_matches >= 0) cfg.train.loss.flip_non_matches = f.flip_non_matches;
+  cfg.train.balance_kits = f.balance_kits;
   if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
   if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
   if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
@@ -107,6 +108,7 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--seed", f->seed, "Random seed (initialisation, sampling, augmentation)")->capture_default_str();
   train->add_option("--device", f->device, "cpu, or cuda with a CUDA libtorch")->capture_default_str();
   train->add_option("--threads", f->threads, "libtorch threads (default: all cores)");
+  train->add_flag("--balance-kits", f->balance_kits, "With several datasets: draw each sample's dataset uniformly first, so every kit is seen as often");
   train->add_option("--flip-non-matches", f->flip_non_matches,
                     "Matching: flip non-matches per pair (the object turned half a turn in its hole; default: the profile's)")
       ->check(CLI::Range(0, 100000));

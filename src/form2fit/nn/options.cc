@@ -95,6 +95,7 @@ Json ToJson(const TrainOptions& o) {
           {"seed", o.seed},
           {"device", o.device},
           {"threads", o.threads},
+          {"balance_kits", o.balance_kits},
           {"loss", ToJson(o.loss)}};
 }
 

@@ -72,6 +72,10 @@ struct TrainOptions {
   unsigned long long seed = 1;
   std::string device = "cpu";
   int threads = 0;                ///< libtorch threads (0: all cores).
+  /// Each training sample of a step from a dataset drawn uniformly first (`--balance-kits`), so
+  /// that with several kits' data every kit is seen as often, whatever its number of steps; off:
+  /// uniformly over all samples.
+  bool balance_kits = false;
   LossOptions loss;
 };
 

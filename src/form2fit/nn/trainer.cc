@@ -291,7 +291,7 @@ StepResult MapStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<con
   std::vector<cv::Mat> inputs;
   std::vector<MapSample> batch;
   for (int b = 0; b < cfg.train.batch; ++b) {
-    const MapSample& s = *train[UniformInt(rng, 0, static_cast<int>(train.size()) - 1)];
+    const MapSample& s = DrawSample(train, cfg.train.balance_kits, rng);
     batch.push_back(RandomAugment(s, ws, o.downsample, cfg.train, rng));
     inputs.push_back(batch.back().input);
   }
@@ -317,7 +317,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   std::vector<double> angles;
   std::vector<std::vector<int>> subsets;
   for (int b = 0; b < B; ++b) {
-    batch.push_back(RandomAugment(*train[UniformInt(rng, 0, static_cast<int>(train.size()) - 1)], ws, o.downsample, cfg.train, rng));
+    batch.push_back(RandomAugment(DrawSample(train, cfg.train.balance_kits, rng), ws, o.downsample, cfg.train, rng));
     const int truth = NearestRotation(batch.back().theta, R);
     // The true rotation, the opposite one (a 180-degree flip, the commonest mistake on
     // near-symmetric outlines) and random others.

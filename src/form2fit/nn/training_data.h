@@ -16,6 +16,7 @@
 ///   pixel correspondences and the turn theta.
 /// Points are continuous (row, col) on the heightmap half's grid; images are at network resolution.
 
+#include <algorithm>
 #include <filesystem>
 #include <string>
 #include <utility>
@@ -88,5 +89,21 @@ MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& 
 /// augmentation.
 MapSample RandomAugment(const MapSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng);
 MatchSample RandomAugment(const MatchSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng);
+
+/// Draws one training sample: uniformly over all of them, or (TrainOptions::balance_kits) from a
+/// dataset drawn uniformly first. Without balancing it takes exactly one draw of `rng`.
+template <typename Sample>
+const Sample& DrawSample(const std::vector<const Sample*>& train, bool balance, Rng& rng) {
+  if (!balance) return *train[UniformInt(rng, 0, static_cast<int>(train.size()) - 1)];
+  std::vector<int> sources;
+  for (const Sample* s : train)
+    if (std::find(sources.begin(), sources.end(), s->source) == sources.end()) sources.push_back(s->source);
+  std::sort(sources.begin(), sources.end());
+  const int source = sources[UniformInt(rng, 0, static_cast<int>(sources.size()) - 1)];
+  std::vector<const Sample*> of_source;
+  for (const Sample* s : train)
+    if (s->source == source) of_source.push_back(s);
+  return *of_source[UniformInt(rng, 0, static_cast<int>(of_source.size()) - 1)];
+}
 
 }  // namespace form2fit::nn

@@ -264,6 +264,24 @@ TEST_F(SyntheticData, ResumeWithOtherOptionsNamesTheCheckpointField) {
             (dir.path() / "m" / "checkpoint" / "state.json").string() + ": network: differs from this run's network options (profile and sizes)");
 }
 
+// --balance-kits: a dataset of 3 samples beside one of 30 is drawn half the time, not 3 in 33;
+// without it a draw is one uniform pick over all samples, as before the option existed.
+TEST(DrawSample, BalancedDrawsEachDatasetAsOftenWhateverItsSize) {
+  std::vector<MapSample> samples(33);
+  for (size_t i = 0; i < samples.size(); ++i) samples[i].source = i < 30 ? 0 : 1;
+  std::vector<const MapSample*> train;
+  for (const auto& s : samples) train.push_back(&s);
+  for (const bool balance : {true, false}) {
+    Rng rng = MakeRng(3, balance);
+    int small = 0;
+    const int draws = 4000;
+    for (int i = 0; i < draws; ++i) small += DrawSample(train, balance, rng).source == 1;
+    EXPECT_NEAR(double(small) / draws, balance ? 0.5 : 3.0 / 33, 0.03) << balance;
+  }
+  Rng a = MakeRng(9, 0), b = MakeRng(9, 0);
+  EXPECT_EQ(&DrawSample(train, false, a), train[UniformInt(b, 0, 32)]);
+}
+
 // Train's typed result is what model.json's "training" says, network by network.
 TEST(TrainResult, ReadsEveryNetworkOfAModelJsonAndNamesAMissingField) {
   const Json model = {{"training",
