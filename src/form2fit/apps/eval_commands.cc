@@ -31,12 +31,12 @@ struct EvalFlags {
   uint64_t seed = eval::kFirstTestSeed, tsne_seed = 0, test_seed = eval::kFirstTestSeed;
   bool novel = false, json = false, no_intervene = false, add_shape_fit = true;
   PlannerFlags plan_flags, success_flags, add_flags;
-  WorkspaceFlags plan_grid, success_grid;
+  WorkspaceFlags grid;  // on plan and eval success (one of them runs)
 };
 
 void PlanCommand(const EvalFlags& f) {
   const nn::Model model = nn::Model::Load(f.model);
-  const geometry::Workspace ws(f.plan_grid.ForModel(model.info(), f.model));
+  const geometry::Workspace ws(f.grid.ForModel(model.info(), f.model));
   const perception::Heightmap hm = perception::ReadHeightmap(f.heightmap, "heightmap");
   if (hm.rows() != ws.rows() || hm.cols() != ws.cols())
     throw InputError(fmt::format("{}/heightmap_gray.png: is {}x{}, the model's grid is {}", f.heightmap, hm.rows(), hm.cols(),
@@ -71,7 +71,7 @@ void SuccessCommand(const EvalFlags& f) {
   const nn::Model model = nn::Model::Load(f.model);
   const planning::PlannerOptions planner = f.success_flags.Options();
   eval::RunOptions opt;
-  opt.workspace = f.success_grid.ForModel(model.info(), f.model);
+  opt.workspace = f.grid.ForModel(model.info(), f.model);
   const auto kits = kits::LoadKits(f.kit, geometry::Workspace(opt.workspace));
   opt.trials = f.trials;
   opt.trials_per_kit_pose = f.trials_per_pose;
@@ -194,7 +194,7 @@ void AddEvalCommands(CLI::App& app) {
   plan->add_option("--heightmap", f->heightmap, "Folder with heightmap_gray.png, heightmap_depth.png and heightmap_depth.json (its depth_unit_m; without it, millimetres), as form2fit heightmap or scene render write them")
       ->required();
   f->plan_flags.Add(plan);
-  f->plan_grid.Add(plan);
+  f->grid.Add(plan);
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -209,7 +209,7 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--seed", f->seed, "Random seed (1000 and above: held-out test seeds; below: development)")->capture_default_str();
   success->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
   f->success_flags.Add(success);
-  f->success_grid.Add(success);
+  f->grid.Add(success);
   success->add_option("--attempts", f->attempts, "Action budget per object")->capture_default_str();
   success->add_option("--kit-yaw-range", f->kit_yaw_deg, "Kit yaw drawn within +- this (degrees; the paper: 120)")->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
