@@ -20,6 +20,8 @@ struct TrainFlags {
   double placement_weight = -1;
   int placement_radius = -1, placement_stride = 0;
   int rotations_per_sample = 0;
+  bool neighbour_turns = false;
+  CLI::Option* neighbour_turns_flag = nullptr;  // given on the command line: else the profile's
   unsigned long long seed = 1;
   double learning_rate = 0;
   bool resume = false, json = false, balance_kits = false;
@@ -69,6 +71,7 @@ void TrainCommand(const TrainFlags& f) {
   if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
   if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
   if (f.rotations_per_sample > 0) cfg.train.loss.rotations_per_sample = f.rotations_per_sample;
+  if (f.neighbour_turns_flag && f.neighbour_turns_flag->count() > 0) cfg.train.loss.neighbour_turns = f.neighbour_turns;
   cfg.resume = f.resume;
   cfg.init = f.init.empty() ? std::filesystem::path() : nn::ResolveModelDir(f.init);
   const nn::TrainResult result = nn::Train(cfg);
@@ -129,6 +132,10 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--rotations-per-pair", f->rotations_per_sample,
                     "Matching: kit rotations forwarded per pair, the true one and its half turn included (default: the profile's)")
       ->check(CLI::Range(1, 20));
+  f->neighbour_turns_flag = train->add_flag(
+      "--neighbour-turns,!--no-neighbour-turns", f->neighbour_turns,
+      "Matching: forward the bins either side of the true turn and share the placement target with the nearer one, by how far "
+      "the turn lies between them (needs --rotations-per-pair >= 4; default: the profile's)");
   train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile): a model directory or a shipped model's name");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_flag("--json", f->json, "Print model.json");

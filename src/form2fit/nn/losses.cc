@@ -89,13 +89,24 @@ ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tens
 
 torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
                                     int64_t target, int radius, int stride, double temperature) {
+  return PlacementCrossEntropy(object, pixels, kits, std::vector<PlacementTarget>{{target, 1.0}}, radius, stride, temperature);
+}
+
+torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
+                                    const std::vector<PlacementTarget>& targets, int radius, int stride, double temperature) {
   if (radius < 0 || stride < 1) throw InputError(fmt::format("PlacementCrossEntropy: radius {} and stride {}", radius, stride));
   if (object.dim() != 3 || kits.dim() != 4 || kits.size(1) != object.size(0))
     throw InputError("PlacementCrossEntropy: object must be [d, H, W] and kits [K, d, S, S] with the same d");
   const int64_t H = object.size(1), W = object.size(2), K = kits.size(0), S = kits.size(2);
   if (pixels.empty() || pixels[0].x() < 0 || pixels[0].x() >= H || pixels[0].y() < 0 || pixels[0].y() >= W)
     throw InputError("PlacementCrossEntropy: the anchor lies outside the object image");
-  if (target < 0 || target >= K * S * kits.size(3)) throw InputError(fmt::format("PlacementCrossEntropy: target {} outside the kit cells", target));
+  double weight_sum = 0;
+  for (const PlacementTarget& t : targets) {
+    if (t.cell < 0 || t.cell >= K * S * kits.size(3)) throw InputError(fmt::format("PlacementCrossEntropy: target {} outside the kit cells", t.cell));
+    if (!(t.weight >= 0)) throw InputError(fmt::format("PlacementCrossEntropy: target {} has the weight {}", t.cell, t.weight));
+    weight_sum += t.weight;
+  }
+  if (!(weight_sum > 0)) throw InputError("PlacementCrossEntropy: no target of positive weight");
   const Eigen::Vector2i anchor = pixels[0];
   const int half = radius / stride, side = 2 * half + 1;
   // The object's pixels around the anchor on the stride's grid, once each, as flat indices into
@@ -124,8 +135,15 @@ torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vect
   const torch::Tensor cross = F::conv2d(kit, kernel, conv);                    // [K, 1, S, S]
   const torch::Tensor kit_sq = F::conv2d(kit.pow(2).sum(1, true), mask, conv);  // [K, 1, S, S]
   const torch::Tensor mean_sq = (a.pow(2).sum() + kit_sq - 2 * cross) / static_cast<double>(n);
-  const torch::Tensor logits = (-mean_sq / temperature).reshape({1, -1});
-  return torch::nn::functional::cross_entropy(logits, torch::tensor({target}, opts));
+  const torch::Tensor log_p = torch::log_softmax((-mean_sq / temperature).reshape({-1}), 0);
+  std::vector<int64_t> cells;
+  std::vector<float> weights;
+  for (const PlacementTarget& t : targets) {
+    cells.push_back(t.cell);
+    weights.push_back(static_cast<float>(t.weight / weight_sum));
+  }
+  const torch::Tensor w = torch::tensor(weights, object.options());
+  return -(log_p.index_select(0, torch::tensor(cells, opts)) * w).sum();
 }
 
 }  // namespace form2fit::nn

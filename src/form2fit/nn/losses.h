@@ -56,4 +56,16 @@ ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tens
 torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
                                     int64_t target, int radius, int stride, double temperature);
 
+/// A share of the placement cross-entropy's target: a cell (k * S * S + r * S + c) and its weight.
+struct PlacementTarget {
+  int64_t cell = 0;
+  double weight = 1;
+};
+/// The same with the target shared between cells (LossOptions::neighbour_turns: the true turn's
+/// cell and its neighbouring bin's): -sum_i w_i log softmax(cell_i) / sum_i w_i, the cross-entropy
+/// against that distribution. One target of weight 1 is the overload above.
+/// @throws InputError if a cell lies outside the kit images, a weight is negative or all are zero.
+torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
+                                    const std::vector<PlacementTarget>& targets, int radius, int stride, double temperature);
+
 }  // namespace form2fit::nn

@@ -41,6 +41,7 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
     t.loss.placement_weight = 1;
     t.loss.placement_radius = 20;
     t.loss.placement_stride = 4;
+    t.loss.neighbour_turns = true;
   } else {
     t.steps = 600;
     t.batch = 4;
@@ -52,6 +53,10 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
     // -> 0.44 / 0.46 against the same fine-tuning at 40 mm (docs/RESULTS.md).
     t.loss.placement_radius = 20;
     t.loss.placement_stride = 4;
+    // The bins either side of the true turn, the target shared by the turn between them:
+    // deodorants, the paper's planner, tuning seeds 11 / 12, 0.29 / 0.39 -> 0.42 / 0.46 against
+    // the same fine-tuning without (docs/RESULTS.md, issue 13, eighth step).
+    t.loss.neighbour_turns = true;
   }
   return t;
 }
@@ -77,7 +82,8 @@ Json ToJson(const LossOptions& o) {
           {"placement_radius", o.placement_radius},
           {"placement_stride", o.placement_stride},
           {"placement_anchors", o.placement_anchors},
-          {"placement_temperature", o.placement_temperature}};
+          {"placement_temperature", o.placement_temperature},
+          {"neighbour_turns", o.neighbour_turns}};
 }
 
 Json ToJson(const TrainOptions& o) {
@@ -142,6 +148,7 @@ LossOptions LossOptionsFromJson(const JsonField& f) {
     o.placement_anchors = f.At("placement_anchors").Integer();
     o.placement_temperature = f.At("placement_temperature").NumberIn(1e-6, 1e6);
   }
+  if (f.Has("neighbour_turns")) o.neighbour_turns = f.At("neighbour_turns").Bool();  // absent before 2026-12-19
   return o;
 }
 
@@ -161,6 +168,11 @@ int NearestRotation(double theta, int rotations) {
   const double step = 2 * M_PI / rotations;
   const long k = std::lround(theta / step);
   return static_cast<int>(((k % rotations) + rotations) % rotations);
+}
+
+double TurnPastBin(double theta, int rotations) {
+  const double t = theta / (2 * M_PI / rotations);
+  return t - std::round(t);
 }
 
 }  // namespace form2fit::nn

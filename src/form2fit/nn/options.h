@@ -54,6 +54,15 @@ struct LossOptions {
   int placement_stride = 2;
   int placement_anchors = 2;
   double placement_temperature = 0.25;
+  /// The placement cross-entropy between turn bins: the rotations either side of the true one are
+  /// forwarded too (after it and its half turn; `rotations_per_sample` >= 4), and the target is
+  /// shared between the anchor's partner at the true rotation and at the neighbouring rotation
+  /// on the side of the step's continuous turn, in proportion to how near the turn lies to each
+  /// (a triangle over bins: a turn 0.3 bins past k weighs k 0.7 and k + 1 0.3). The planner's
+  /// one-bin misses are these neighbours, which random rotations rarely forward, and its sub-bin
+  /// parabola reads their distances. The true partner at a neighbouring rotation is then no
+  /// contrastive non-match. false: what model.json files written before 2026-12-19 mean.
+  bool neighbour_turns = false;
 };
 
 /// The training run.
@@ -102,5 +111,8 @@ Normalisation NormalisationFromJson(const JsonField& f);
 /// nearest to a turn `theta` (any real angle), modulo `rotations`.
 double RotationAngle(int index, int rotations);
 int NearestRotation(double theta, int rotations);
+/// How far a turn lies past its nearest rotation, in bins (-0.5 to 0.5: theta's continuous index
+/// minus NearestRotation's).
+double TurnPastBin(double theta, int rotations);
 
 }  // namespace form2fit::nn

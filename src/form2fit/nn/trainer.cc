@@ -328,19 +328,9 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   for (int b = 0; b < B; ++b) {
     batch.push_back(RandomAugment(DrawSample(train, cfg.train.balance_kits, rng), ws, o.downsample, cfg.train, rng));
     const int truth = NearestRotation(batch.back().theta, R);
-    // The true rotation, the opposite one (a 180-degree flip, the commonest mistake on
-    // near-symmetric outlines) and random others.
-    const int flip = (truth + R / 2) % R;
-    std::vector<int> others;
-    for (int k = 0; k < R; ++k)
-      if (k != truth && k != flip) others.push_back(k);
-    std::shuffle(others.begin(), others.end(), rng);
-    std::vector<int> subset = {truth};
-    if (K > 1 && flip != truth) subset.push_back(flip);
-    subset.insert(subset.end(), others.begin(), others.begin() + (K - static_cast<int>(subset.size())));
-    subsets.push_back(subset);
+    subsets.push_back(ForwardedRotations(truth, R, K, lo.neighbour_turns, rng));
     objects.push_back(batch.back().object);
-    for (int k : subset) angles.push_back(RotationAngle(k, R));
+    for (int k : subsets.back()) angles.push_back(RotationAngle(k, R));
   }
   // The kit windows of the batch share one size (the largest), each centred on its own kits.
   std::vector<KitWindow> windows;
@@ -401,8 +391,11 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       const int kind = i % 3;
       int slot = 0;
       if (kind == 0) {
+        // The true partner at a wrong rotation: not at a neighbouring one with neighbour_turns,
+        // where the placement target puts part of the truth.
         if (K < 2) continue;
         slot = UniformInt(rng, 1, K - 1);
+        if (lo.neighbour_turns && (slot == 2 || slot == 3)) slot = 1;
         if (!kit_pixel(kit_rc, slot, kr, kc)) continue;
       } else if (kind == 1) {
         int tr, tc;
@@ -450,9 +443,19 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(kit_rc, 0, kr, kc)) continue;
         std::vector<Eigen::Vector2i> pixels = {Eigen::Vector2i(orr, oc)};
         pixels.insert(pixels.end(), object_px.begin(), object_px.end());
+        std::vector<PlacementTarget> targets = {{static_cast<int64_t>(kr) * S + kc, 1.0}};
+        if (lo.neighbour_turns) {
+          // The turn between bins: the neighbouring rotation on its side takes its share.
+          const double past = TurnPastBin(s.theta, R);
+          const int slot = past >= 0 ? 3 : 2;
+          int nr, nc;
+          if (std::abs(past) > 0 && kit_pixel(kit_rc, slot, nr, nc)) {
+            targets[0].weight = 1 - std::abs(past);
+            targets.push_back({static_cast<int64_t>(slot) * S * S + static_cast<int64_t>(nr) * S + nc, std::abs(past)});
+          }
+        }
         placement.push_back(
-            PlacementCrossEntropy(desc[b], pixels, kits_b, static_cast<int64_t>(kr) * S + kc, lo.placement_radius, lo.placement_stride,
-                                                  lo.placement_temperature));
+            PlacementCrossEntropy(desc[b], pixels, kits_b, targets, lo.placement_radius, lo.placement_stride, lo.placement_temperature));
       }
     }
   }
@@ -754,6 +757,28 @@ Json ModelJson(const TrainConfig& cfg, const TrainingSet& set, const CheckpointS
 
 }  // namespace
 
+std::vector<int> ForwardedRotations(int truth, int rotations, int count, bool neighbours, Rng& rng) {
+  const int R = rotations, K = std::clamp(count, 1, R);
+  std::vector<int> subset = {truth};
+  auto add = [&](int k) {
+    if (static_cast<int>(subset.size()) < K && std::find(subset.begin(), subset.end(), k) == subset.end()) subset.push_back(k);
+  };
+  // The true rotation, the opposite one (a 180-degree flip, the commonest mistake on
+  // near-symmetric outlines), the neighbouring bins (the planner's one-bin misses) and random
+  // others.
+  add((truth + R / 2) % R);
+  if (neighbours) {
+    add((truth + R - 1) % R);
+    add((truth + 1) % R);
+  }
+  std::vector<int> others;
+  for (int k = 0; k < R; ++k)
+    if (std::find(subset.begin(), subset.end(), k) == subset.end()) others.push_back(k);
+  std::shuffle(others.begin(), others.end(), rng);
+  subset.insert(subset.end(), others.begin(), others.begin() + (K - static_cast<int>(subset.size())));
+  return subset;
+}
+
 TrainResult TrainResult::FromModelJson(const Json& model, const std::string& where) {
   const JsonField root(model, where, "");
   const JsonField training = root.At("training");
@@ -784,6 +809,9 @@ TrainResult Train(const TrainConfig& cfg) {
   for (const auto& n : cfg.train.nets) NetIndex(n);
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
+  if (cfg.train.loss.neighbour_turns && cfg.train.loss.rotations_per_sample < 4)
+    throw InputError(fmt::format("--neighbour-turns: needs --rotations-per-pair of at least 4 (the truth, its half turn and both neighbours), got {} (or --no-neighbour-turns)",
+                                 cfg.train.loss.rotations_per_sample));
 
   const RunFiles files(cfg.out);
   std::error_code ec;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "form2fit/common/json.h"
+#include "form2fit/common/random.h"
 #include "form2fit/nn/options.h"
 
 namespace form2fit::nn {
@@ -66,6 +67,11 @@ struct TrainResult {
 /// @throws InputError on bad data, options, an existing model without --resume, or a checkpoint
 /// that does not match the options.
 TrainResult Train(const TrainConfig& config);
+
+/// The kit rotations a matching step forwards for one pair, `count` of the `rotations`: the true
+/// one first, then its half turn, then with `neighbours` (LossOptions::neighbour_turns) the one
+/// before and the one after it, then distinct random others; never one twice.
+std::vector<int> ForwardedRotations(int truth, int rotations, int count, bool neighbours, Rng& rng);
 
 /// Validation metrics of a model directory on a dataset's split ("valid" or "test"): what Train
 /// reports at its end, recomputed (docs/NETWORKS.md).

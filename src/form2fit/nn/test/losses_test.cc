@@ -133,4 +133,25 @@ TEST(PlacementCrossEntropy, TheTrueCellWinsWhenTheKitHoldsTheObjectThere) {
 }
 
 }  // namespace
+TEST(PlacementCrossEntropy, ASharedTargetIsTheWeightedMeanOfItsCellsLosses) {
+  // neighbour_turns: the cross-entropy against a distribution over cells, the weights normalised.
+  torch::manual_seed(7);
+  const int d = 3, S = 8;
+  const torch::Tensor object = torch::randn({d, 9, 9});
+  const torch::Tensor kits = torch::randn({4, d, S, S});
+  std::vector<Eigen::Vector2i> pixels = {{4, 4}};
+  for (int r = 2; r <= 6; ++r)
+    for (int c = 2; c <= 6; ++c) pixels.emplace_back(r, c);
+  const int64_t a = 0 * S * S + 3 * S + 4, b = 3 * S * S + 5 * S + 2;
+  auto hard = [&](int64_t cell) { return PlacementCrossEntropy(object, pixels, kits, cell, 2, 1, 0.25).item<double>(); };
+  auto soft = [&](double wa, double wb) {
+    return PlacementCrossEntropy(object, pixels, kits, std::vector<PlacementTarget>{{a, wa}, {b, wb}}, 2, 1, 0.25).item<double>();
+  };
+  EXPECT_NEAR(soft(0.7, 0.3), 0.7 * hard(a) + 0.3 * hard(b), 1e-4);
+  EXPECT_NEAR(soft(1.4, 0.6), soft(0.7, 0.3), 1e-5);
+  EXPECT_NEAR(soft(1.0, 0.0), hard(a), 1e-5);
+  EXPECT_THROW(soft(-0.1, 1.1), InputError);
+  EXPECT_THROW(soft(0, 0), InputError);
+}
+
 }  // namespace form2fit::nn

@@ -1,5 +1,6 @@
 #include "form2fit/nn/trainer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <string>
@@ -226,6 +227,71 @@ TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
     EXPECT_EQ(FileBytes(dir.path() / "base" / net), FileBytes(dir.path() / "tuned" / net)) << net;
   EXPECT_NE(FileBytes(dir.path() / "base" / "matching.pt"), FileBytes(dir.path() / "tuned" / "matching.pt"));
   EXPECT_NO_THROW(Model::Load(dir.path() / "tuned"));
+}
+
+TEST(Training, TheTurnsForwardedPerPairAreTheTruthItsHalfTurnItsNeighboursAndDistinctOthers) {
+  Rng rng(3);
+  for (const int truth : {0, 7, 19}) {
+    const std::vector<int> with = ForwardedRotations(truth, 20, 6, true, rng);
+    ASSERT_EQ(with.size(), 6u);
+    EXPECT_EQ(with[0], truth);
+    EXPECT_EQ(with[1], (truth + 10) % 20);
+    EXPECT_EQ(with[2], (truth + 19) % 20);  // the bin before, across 0
+    EXPECT_EQ(with[3], (truth + 1) % 20);
+    const std::vector<int> without = ForwardedRotations(truth, 20, 6, false, rng);
+    EXPECT_EQ(without[0], truth);
+    EXPECT_EQ(without[1], (truth + 10) % 20);
+    for (const auto& subset : {with, without}) {
+      std::vector<int> sorted = subset;
+      std::sort(sorted.begin(), sorted.end());
+      EXPECT_EQ(std::adjacent_find(sorted.begin(), sorted.end()), sorted.end()) << "a rotation twice";
+      for (int k : subset) EXPECT_TRUE(k >= 0 && k < 20);
+    }
+  }
+  // Random others differ between draws; all 20 forwarded is every rotation once.
+  EXPECT_NE(ForwardedRotations(4, 20, 8, false, rng), ForwardedRotations(4, 20, 8, false, rng));
+  std::vector<int> all = ForwardedRotations(4, 20, 20, true, rng);
+  std::sort(all.begin(), all.end());
+  for (int k = 0; k < 20; ++k) EXPECT_EQ(all[k], k);
+}
+
+TEST(Training, TheTurnPastItsBinIsTheFractionOfABinToTheContinuousTurn) {
+  const double bin = 2 * M_PI / 20;
+  EXPECT_NEAR(TurnPastBin(3.3 * bin, 20), 0.3, 1e-9);
+  EXPECT_NEAR(TurnPastBin(2.55 * bin, 20), -0.45, 1e-9);
+  EXPECT_NEAR(TurnPastBin(-0.2 * bin, 20), -0.2, 1e-9);
+  EXPECT_NEAR(TurnPastBin(-0.2 * bin + 2 * M_PI, 20), -0.2, 1e-9);
+  EXPECT_EQ(NearestRotation(-0.2 * bin, 20), 0);
+  EXPECT_EQ(NearestRotation(19.8 * bin, 20), 0);
+}
+
+TEST_F(SyntheticData, NeighbourTurnsTrainAndAreRecordedAndNeedFourRotations) {
+  TempDir dir("nn_neighbours");
+  TrainConfig cfg = TinyConfig(data(), dir.path() / "m");
+  cfg.train.nets = {"matching"};
+  cfg.train.loss.neighbour_turns = true;
+  cfg.train.loss.rotations_per_sample = 3;
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(cfg); }), "--neighbour-turns: needs --rotations-per-pair of at least 4"));
+  cfg.train.loss.rotations_per_sample = 5;
+  cfg.train.loss.placement_weight = 1;
+  const Json model = Train(cfg).model;
+  EXPECT_EQ(model["training"]["options"]["loss"]["neighbour_turns"], true);
+  EXPECT_EQ(model["training"]["per_net"]["matching"]["steps"], 6);
+  std::ifstream log(dir.path() / "m" / "train_log.csv");
+  std::string line;
+  int rows = 0;
+  while (std::getline(log, line))
+    if (line.rfind("matching,", 0) == 0) {
+      const std::string loss = line.substr(line.find(',', 9) + 1);
+      EXPECT_TRUE(std::isfinite(std::stod(loss))) << line;
+      ++rows;
+    }
+  EXPECT_GT(rows, 0);
+  // Read back: the option survives model.json, and files without it mean off.
+  Json loss = model["training"]["options"]["loss"];
+  EXPECT_TRUE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
+  loss.erase("neighbour_turns");
+  EXPECT_FALSE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
 }
 
 TEST_F(SyntheticData, AStopHookEndsOneNetworkAtACheckpointAndTheModelSaysSo) {
