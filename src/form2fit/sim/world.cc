@@ -1,5 +1,6 @@
 #include "form2fit/sim/world.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -88,11 +89,13 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
     bodies << "    </body>\n";
   }
   // Constraint buffers: MuJoCo 2.2 allocates njmax^2 numbers (140 ms to load at njmax 2000, 9 ms
-  // at 500), so size them to the scene: up to 6 contacts per collision piece of every object plus
-  // room for the kits' walls and objects dropped on each other, 3 rows per elliptic-cone contact.
-  int pieces = 0;
-  for (const auto& so : scene.objects) pieces += int(scene.kits[so.kit].objects[scene.kits[so.kit].slots[so.slot].object].pieces.size());
-  const int ncon = 100 + 6 * pieces + 8 * int(scene.objects.size());
+  // at 500), so size them to the scene: per object 8 plus up to 6 contacts per collision piece, at
+  // least 32 (a round object of few pieces dropped onto others or across the plate's convex
+  // pieces touches many at once: fruits overflowed 174 in the soak, bench/soak.py), plus room for
+  // the kits' walls; 3 rows per elliptic-cone contact.
+  int ncon = 100;
+  for (const auto& so : scene.objects)
+    ncon += std::max(32, 8 + 6 * int(scene.kits[so.kit].objects[scene.kits[so.kit].slots[so.slot].object].pieces.size()));
   const int njmax = 3 * ncon;
   return fmt::format(R"(<mujoco model="form2fit-cell">
   <compiler angle="radian" inertiafromgeom="true"/>
@@ -107,10 +110,11 @@ std::string BuildMjcf(const Scene& scene, const PhysicsOptions& options) {
 {}  </asset>
   <worldbody>
     <geom name="table" type="box" pos="0 0 -0.025" size="0.6 0.45 0.025" rgba="{}"/>
+    <geom name="floor" type="plane" pos="0 0 -{:.3f}" size="5 5 0.1" rgba="0 0 0 0"/>
 {}  </worldbody>
 </mujoco>
 )",
-                     options.timestep, ncon, njmax, options.friction, assets.str(), Rgba(options.table_gray), bodies.str());
+                     options.timestep, ncon, njmax, options.friction, assets.str(), Rgba(options.table_gray), kFloorDepth, bodies.str());
 }
 
 namespace {

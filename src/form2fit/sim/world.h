@@ -31,6 +31,10 @@ struct PhysicsOptions {
 
 /// Render-group of geoms: 0 collision (and visible), 1 visual-only decals.
 inline constexpr int kDecalGroup = 1;
+/// The floor under the table (metres below the table's top): an object pushed or dropped off the
+/// table's edge comes to rest there, as in a real cell, instead of falling for ever. The floor is
+/// invisible (alpha 0): the camera and the label maps never draw it.
+inline constexpr double kFloorDepth = 0.75;
 
 class World {
  public:

@@ -19,6 +19,23 @@ TEST(World, SeatedBlockRestsOnTheCavityFloorWithoutWarnings) {
   EXPECT_EQ(world.WarningCount(), 0);
 }
 
+TEST(World, AnObjectOffTheTablesEdgeRestsOnTheFloorUnseen) {
+  World world(testing::BlockScene(true));
+  world.Settle();
+  geometry::RigidTransform X = world.ObjectPose(0);
+  X.translation() = Eigen::Vector3d(0.8, 0.0, 0.05);  // beyond the table's 0.6 m half-width
+  world.SetObjectPose(0, X);
+  world.Settle();
+  const double z = world.ObjectPose(0).translation().z();
+  EXPECT_GT(z, -kFloorDepth - 0.001);
+  EXPECT_LT(z, -kFloorDepth + 0.05);
+  EXPECT_EQ(world.WarningCount(), 0);
+  // The floor is invisible: the camera and the label maps draw no geom of alpha 0 (raster.h).
+  const int floor = mj_name2id(world.model(), mjOBJ_GEOM, "floor");
+  ASSERT_GE(floor, 0);
+  EXPECT_EQ(world.model()->geom_rgba[4 * floor + 3], 0.0f);
+}
+
 TEST(World, SameSeedGivesTheSameRunBitForBit) {
   auto run = [] {
     const auto kits = kits::LoadKits("fruits");
