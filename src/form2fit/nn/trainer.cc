@@ -391,8 +391,9 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       const int kind = i % 3;
       int slot = 0;
       if (kind == 0) {
-        // The true partner at a wrong rotation: not at a neighbouring one with neighbour_turns,
-        // where the placement target puts part of the truth.
+        // The true partner at a wrong rotation: not at a neighbouring one with neighbour_turns
+        // (slots 2 and 3, ForwardedRotations' order), where the placement target puts part of
+        // the truth.
         if (K < 2) continue;
         slot = UniformInt(rng, 1, K - 1);
         if (lo.neighbour_turns && (slot == 2 || slot == 3)) slot = 1;
@@ -445,7 +446,8 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         pixels.insert(pixels.end(), object_px.begin(), object_px.end());
         std::vector<PlacementTarget> targets = {{static_cast<int64_t>(kr) * S + kc, 1.0}};
         if (lo.neighbour_turns) {
-          // The turn between bins: the neighbouring rotation on its side takes its share.
+          // The turn between bins: the neighbouring rotation on its side (slot 3 after the
+          // truth, slot 2 before it) takes its share.
           const double past = TurnPastBin(s.theta, R);
           const int slot = past >= 0 ? 3 : 2;
           int nr, nc;
@@ -810,8 +812,10 @@ TrainResult Train(const TrainConfig& cfg) {
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
   if (cfg.train.loss.neighbour_turns && cfg.train.loss.rotations_per_sample < 4)
-    throw InputError(fmt::format("--neighbour-turns: needs --rotations-per-pair of at least 4 (the truth, its half turn and both neighbours), got {} (or --no-neighbour-turns)",
-                                 cfg.train.loss.rotations_per_sample));
+    throw InputError(fmt::format(
+        "--neighbour-turns: needs --rotations-per-pair of at least 4 (the truth, its half turn and both neighbours), got {} "
+        "(or --no-neighbour-turns)",
+        cfg.train.loss.rotations_per_sample));
 
   const RunFiles files(cfg.out);
   std::error_code ec;
