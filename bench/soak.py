@@ -46,6 +46,7 @@ x_min, y_min, x_max, y_max = form2fit.Workspace().bounds
 counts = dict(primitives=0, oracle=0, dropped=0, random=0, absurd=0, sealed=0, nan=0, below_table=0, off_table=0, outside=0, warnings=0,
               episodes=0)
 TABLE_HALF = (0.6, 0.45)  # sim/world.cc: the table's box; off it, objects fall to the floor (kFloorDepth)
+libc = ctypes.CDLL("libc.so.6") if args.trim else None
 rss = []
 per_kit = {k: dict(warnings=0, below_table=0, off_table=0) for k in kits}
 cell = None
@@ -88,8 +89,8 @@ for i in range(args.primitives):
     counts["warnings"] += w - warnings_before
     per_kit[kit]["warnings"] += w - warnings_before
     warnings_before = w
-    if args.trim:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    if libc:
+        libc.malloc_trim(0)
     rss.append(resident_mib())
 first, last = np.mean(rss[:1000]), np.mean(rss[-1000:])
 print(counts)
