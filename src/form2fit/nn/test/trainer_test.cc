@@ -287,6 +287,12 @@ TEST_F(SyntheticData, NeighbourTurnsTrainAndAreRecordedAndNeedFourRotations) {
       ++rows;
     }
   EXPECT_GT(rows, 0);
+  // The option changes what is learned: the same run without it writes other weights.
+  TrainConfig off = cfg;
+  off.out = dir.path() / "off";
+  off.train.loss.neighbour_turns = false;
+  Train(off);
+  EXPECT_NE(FileBytes(dir.path() / "m" / "matching.pt"), FileBytes(dir.path() / "off" / "matching.pt"));
   // Read back: the option survives model.json, and files without it mean off.
   Json loss = model["training"]["options"]["loss"];
   EXPECT_TRUE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
