@@ -38,6 +38,23 @@ option(FORM2FIT_WERROR "Warnings are errors (CI's build: .ci/run)" OFF)
 if(FORM2FIT_WERROR)
   add_compile_options(-Werror)
 endif()
+# Hardening builds (docs/RELIABILITY.md), with clang: scripts/sanitize.sh runs the test suite
+# under AddressSanitizer + UndefinedBehaviorSanitizer, scripts/fuzz.sh the libFuzzer targets of
+# fuzz/ (which need every library compiled with the fuzzer's coverage too). Both use one build
+# folder, build-sanitize/, configured with both options.
+option(FORM2FIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (clang)" OFF)
+option(FORM2FIT_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies FORM2FIT_SANITIZE)" OFF)
+if(FORM2FIT_FUZZ)
+  set(FORM2FIT_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(FORM2FIT_SANITIZE)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FORM2FIT_SANITIZE and FORM2FIT_FUZZ need clang (-DCMAKE_CXX_COMPILER=clang++-14)")
+  endif()
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # One static library per module; sources are every .cc in the module folder (tests live in test/).
 # Installed and exported as form2fit::<module> (cmake/form2fitConfig.cmake.in).
@@ -166,6 +183,11 @@ set_tests_properties(cli PROPERTIES LABELS "cli")
 # ends with the uninterrupted run's weights.
 add_test(NAME kill COMMAND ${CMAKE_SOURCE_DIR}/scripts/kill_test.sh ${CMAKE_BINARY_DIR}/form2fit)
 set_tests_properties(kill PROPERTIES LABELS "cli")
+# Collection and training on a file system that fills up (a small tmpfs in a mount namespace):
+# one clear error, nothing half-written, and --resume once there is space gives the files of a run
+# that never ran out.
+add_test(NAME full_disk COMMAND ${CMAKE_SOURCE_DIR}/scripts/full_disk_test.sh ${CMAKE_BINARY_DIR}/form2fit)
+set_tests_properties(full_disk PROPERTIES LABELS "cli")
 # The installed tree: relocatable, and a project of its own (examples/plan_heightmap) builds
 # against it with find_package(form2fit) and plans with a shipped model.
 add_test(NAME install COMMAND ${CMAKE_SOURCE_DIR}/scripts/install_test.sh ${CMAKE_BINARY_DIR})
@@ -174,8 +196,15 @@ set_tests_properties(install PROPERTIES LABELS "cli" RESOURCE_LOCK build_install
 add_test(NAME package COMMAND ${CMAKE_SOURCE_DIR}/scripts/package_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(package PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
 
-# The Python package (python/CMakeLists.txt): BUILD/python/form2fit, its pytest tests.
-add_subdirectory(python)
+# The Python package (python/CMakeLists.txt): BUILD/python/form2fit, its pytest tests. Not in
+# sanitizer builds: Debian's interpreter is not instrumented (the sanitizers' runtime would have to
+# be preloaded into it), and the package calls the libraries the C++ tests already cover.
+if(NOT FORM2FIT_SANITIZE)
+  add_subdirectory(python)
+endif()
+if(FORM2FIT_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*_bench.cc)
 if(bench_srcs)

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs every Debian package form2fit needs (idempotent: skips apt when all are present) and
-# builds it into build/. Usage: scripts/setup.sh [--no-build]
-# FORM2FIT_WERROR=ON in the environment makes warnings errors (CI sets it).
+# builds it into build/. Usage: scripts/setup.sh [--no-build] [--with-clang]
+# --with-clang adds clang 14 and its sanitizer and libFuzzer runtimes, which scripts/sanitize.sh
+# and scripts/fuzz.sh build with. FORM2FIT_WERROR=ON in the environment makes warnings errors
+# (CI sets it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -24,6 +26,15 @@ packages=(
   python3-dev pybind11-dev # the Python package (python/): the extension form2fit._core
   python3-numpy python3-pytest python3-torch python3-matplotlib  # its arrays, tests, tensors, examples' plots
 )
+
+build=1
+for arg in "$@"; do
+  case "$arg" in
+    --no-build) build=0 ;;
+    --with-clang) packages+=(clang-14 libclang-rt-14-dev) ;;  # -fsanitize=address,undefined,fuzzer
+    *) echo "setup: unknown option '$arg' (known: --no-build, --with-clang)" >&2; exit 2 ;;
+  esac
+done
 
 sudo_cmd=""
 [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
@@ -52,7 +63,7 @@ if [ ! -f "$aloe_dir/aloeGT.png" ]; then
   rm -rf "$tmp"
 fi
 
-[ "${1:-}" = "--no-build" ] && exit 0
+[ "$build" = 1 ] || exit 0
 echo "setup: building into build/ (log: build.log)"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFORM2FIT_WERROR="${FORM2FIT_WERROR:-OFF}" > build.log 2>&1 || { tail -30 build.log; exit 1; }
 cmake --build build -j"$(nproc)" >> build.log 2>&1 || { grep -E 'error' -A3 build.log | head -40; exit 1; }

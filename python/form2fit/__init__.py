@@ -12,8 +12,8 @@ The calls are thin wrappers over the C++ library that the `form2fit` command run
   ``train(...)`` with progress callbacks; Ctrl-C stops either, resumable
 
 Units are SI (metres, radians) in the world frame W unless a name says otherwise (``_mm``).
-Errors of the C++ core arrive as ValueError (bad input) or FileNotFoundError (a missing file),
-with the core's message. docs/PYTHON.md has the whole API.
+Errors of the C++ core arrive as ValueError (bad input), FileNotFoundError (a missing file) or
+OSError (a file that could not be written: a full disk), with the core's message. docs/PYTHON.md has the whole API.
 """
 
 import os as _os

@@ -154,6 +154,8 @@ void RegisterExceptions(py::module_& m) {
       if (p) std::rethrow_exception(p);
     } catch (const MissingFileError& e) {
       PyErr_SetString(PyExc_FileNotFoundError, e.what());
+    } catch (const WriteError& e) {  // a full disk, a read-only folder
+      PyErr_SetString(PyExc_OSError, e.what());
     } catch (const InputError& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
     }

@@ -1,6 +1,7 @@
 #include "form2fit/collect/collector.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <mutex>
@@ -393,17 +394,25 @@ CollectionStats Collect(const kits::KitModel& kit, const std::filesystem::path& 
   std::vector<std::thread> threads;
   std::exception_ptr failure;
   std::mutex failure_mutex;
+  std::atomic<bool> failed{false};  // the other workers stop at their next sequence
   for (int w = 0; w < opt.workers; ++w)
     threads.emplace_back([&, w] {
       try {
-        for (size_t i = size_t(w); i < todo.size(); i += size_t(opt.workers)) RunSequence(kit, todo[i], opt, shared, progress);
+        for (size_t i = size_t(w); i < todo.size() && !failed; i += size_t(opt.workers)) RunSequence(kit, todo[i], opt, shared, progress);
       } catch (...) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
+        failed = true;
       }
     });
   for (auto& t : threads) t.join();
-  if (failure) std::rethrow_exception(failure);
+  if (failure) {
+    try {
+      std::rethrow_exception(failure);
+    } catch (const WriteError& e) {  // a full disk: every complete step stays, the step in flight is gone
+      throw WriteError(fmt::format("{}; collection stopped, its complete steps kept: free space and rerun with --resume", e.what()));
+    }
+  }
   shared.total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return shared.total;
 }

@@ -26,6 +26,14 @@ class MissingFileError : public InputError {
   using InputError::InputError;
 };
 
+/// A file that could not be written (a full disk, a read-only folder): the message names it and
+/// says why ("PATH.tmp: write failed: No space left on device ..."). Long runs leave no
+/// half-written file behind and continue with resume once the cause is gone.
+class WriteError : public InputError {
+ public:
+  using InputError::InputError;
+};
+
 /// A long run (collection, training) stopped because its caller asked it to (the Python API on
 /// Ctrl-C): it stops as a kill would, and a rerun with resume continues.
 class Cancelled : public std::runtime_error {

@@ -1,6 +1,11 @@
 #include "form2fit/common/json.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -8,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/strings.h"
 
 namespace form2fit {
 
@@ -22,21 +28,46 @@ Json ReadJsonFile(const std::filesystem::path& path) {
   try {
     return Json::parse(ss.str());
   } catch (const Json::exception& e) {  // parse errors, and number overflow ("1e999") as out_of_range
-    throw InputError(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
+    throw InputError(fmt::format("{}: not valid JSON: {}", path.string(), PrintableText(e.what())));  // it quotes the bytes read
   }
 }
 
 void WriteFileAtomic(const std::filesystem::path& path, const std::string& bytes) {
   std::filesystem::path tmp = path;
   tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(fmt::format("{}: cannot write file", tmp.string()));
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) throw InputError(fmt::format("{}: write failed", tmp.string()));
+  // POSIX calls rather than a stream: a failed write says why (errno), and nothing is left behind.
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw WriteError(fmt::format("{}: cannot write file: {}", tmp.string(), std::strerror(errno)));
+  auto fail = [&](const char* what) {
+    const int err = errno;
+    ::close(fd);
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw WriteError(fmt::format("{}: {}: {}{}", tmp.string(), what, std::strerror(err),
+                                 err == ENOSPC || err == EDQUOT ? " (the file system is full: free space, then run again)" : ""));
+  };
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      if (n == 0) errno = EIO;
+      fail("write failed");
+    }
+    done += size_t(n);
   }
-  std::filesystem::rename(tmp, path);
+  if (::close(fd) != 0) {
+    const int err = errno;
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw WriteError(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(err)));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw WriteError(fmt::format("{}: cannot rename into place: {}", path.string(), ec.message()));
+  }
 }
 
 void WriteJsonFile(const std::filesystem::path& path, const Json& json) {

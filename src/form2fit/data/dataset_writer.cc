@@ -138,51 +138,57 @@ void DatasetWriter::WriteStep(int sequence_id, int index, const StepRecord& reco
   tmp_dir += ".tmp";
   std::error_code ec;
   fs::remove_all(tmp_dir, ec);
-  fs::create_directories(tmp_dir / "truth", ec);
-  if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", tmp_dir.string(), ec.message()));
+  // A write that fails (a full disk) takes the whole step folder with it: nothing half-written stays.
+  try {
+    fs::create_directories(tmp_dir / "truth", ec);
+    if (ec) throw WriteError(fmt::format("{}: cannot create directory: {}", tmp_dir.string(), ec.message()));
 
-  perception::WriteHeightmap(tmp_dir, "before", step.before);
-  perception::WriteHeightmap(tmp_dir, "after", step.after);
-  perception::WritePngFile(tmp_dir / "hole_mask.png", labels.hole_mask);
-  perception::WritePngFile(tmp_dir / "object_mask.png", labels.object_mask);
-  const bool has_truth = !record.truth.labels_before.empty() || !record.truth.labels_after.empty();
-  if (has_truth) {
-    perception::WritePngFile(tmp_dir / "truth" / "labels_before.png", TruthToPng(record.truth.labels_before, "labels_before", rows, cols));
-    perception::WritePngFile(tmp_dir / "truth" / "labels_after.png", TruthToPng(record.truth.labels_after, "labels_after", rows, cols));
+    perception::WriteHeightmap(tmp_dir, "before", step.before);
+    perception::WriteHeightmap(tmp_dir, "after", step.after);
+    perception::WritePngFile(tmp_dir / "hole_mask.png", labels.hole_mask);
+    perception::WritePngFile(tmp_dir / "object_mask.png", labels.object_mask);
+    const bool has_truth = !record.truth.labels_before.empty() || !record.truth.labels_after.empty();
+    if (has_truth) {
+      perception::WritePngFile(tmp_dir / "truth" / "labels_before.png", TruthToPng(record.truth.labels_before, "labels_before", rows, cols));
+      perception::WritePngFile(tmp_dir / "truth" / "labels_after.png", TruthToPng(record.truth.labels_after, "labels_after", rows, cols));
+    }
+    WriteJsonFile(tmp_dir / "truth" / "truth.json",
+                  {{"object", record.truth.object},
+                   {"labels", has_truth},
+                   {"encoding", "labels_*.png: uint16, object index + 1 per heightmap cell, 0 = no object"},
+                   {"poses", record.truth.poses}});
+
+    Json failed = Json::array();
+    for (const auto& f : step.failed_rc) failed.push_back(PointJson(f));
+    Json suction_kit = Json::array();
+    for (const auto& l : labels.suction_kit) suction_kit.push_back(PointLabelJson(l));
+    const Json step_json = {
+        {"sequence", sequence_id},
+        {"step", index},
+        {"kit", info_.kit},
+        {"seed", info_.seed},
+        {"rng_stream", sequence_id},
+        {"action",
+         {{"p_rc", PointJson(step.p_rc)},
+          {"q_rc", PointJson(step.q_rc)},
+          {"theta_rad", step.theta},
+          {"theta_deg", step.theta * kDegPerRad},
+          {"failed_rc", failed},
+          {"p_W_mm", MmJson(record.p_W)},
+          {"q_W_mm", MmJson(record.q_W)}}},
+        {"labels",
+         {{"suction_kit", suction_kit},
+          {"suction_object", PointLabelJson(labels.suction_object)},
+          {"place", PointLabelJson(labels.place)},
+          {"theta_rad", labels.theta},
+          {"hole_cells", cv::countNonZero(labels.hole_mask)},
+          {"object_cells", cv::countNonZero(labels.object_mask)},
+          {"correspondences", labels.correspondences.size()}}}};
+    WriteJsonFile(tmp_dir / "step.json", step_json);  // last: the step is complete once this exists
+  } catch (const WriteError&) {
+    fs::remove_all(tmp_dir, ec);
+    throw;
   }
-  WriteJsonFile(tmp_dir / "truth" / "truth.json",
-                {{"object", record.truth.object},
-                 {"labels", has_truth},
-                 {"encoding", "labels_*.png: uint16, object index + 1 per heightmap cell, 0 = no object"},
-                 {"poses", record.truth.poses}});
-
-  Json failed = Json::array();
-  for (const auto& f : step.failed_rc) failed.push_back(PointJson(f));
-  Json suction_kit = Json::array();
-  for (const auto& l : labels.suction_kit) suction_kit.push_back(PointLabelJson(l));
-  const Json step_json = {
-      {"sequence", sequence_id},
-      {"step", index},
-      {"kit", info_.kit},
-      {"seed", info_.seed},
-      {"rng_stream", sequence_id},
-      {"action",
-       {{"p_rc", PointJson(step.p_rc)},
-        {"q_rc", PointJson(step.q_rc)},
-        {"theta_rad", step.theta},
-        {"theta_deg", step.theta * kDegPerRad},
-        {"failed_rc", failed},
-        {"p_W_mm", MmJson(record.p_W)},
-        {"q_W_mm", MmJson(record.q_W)}}},
-      {"labels",
-       {{"suction_kit", suction_kit},
-        {"suction_object", PointLabelJson(labels.suction_object)},
-        {"place", PointLabelJson(labels.place)},
-        {"theta_rad", labels.theta},
-        {"hole_cells", cv::countNonZero(labels.hole_mask)},
-        {"object_cells", cv::countNonZero(labels.object_mask)},
-        {"correspondences", labels.correspondences.size()}}}};
-  WriteJsonFile(tmp_dir / "step.json", step_json);  // last: the step is complete once this exists
 
   std::lock_guard<std::mutex> lock(mutex_);
   fs::remove_all(final_dir, ec);

@@ -62,6 +62,10 @@ cl::Path ToPath(const Ring& ring) {
   cl::Path path;
   path.reserve(ring.size());
   for (const Point2& p : ring) {
+    // Clipper throws (and std::llround overflows) outside its range; callers check their inputs'
+    // units (kits: kMaxKitExtent), this is the last line.
+    if (!(std::fabs(p.x()) <= kMaxCoordinate && std::fabs(p.y()) <= kMaxCoordinate))
+      throw InputError(fmt::format("polygon point ({}, {}) m is outside the +-{:.0g} m polygons may span", p.x(), p.y(), kMaxCoordinate));
     path.emplace_back(static_cast<cl::cInt>(std::llround(p.x() * kClipperScale)),
                       static_cast<cl::cInt>(std::llround(p.y() * kClipperScale)));
   }

@@ -25,6 +25,9 @@ using PolygonSet = std::vector<Polygon>;
 
 /// Integer scale used for Clipper: 1 unit = 1/kClipperScale metres.
 inline constexpr double kClipperScale = 1e7;
+/// Largest coordinate, metres, a polygon operation accepts (Clipper's range at kClipperScale is
+/// 4.6e11 m; far beyond any kit). @throws InputError from the Boolean operations past it.
+inline constexpr double kMaxCoordinate = 1e5;
 
 /// Twice-free signed area: positive for counter-clockwise rings, m^2.
 double SignedArea(const Ring& ring);

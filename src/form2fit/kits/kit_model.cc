@@ -32,10 +32,11 @@ constexpr double kAreaEps = 1e-8;
 g::Ring ParseRing(const JsonField& f) {
   f.ExpectArray(3);
   g::Ring ring;
+  const double lim = kMaxKitExtent / kMm;
   for (size_t i = 0; i < f.size(); ++i) {
     JsonField p = f.At(i);
     p.ExpectArray(2);
-    ring.emplace_back(p.At(size_t{0}).Number() * kMm, p.At(size_t{1}).Number() * kMm);
+    ring.emplace_back(p.At(size_t{0}).NumberIn(-lim, lim) * kMm, p.At(size_t{1}).NumberIn(-lim, lim) * kMm);
   }
   if (!g::IsSimple(ring)) f.Fail("outline crosses itself");
   if (std::fabs(g::SignedArea(ring)) < 1e-6) f.Fail("outline has (near) zero area");
@@ -82,6 +83,13 @@ g::TriangleMesh ImportMesh(const std::filesystem::path& mesh_path, const MeshImp
     else if (import.up != 'z') throw InputError(fmt::format("{}: up axis must be x, y or z, got '{}'", mesh_path.string(), import.up));
   }
   g::ScaleMesh(mesh, import.scale);
+  // Geometry (Clipper) has a range; a vertex beyond it is a corrupt file or an absurd scale. Parts
+  // of a sane size but too large for a kit are refused later, where the kit is laid out.
+  for (size_t i = 0; i < mesh.vertices.size(); ++i)
+    if (!(mesh.vertices[i].cwiseAbs().maxCoeff() <= g::kMaxCoordinate))
+      throw InputError(fmt::format("{}: vertex {} is at ({:.4g}, {:.4g}, {:.4g}) m after scaling by [{}, {}, {}], beyond the {:.0g} m geometry handles",
+                                   mesh_path.string(), i, mesh.vertices[i].x(), mesh.vertices[i].y(), mesh.vertices[i].z(), import.scale.x(),
+                                   import.scale.y(), import.scale.z(), g::kMaxCoordinate));
   return mesh;
 }
 
@@ -219,11 +227,11 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
   const JsonField plate = root.At("plate");
   const JsonField size = plate.At("size_mm");
   size.ExpectArray(2);
-  kit.plate_width = size.At(size_t{0}).Number() * kMm;
-  kit.plate_depth = size.At(size_t{1}).Number() * kMm;
+  kit.plate_width = size.At(size_t{0}).NumberIn(-kMaxKitExtent / kMm, kMaxKitExtent / kMm) * kMm;
+  kit.plate_depth = size.At(size_t{1}).NumberIn(-kMaxKitExtent / kMm, kMaxKitExtent / kMm) * kMm;
   if (!(kit.plate_width > 0)) size.At(size_t{0}).Fail("must be > 0");
   if (!(kit.plate_depth > 0)) size.At(size_t{1}).Fail("must be > 0");
-  kit.thickness = plate.At("thickness_mm").Number() * kMm;
+  kit.thickness = plate.At("thickness_mm").NumberIn(-kMaxKitExtent / kMm, kMaxKitExtent / kMm) * kMm;
   if (!(kit.thickness > 0)) plate.At("thickness_mm").Fail(fmt::format("must be > 0, got {}", kit.thickness / kMm));
   if (plate.Has("gray")) kit.plate_gray = plate.At("gray").NumberIn(0, 1);
   if (root.Has("clearance_mm")) kit.clearance = root.At("clearance_mm").NumberIn(0.2, 20) * kMm;
@@ -250,8 +258,9 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
     slot.object = int(it - names.begin());
     const JsonField pose = s.At("pose");
     pose.ExpectArray(3);
-    slot.X_KH = g::Pose2{pose.At(size_t{0}).Number() * kMm, pose.At(size_t{1}).Number() * kMm,
-                         g::WrapAngle(pose.At(size_t{2}).Number() * kDeg)};
+    slot.X_KH = g::Pose2{pose.At(size_t{0}).NumberIn(-kMaxKitExtent / kMm, kMaxKitExtent / kMm) * kMm,
+                         pose.At(size_t{1}).NumberIn(-kMaxKitExtent / kMm, kMaxKitExtent / kMm) * kMm,
+                         g::WrapAngle(pose.At(size_t{2}).NumberIn(-3600, 3600) * kDeg)};
     slot.depth = s.At("depth_mm").Number() * kMm;
     if (!(slot.depth > 0 && slot.depth < kit.thickness - 1e-3))
       s.At("depth_mm").Fail(fmt::format("must be in (0, plate thickness - 1 mm = {:.1f}), got {}", kit.thickness / kMm - 1, slot.depth / kMm));

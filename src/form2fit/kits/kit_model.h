@@ -71,6 +71,12 @@ struct KitModel {
   double BoundingRadius() const;
 };
 
+/// Largest size, metres, of a number in a kit file (plate, outline coordinates, slot offsets):
+/// far beyond any kit (the kit half of the table is 464 x 720 mm, which the loader checks with
+/// its own message), so a larger one is a corrupt file, refused by field before any geometry runs
+/// on it. (Meshes are scaled first; ImportMesh refuses vertices beyond geometry::kMaxCoordinate.)
+inline constexpr double kMaxKitExtent = 100.0;
+
 /// Highest cavity layer a kit may have.
 inline constexpr int kMaxLayer = 8;
 
@@ -96,7 +102,7 @@ struct MeshImport {
 };
 
 /// Reads a mesh, turns its up axis to +z and scales it (no re-centring).
-/// @throws InputError naming the file.
+/// @throws InputError naming the file, also for a vertex beyond geometry::kMaxCoordinate.
 geometry::TriangleMesh ImportMesh(const std::filesystem::path& mesh_path, const MeshImport& import);
 
 /// Builds an object type from a mesh (re-centred so that O is the footprint centroid at the bottom).

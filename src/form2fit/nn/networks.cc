@@ -1,11 +1,15 @@
 #include "form2fit/nn/networks.h"
 
 #include <cmath>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/json.h"
+#include "form2fit/common/strings.h"
+#include "form2fit/nn/torch_archive.h"
 
 namespace form2fit::nn {
 
@@ -139,32 +143,48 @@ Fcn MakeNetwork(const std::string& name, const NetworkOptions& options) {
   throw InputError(fmt::format("--nets: unknown network \"{}\" (suction, place, matching)", name));
 }
 
-void SaveNetwork(Fcn& net, const std::filesystem::path& path) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
+std::string TorchErrorLine(const std::exception& e) {
+  const auto* c10_error = dynamic_cast<const c10::Error*>(&e);
+  std::string what = c10_error ? c10_error->what_without_backtrace() : e.what();
+  if (const auto nl = what.find('\n'); nl != std::string::npos) what.resize(nl);
+  return PrintableText(what);
+}
+
+namespace {
+
+// torch::save into memory, then one atomic write.
+template <typename T>
+void SaveTorchArchive(T& value, const std::filesystem::path& path, const char* what) {
+  std::ostringstream bytes;
   try {
-    torch::save(net, tmp.string());
+    torch::save(value, bytes);
   } catch (const c10::Error& e) {
-    throw InputError(fmt::format("{}: cannot write network weights: {}", tmp.string(), e.what_without_backtrace()));
+    throw InputError(fmt::format("{}: cannot write {}: {}", path.string(), what, e.what_without_backtrace()));
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError(fmt::format("{}: cannot rename into place: {}", path.string(), ec.message()));
+  WriteFileAtomic(path, bytes.str());
+}
+
+}  // namespace
+
+void SaveNetwork(Fcn& net, const std::filesystem::path& path) { SaveTorchArchive(net, path, "network weights"); }
+
+void SaveOptimizer(torch::optim::Optimizer& optimizer, const std::filesystem::path& path) {
+  SaveTorchArchive(optimizer, path, "the optimiser state");
 }
 
 void LoadNetwork(Fcn& net, const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw MissingFileError(fmt::format("{}: cannot read network weights: no such file", path.string()));
+  std::istringstream archive(ReadTorchArchive(path, "network weights"));
   // libtorch replaces each tensor by the stored one without comparing shapes: check them, so
   // that weights of another profile never load silently.
   std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
   for (const auto& p : net->named_parameters()) shapes.emplace_back(p.key(), p.value().sizes().vec());
   for (const auto& b : net->named_buffers()) shapes.emplace_back(b.key(), b.value().sizes().vec());
   try {
-    torch::load(net, path.string());
+    torch::load(net, archive);
   } catch (const c10::Error& e) {
-    std::string what = e.what_without_backtrace();
-    if (const auto nl = what.find('\n'); nl != std::string::npos) what.resize(nl);
-    throw InputError(fmt::format("{}: cannot read network weights: {}", path.string(), what));
+    throw InputError(fmt::format("{}: cannot read network weights: {}", path.string(), TorchErrorLine(e)));
+  } catch (const std::exception& e) {  // TorchScript's own errors (a corrupt archive's type names)
+    throw InputError(fmt::format("{}: cannot read network weights: {}", path.string(), TorchErrorLine(e)));
   }
   size_t i = 0;
   auto check = [&](const std::string& name, const torch::Tensor& t) {

@@ -74,8 +74,15 @@ namespace form2fit::nn {
 
 /// The three networks by name: "suction", "place" (map networks), "matching".
 Fcn MakeNetwork(const std::string& name, const NetworkOptions& options);
-/// Writes the weights to PATH.tmp and renames it to PATH.
+/// Writes the weights atomically (common/json.h WriteFileAtomic: a full disk is a WriteError
+/// naming the file, nothing half-written is left). The archive is made in memory first: libtorch's
+/// file writer aborts the process from a destructor when a write fails.
 void SaveNetwork(Fcn& net, const std::filesystem::path& path);
+/// The optimiser's state, likewise (training checkpoints).
+void SaveOptimizer(torch::optim::Optimizer& optimizer, const std::filesystem::path& path);
+/// The first line of a libtorch error (without its backtrace), printable: for "FILE: cannot read
+/// ...: LINE" messages.
+std::string TorchErrorLine(const std::exception& e);
 /// Reads weights saved by SaveNetwork into `net` (whose options must match).
 /// @throws InputError "PATH: cannot read network weights: ..." on a missing, corrupt or
 /// mismatched file.

@@ -21,6 +21,7 @@
 #include "form2fit/nn/losses.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/nn/networks.h"
+#include "form2fit/nn/torch_archive.h"
 #include "form2fit/nn/training_data.h"
 
 namespace form2fit::nn {
@@ -614,10 +615,11 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
     seconds_before = state.seconds;
     LoadNetwork(net, run.files.checkpoint_dir / *state.weights);
     const fs::path opt_path = run.files.checkpoint_dir / *state.optimizer;
+    std::istringstream archive(ReadTorchArchive(opt_path, "the optimiser state"));
     try {
-      torch::load(opt, opt_path.string());
-    } catch (const c10::Error& e) {
-      throw InputError(fmt::format("{}: cannot read the optimiser state: {}", opt_path.string(), e.what_without_backtrace()));
+      torch::load(opt, archive);
+    } catch (const std::exception& e) {  // c10::Error, TorchScript's errors
+      throw InputError(fmt::format("{}: cannot read the optimiser state: {}", opt_path.string(), TorchErrorLine(e)));
     }
   }
   const int steps = cfg.train.steps;
@@ -630,17 +632,23 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   };
   auto checkpoint = [&](int done) {
     const std::string weights = fmt::format("{}_step{:06d}.pt", name, done), optim = fmt::format("{}_step{:06d}_optimizer.pt", name, done);
-    SaveNetwork(net, run.files.checkpoint_dir / weights);
-    const fs::path opt_tmp = run.files.checkpoint_dir / (optim + ".tmp");
-    torch::save(opt, opt_tmp.string());
-    fs::rename(opt_tmp, run.files.checkpoint_dir / optim);
     const CheckpointState before = state;
-    state.current = name;
-    state.step = done;
-    state.weights = weights;
-    state.optimizer = optim;
-    state.seconds = elapsed();
-    run.files.WriteState(state);
+    try {
+      SaveNetwork(net, run.files.checkpoint_dir / weights);
+      SaveOptimizer(opt, run.files.checkpoint_dir / optim);
+      state.current = name;
+      state.step = done;
+      state.weights = weights;
+      state.optimizer = optim;
+      state.seconds = elapsed();
+      run.files.WriteState(state);  // the checkpoint exists once this file names it
+    } catch (const WriteError&) {  // a full disk: the previous checkpoint stands, nothing new is left
+      state = before;
+      std::error_code rm;
+      fs::remove(run.files.checkpoint_dir / weights, rm);
+      fs::remove(run.files.checkpoint_dir / optim, rm);
+      throw;
+    }
     run.files.RemoveStale(before, state);
   };
   auto log_row = [&](int done, double loss) {
@@ -836,15 +844,22 @@ TrainResult Train(const TrainConfig& cfg) {
 
   int steps_this_run = 0;
   const RunContext run{cfg, *samples, norm, ws, device, files, &steps_this_run};
-  for (const std::string& name : kNetOrder) {
-    if (std::find(cfg.train.nets.begin(), cfg.train.nets.end(), name) == cfg.train.nets.end()) continue;
-    if (state.finished.contains(name)) continue;
-    TrainNetwork(name, run, state);
+  Json model;
+  try {
+    for (const std::string& name : kNetOrder) {
+      if (std::find(cfg.train.nets.begin(), cfg.train.nets.end(), name) == cfg.train.nets.end()) continue;
+      if (state.finished.contains(name)) continue;
+      TrainNetwork(name, run, state);
+    }
+    CarryOverFromInit(cfg, state);
+    model = ModelJson(cfg, set, state, commit);
+    WriteCsvLog(cfg.out, state.log);
+    WriteJsonFile(cfg.out / "model.json", model);  // last: the model is complete once this exists
+  } catch (const WriteError& e) {
+    throw WriteError(fmt::format("{}; training stopped, its last checkpoint kept ({}): free space and rerun with --resume", e.what(),
+                                 state.current ? fmt::format("{} step {}", *state.current, state.step)
+                                               : fmt::format("{} network(s) finished", state.finished.size())));
   }
-  CarryOverFromInit(cfg, state);
-  const Json model = ModelJson(cfg, set, state, commit);
-  WriteJsonFile(cfg.out / "model.json", model);
-  WriteCsvLog(cfg.out, state.log);
   fs::remove_all(files.checkpoint_dir, ec);
   return TrainResult::FromModelJson(model, (cfg.out / "model.json").string());
 }

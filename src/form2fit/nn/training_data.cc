@@ -95,10 +95,10 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
       for (size_t k = 0; k < n; ++k) {
         const data::StepSample& s = samples[k];
         const data::DisassemblyStep& st = s.record.step;
-        auto base = [&](bool kit_half) {
+        auto base = [&, sequence = seq](bool kit_half) {  // a copy: C++17 lambdas cannot capture a structured binding
           MapSample m;
           m.source = static_cast<int>(source);
-          m.sequence = seq;
+          m.sequence = sequence;
           m.step = static_cast<int>(k);
           m.split = split;
           m.kit_half = kit_half;

@@ -13,5 +13,11 @@ TEST(SplitCommaList, KeepsOrderAndEmptyItems) {
   EXPECT_EQ(SplitCommaList("a,"), (std::vector<std::string>{"a", ""}));
 }
 
+TEST(PrintableText, WritesEveryByteOutsidePrintableAsciiAsAnEscape) {
+  EXPECT_EQ(PrintableText("last read: '2\xff\n'"), "last read: '2\\xff\\x0a'");
+  EXPECT_EQ(PrintableText("caf\xc3\xa9"), "caf\\xc3\\xa9");
+  EXPECT_EQ(PrintableText("plain [1, 2]"), "plain [1, 2]");
+}
+
 }  // namespace
 }  // namespace form2fit

@@ -13,6 +13,18 @@ namespace {
 
 using namespace testing;  // NOLINT(build/namespaces): the shared test shapes
 
+TEST(Polygon, BooleansRefuseCoordinatesBeyondTheirRangeWithAnInputError) {
+  const Polygon near{{{0, 0}, {1, 0}, {1, 1}, {0, 1}}, {}};
+  const Polygon far{{{0, 0}, {1, 0}, {1, 2 * kMaxCoordinate}, {0, 1}}, {}};
+  EXPECT_NO_THROW(Union({near}));
+  try {
+    Union({near, far});
+    FAIL() << "no error";
+  } catch (const InputError& e) {  // not Clipper's own exception, which the CLI cannot name
+    EXPECT_NE(std::string(e.what()).find("is outside the +-1e+05 m polygons may span"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Polygon, SignedAreaIsPositiveForCcwAndNegativeForCw) {
   Ring ccw = MakeRectangle(2, 3).outer;
   EXPECT_NEAR(SignedArea(ccw), 6, kExactTol);

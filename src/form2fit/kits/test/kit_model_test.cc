@@ -152,3 +152,35 @@ TEST(KitModel, HoleOutsideTheOutlineIsAnError) {
 
 }  // namespace
 }  // namespace form2fit::kits
+
+namespace form2fit::kits {
+namespace {
+
+// Numbers no kit has (the fuzzer's 1e300) are refused by field before Clipper
+// sees them: Clipper throws its own exception outside its range (fuzz/regressions/kit, mesh).
+TEST(KitModel, NumbersBeyondAHundredMetresAreRefusedByField) {
+  Json j = Json::parse(kGoodKit);
+  j["objects"]["block"]["outline_mm"][1][0] = 1e300;
+  EXPECT_NE(ErrorOf(j.dump()).find("bad.json: objects.block.outline_mm[1][0]: must be in [-100000, 100000]"), std::string::npos) << ErrorOf(j.dump());
+  j = Json::parse(kGoodKit);
+  j["slots"][0]["pose"][0] = 2e5;
+  EXPECT_NE(ErrorOf(j.dump()).find("bad.json: slots[0].pose[0]: must be in [-100000, 100000]"), std::string::npos) << ErrorOf(j.dump());
+  j = Json::parse(kGoodKit);
+  j["plate"]["size_mm"][1] = 1e12;
+  EXPECT_NE(ErrorOf(j.dump()).find("bad.json: plate.size_mm[1]: must be in [-100000, 100000]"), std::string::npos) << ErrorOf(j.dump());
+}
+
+TEST(KitModel, AMeshVertexBeyondTheGeometrysRangeIsRefusedNamingTheFile) {
+  const auto path = std::filesystem::temp_directory_path() / "form2fit_far_vertex.obj";
+  std::ofstream(path) << "v 0 0 0\nv 10 0 0\nv 0 1e9 5\nf 1 2 3\n";  // millimetres: 1000 km
+  try {
+    ImportMesh(path, MeshImport{});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path.string() + ": vertex 2 is at (0, 1e+06, 0.005) m"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace form2fit::kits

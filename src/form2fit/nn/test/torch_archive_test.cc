@@ -1,0 +1,97 @@
+#include "form2fit/nn/torch_archive.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+#include "form2fit/nn/networks.h"
+#include "form2fit/perception/test/test_util.h"
+
+namespace form2fit::nn {
+namespace {
+
+namespace fs = std::filesystem;
+using perception::testing::MessageOf;
+
+struct SavedNetwork {
+  fs::path dir, path;
+  std::string bytes;
+};
+
+SavedNetwork Save(const std::string& name) {
+  SavedNetwork s;
+  s.dir = fs::temp_directory_path() / ("form2fit_torch_archive_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(s.dir);
+  fs::create_directories(s.dir);
+  s.path = s.dir / "suction.pt";
+  NetworkOptions o = ProfileNetworkOptions("cpu");
+  o.base_channels = 2;
+  Fcn net = MakeMapNetwork(o);
+  SaveNetwork(net, s.path);
+  std::ifstream in(s.path, std::ios::binary);
+  s.bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return s;
+}
+
+void Write(const fs::path& path, const std::string& bytes) { std::ofstream(path, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size())); }
+
+Fcn SmallMapNetwork() {
+  NetworkOptions o = ProfileNetworkOptions("cpu");
+  o.base_channels = 2;
+  return MakeMapNetwork(o);
+}
+
+TEST(TorchArchive, WhatSaveNetworkWritesReadsBackWholeAndLoads) {
+  const SavedNetwork s = Save("whole");
+  EXPECT_EQ(ReadTorchArchive(s.path, "network weights"), s.bytes);
+  Fcn net = SmallMapNetwork();
+  EXPECT_NO_THROW(LoadNetwork(net, s.path));
+  fs::remove_all(s.dir);
+}
+
+TEST(TorchArchive, ATruncatedFileIsRefusedByName) {
+  const SavedNetwork s = Save("truncated");
+  for (const size_t keep : {s.bytes.size() - 1, s.bytes.size() / 2, size_t{10}, size_t{0}}) {
+    Write(s.path, s.bytes.substr(0, keep));
+    const std::string m = MessageOf([&] { ReadTorchArchive(s.path, "network weights"); });
+    EXPECT_NE(m.find(s.path.string() + ": cannot read network weights: not a complete libtorch archive"), std::string::npos) << keep << ": " << m;
+  }
+  fs::remove_all(s.dir);
+}
+
+// The finding of fuzz/regressions/model: a directory size libtorch's reader would allocate whole.
+TEST(TorchArchive, ADirectoryClaimingMoreThanTheFileIsRefusedBeforeLibtorchAllocatesIt) {
+  const SavedNetwork s = Save("directory");
+  std::string bad = s.bytes;
+  const size_t end64 = bad.rfind(std::string("PK\x06\x06", 4));
+  ASSERT_NE(end64, std::string::npos);
+  for (int i = 0; i < 8; ++i) bad[end64 + 40 + i] = i < 5 ? '\x7f' : '\0';  // the directory's size: ~0.5 TB
+  Write(s.path, bad);
+  const std::string m = MessageOf([&] { Fcn net = SmallMapNetwork(); LoadNetwork(net, s.path); });
+  EXPECT_NE(m.find("not a complete libtorch archive (its directory claims"), std::string::npos) << m;
+  fs::remove_all(s.dir);
+}
+
+TEST(TorchArchive, ARecordReachingPastTheEndIsRefused) {
+  const SavedNetwork s = Save("record");
+  std::string bad = s.bytes;
+  const size_t central = bad.find(std::string("PK\x01\x02", 4));
+  ASSERT_NE(central, std::string::npos);
+  for (const int field : {20, 24})  // compressed and uncompressed sizes of the first record
+    for (int i = 0; i < 4; ++i) bad[central + field + i] = i == 3 ? '\x10' : '\0';
+  Write(s.path, bad);
+  const std::string m = MessageOf([&] { ReadTorchArchive(s.path, "network weights"); });
+  EXPECT_NE(m.find("claims 268435456 bytes"), std::string::npos) << m;
+  fs::remove_all(s.dir);
+}
+
+TEST(TorchArchive, AMissingFileIsAMissingFileError) {
+  EXPECT_THROW(ReadTorchArchive("/nonexistent/suction.pt", "network weights"), MissingFileError);
+}
+
+}  // namespace
+}  // namespace form2fit::nn
