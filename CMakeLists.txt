@@ -190,11 +190,14 @@ add_test(NAME full_disk COMMAND ${CMAKE_SOURCE_DIR}/scripts/full_disk_test.sh ${
 set_tests_properties(full_disk PROPERTIES LABELS "cli")
 # The installed tree: relocatable, and a project of its own (examples/plan_heightmap) builds
 # against it with find_package(form2fit) and plans with a shipped model.
-add_test(NAME install COMMAND ${CMAKE_SOURCE_DIR}/scripts/install_test.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(install PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
 # The Debian package (cpack -G DEB): its dependencies, its contents, and its tool run unpacked.
-add_test(NAME package COMMAND ${CMAKE_SOURCE_DIR}/scripts/package_test.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(package PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
+# Both check the Python package too, which sanitizer builds do not make (below).
+if(NOT FORM2FIT_SANITIZE)
+  add_test(NAME install COMMAND ${CMAKE_SOURCE_DIR}/scripts/install_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(install PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
+  add_test(NAME package COMMAND ${CMAKE_SOURCE_DIR}/scripts/package_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(package PROPERTIES LABELS "cli" RESOURCE_LOCK build_install)
+endif()
 
 # The Python package (python/CMakeLists.txt): BUILD/python/form2fit, its pytest tests. Not in
 # sanitizer builds: Debian's interpreter is not instrumented (the sanitizers' runtime would have to

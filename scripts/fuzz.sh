@@ -122,7 +122,7 @@ for t in "${names[@]}"; do
   budget=(-max_total_time="$seconds")
   [ -n "$runs" ] && budget=(-runs="$runs")
   log="$bdir/fuzz/$t.log"
-  echo "fuzz: $t (${runs:+$runs inputs}${runs:-$seconds s})"
+  echo "fuzz: $t ($([ -n "$runs" ] && echo "$runs inputs" || echo "$seconds s"))"
   start=$(date +%s.%N)
   result=ok
   "$bdir/fuzz/${t}_fuzz" "${limits[@]}" -timeout="$(timeout_of "$t")" "${budget[@]}" -print_final_stats=1 \

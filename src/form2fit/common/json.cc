@@ -44,7 +44,7 @@ void WriteFileAtomic(const std::filesystem::path& path, const std::string& bytes
     std::error_code ec;
     std::filesystem::remove(tmp, ec);
     throw WriteError(fmt::format("{}: {}: {}{}", tmp.string(), what, std::strerror(err),
-                                 err == ENOSPC || err == EDQUOT ? " (the file system is full: free space, then run again)" : ""));
+                                 err == ENOSPC || err == EDQUOT ? " (the file system is full)" : ""));
   };
   size_t done = 0;
   while (done < bytes.size()) {

@@ -20,8 +20,8 @@ void WriteJsonFile(const std::filesystem::path& path, const Json& json);
 
 /// Writes bytes atomically: `path.tmp` is written, closed and renamed over `path`. Not fsynced:
 /// atomic against a killed process, not against a power cut.
-/// @throws WriteError "PATH.tmp: write failed: No space left on device (the file system is full:
-/// ...)" and the like, with `path.tmp` removed and `path` untouched.
+/// @throws WriteError "PATH.tmp: write failed: No space left on device (the file system is
+/// full)" and the like, with `path.tmp` removed and `path` untouched.
 void WriteFileAtomic(const std::filesystem::path& path, const std::string& bytes);
 
 /// A view of one JSON object with its location, for field-by-field validation.

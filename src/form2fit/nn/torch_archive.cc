@@ -1,5 +1,6 @@
 #include "form2fit/nn/torch_archive.h"
 
+#include <array>
 #include <cstdint>
 #include <fstream>
 #include <optional>
@@ -62,6 +63,22 @@ std::optional<Directory> FindDirectory(const Bytes& b, std::string* why) {
   return std::nullopt;
 }
 
+// CRC-32 (the zip one: reflected polynomial 0xedb88320), table-driven.
+uint32_t Crc32(const char* data, size_t n) {
+  static const auto table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  uint32_t c = 0xffffffffu;
+  for (size_t i = 0; i < n; ++i) c = table[(c ^ static_cast<unsigned char>(data[i])) & 0xff] ^ (c >> 8);
+  return c ^ 0xffffffffu;
+}
+
 // The zip64 extra field's values for the central entry's fields that are 0xffffffff.
 bool ReadZip64Extra(const Bytes& b, uint64_t extra, uint64_t extra_len, uint64_t* uncompressed, uint64_t* compressed, uint64_t* local) {
   for (uint64_t at = extra; at + 4 <= extra + extra_len;) {
@@ -114,6 +131,10 @@ std::string ReadTorchArchive(const std::filesystem::path& path, const std::strin
     if (!b.Has(local, kLocalHeaderSize) || b.Le(local, 4) != kLocalHeader) fail(fmt::format("record '{}' has no local header at {}", name, local));
     const uint64_t data = local + kLocalHeaderSize + b.Le(local + 26, 2) + b.Le(local + 28, 2);
     if (!b.Has(data, compressed)) fail(fmt::format("record '{}' claims {} bytes at {}, the file has {}", name, compressed, data, b.size()));
+    // libtorch does not check the CRCs: a changed byte in a stored record (the pickled module
+    // state, a tensor) would reach its unpickler, which allocates whatever lengths it reads.
+    if (method == kStored && Crc32(bytes.data() + data, compressed) != b.Le(at + 16, 4))
+      fail(fmt::format("record '{}' is damaged: its CRC-32 does not match", name));
     at += kCentralHeaderSize + name_len + extra_len + comment_len;
   }
   return bytes;

@@ -89,6 +89,22 @@ TEST(TorchArchive, ARecordReachingPastTheEndIsRefused) {
   fs::remove_all(s.dir);
 }
 
+// fuzz/regressions/model/directory_claims_27_gb: one changed byte in the pickled module state
+// made libtorch's unpickler ask for 27 GB (std::bad_alloc in a release build, an abort under
+// AddressSanitizer); the record's CRC-32 catches it first.
+TEST(TorchArchive, AChangedByteInAStoredRecordIsCaughtByItsCrc) {
+  const SavedNetwork s = Save("crc");
+  std::string bad = s.bytes;
+  const size_t pkl = bad.find("data.pkl");  // the first occurrence is its local header's name
+  ASSERT_NE(pkl, std::string::npos);
+  const size_t at = pkl + 8 + 64;  // inside the record (after the name and the alignment padding)
+  bad[at] = static_cast<char>(bad[at] ^ 0x40);
+  Write(s.path, bad);
+  const std::string m = MessageOf([&] { Fcn net = SmallMapNetwork(); LoadNetwork(net, s.path); });
+  EXPECT_NE(m.find("is damaged: its CRC-32 does not match"), std::string::npos) << m;
+  fs::remove_all(s.dir);
+}
+
 TEST(TorchArchive, AMissingFileIsAMissingFileError) {
   EXPECT_THROW(ReadTorchArchive("/nonexistent/suction.pt", "network weights"), MissingFileError);
 }

@@ -60,7 +60,7 @@ TEST(SuctionSeal, CoveredObjectDoesNotSeal) {
 TEST(SuctionTool, FailedSealLeavesTheSceneAsItWas) {
   World world(BlockScene(false));
   world.Settle();
-  const auto before = world.ObjectPose(0).translation();
+  const Eigen::Vector3d before = world.ObjectPose(0).translation();  // a copy: `auto` would be a view into the temporary pose
   SuctionTool tool(world);
   robot::PickPlaceAction a;
   a.p_W = Eigen::Vector3d(0.35, 0.2, 0);
