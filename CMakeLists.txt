@@ -31,6 +31,7 @@ pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # nn/torch_archive: the CRCs of a weight file's deflated records
 find_package(Torch REQUIRED)  # Debian's libtorch-dev, or a CUDA libtorch given by -DTorch_DIR
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
@@ -112,7 +113,7 @@ form2fit_module(kits DEPS form2fit_geometry)  # kit files, kit geometry, kits ma
 form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot form2fit_kits PRIVATE_DEPS mujoco::mujoco)
-form2fit_module(nn DEPS form2fit_data PRIVATE_DEPS ${TORCH_LIBRARIES})
+form2fit_module(nn DEPS form2fit_data PRIVATE_DEPS ${TORCH_LIBRARIES} ZLIB::ZLIB)
 form2fit_module(planning DEPS form2fit_nn)
 form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
 form2fit_module(eval DEPS form2fit_sim form2fit_planning form2fit_nn form2fit_data form2fit_collect)

@@ -19,6 +19,7 @@ packages=(
   libtinyobjloader-dev     # Wavefront OBJ meshes
   nlohmann-json3-dev       # kit files, metadata
   libcli11-dev             # the command line
+  zlib1g-dev               # inflating weight files' records to check their CRCs
   libfmt-dev               # formatting
   libgtest-dev libgmock-dev libbenchmark-dev
   assimp-testmodels        # third-party OBJ/STL files the kit-maker tests read (not made here)

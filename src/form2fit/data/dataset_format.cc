@@ -61,7 +61,7 @@ Json ChangeMaskJson(const perception::ChangeMaskOptions& o) {
 
 /// Reads an 8-bit 0/255 mask of the given size. @throws InputError naming the file.
 cv::Mat ReadMask(const fs::path& path, int rows, int cols) {
-  cv::Mat m = perception::ReadImageFile(path);
+  cv::Mat m = perception::ReadPngFile(path);
   if (m.type() != CV_8UC1)
     throw InputError(fmt::format("{}: expected an 8-bit 1-channel PNG, got {}", path.string(), perception::DescribeType(m.type())));
   if (m.rows != rows || m.cols != cols)
@@ -84,7 +84,7 @@ cv::Mat TruthToPng(const cv::Mat& labels, const std::string& what, int rows, int
 }
 
 cv::Mat ReadTruthPng(const fs::path& path, int rows, int cols) {
-  const cv::Mat m = perception::ReadImageFile(path);
+  const cv::Mat m = perception::ReadPngFile(path);
   if (m.type() != CV_16UC1)
     throw InputError(fmt::format("{}: expected a 16-bit 1-channel PNG, got {}", path.string(), perception::DescribeType(m.type())));
   if (m.rows != rows || m.cols != cols)

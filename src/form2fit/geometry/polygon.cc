@@ -65,7 +65,7 @@ cl::Path ToPath(const Ring& ring) {
     // Clipper throws (and std::llround overflows) outside its range; callers check their inputs'
     // units (kits: kMaxKitExtent), this is the last line.
     if (!(std::fabs(p.x()) <= kMaxCoordinate && std::fabs(p.y()) <= kMaxCoordinate))
-      throw InputError(fmt::format("polygon point ({}, {}) m is outside the +-{:.0g} m polygons may span", p.x(), p.y(), kMaxCoordinate));
+      throw GeometryError(fmt::format("polygon point ({}, {}) m is outside the +-{:.0g} m polygons may span", p.x(), p.y(), kMaxCoordinate));
     path.emplace_back(static_cast<cl::cInt>(std::llround(p.x() * kClipperScale)),
                       static_cast<cl::cInt>(std::llround(p.y() * kClipperScale)));
   }
@@ -119,7 +119,10 @@ PolygonSet Boolean(cl::ClipType type, const PolygonSet& a, const PolygonSet& b) 
   clipper.AddPaths(pa, cl::ptSubject, true);
   clipper.AddPaths(pb, cl::ptClip, true);
   cl::PolyTree tree;
-  F2F_CHECK(clipper.Execute(type, tree, cl::pftNonZero, cl::pftNonZero), "Clipper boolean failed");
+  // Clipper 6.4.2's Execute fails on some degenerate input (near-coincident edges of a corrupt
+  // mesh, found by fuzz/regressions/mesh): the input's fault, not ours.
+  if (!clipper.Execute(type, tree, cl::pftNonZero, cl::pftNonZero))
+    throw GeometryError("a polygon operation failed on degenerate outlines (Clipper could not resolve their edges)");
   return FromTree(tree);
 }
 

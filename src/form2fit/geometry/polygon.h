@@ -10,6 +10,7 @@
 
 #include <vector>
 
+#include "form2fit/common/error.h"
 #include "form2fit/geometry/transform.h"
 #include "form2fit/geometry/workspace.h"
 
@@ -26,8 +27,16 @@ using PolygonSet = std::vector<Polygon>;
 /// Integer scale used for Clipper: 1 unit = 1/kClipperScale metres.
 inline constexpr double kClipperScale = 1e7;
 /// Largest coordinate, metres, a polygon operation accepts (Clipper's range at kClipperScale is
-/// 4.6e11 m; far beyond any kit). @throws InputError from the Boolean operations past it.
+/// 4.6e11 m; far beyond any kit). @throws GeometryError from the Boolean operations past it.
 inline constexpr double kMaxCoordinate = 1e5;
+
+/// A polygon operation that cannot run on its input: a point beyond kMaxCoordinate, or a
+/// degenerate outline Clipper cannot resolve (its Execute fails). Input-driven, so an InputError;
+/// callers that know the file add its name (kits::ObjectFromMesh, kits::ParseObject).
+class GeometryError : public InputError {
+ public:
+  using InputError::InputError;
+};
 
 /// Twice-free signed area: positive for counter-clockwise rings, m^2.
 double SignedArea(const Ring& ring);

@@ -93,9 +93,11 @@ g::TriangleMesh ImportMesh(const std::filesystem::path& mesh_path, const MeshImp
   return mesh;
 }
 
-ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path, const MeshImport& import,
-                           double gray, int symmetry) {
-  g::TriangleMesh mesh = ImportMesh(mesh_path, import);
+namespace {
+
+// ObjectFromMesh's body, on the imported mesh.
+ObjectModel ObjectFromMeshGeometry(const std::string& name, const std::filesystem::path& mesh_path, g::TriangleMesh mesh,
+                                   double gray, int symmetry) {
   g::PolygonSet footprint = g::Footprint(mesh, kMeshFootprintTolerance);
   if (footprint.empty() || g::Area(footprint) < 1e-6)
     throw InputError(fmt::format("{}: footprint is empty or under 1 mm^2 after scaling", mesh_path.string()));
@@ -121,6 +123,17 @@ ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path&
   double top = TopHeightAt(mesh, s);
   o.suction_point_O = Eigen::Vector3d(s.x(), s.y(), std::isfinite(top) ? top : o.height);
   return o;
+}
+
+}  // namespace
+
+ObjectModel ObjectFromMesh(const std::string& name, const std::filesystem::path& mesh_path, const MeshImport& import,
+                           double gray, int symmetry) {
+  try {
+    return ObjectFromMeshGeometry(name, mesh_path, ImportMesh(mesh_path, import), gray, symmetry);
+  } catch (const g::GeometryError& e) {  // a degenerate mesh: name it
+    throw InputError(fmt::format("{}: {}", mesh_path.string(), e.what()));
+  }
 }
 
 ObjectModel ParseObject(const JsonField& entry, const std::string& name, const std::filesystem::path& base_dir) {
@@ -216,8 +229,23 @@ g::Polygon KitModel::PlateOutline() const { return g::MakeRectangle(plate_width,
 
 double KitModel::BoundingRadius() const { return std::hypot(plate_width, plate_depth) / 2; }
 
+namespace {
+KitModel ParseKitFields(const Json& json, const std::string& context, const std::filesystem::path& base_dir,
+                        const g::Workspace& workspace);
+}  // namespace
+
 KitModel ParseKit(const Json& json, const std::string& context, const std::filesystem::path& base_dir,
                   const g::Workspace& workspace) {
+  try {
+    return ParseKitFields(json, context, base_dir, workspace);
+  } catch (const g::GeometryError& e) {  // outlines Clipper cannot resolve: name the file
+    throw InputError(fmt::format("{}: {}", context, e.what()));
+  }
+}
+
+namespace {
+KitModel ParseKitFields(const Json& json, const std::string& context, const std::filesystem::path& base_dir,
+                        const g::Workspace& workspace) {
   const JsonField root(json, context, "");
   root.ExpectObject();
   KitModel kit;
@@ -332,6 +360,7 @@ KitModel ParseKit(const Json& json, const std::string& context, const std::files
   problems.ThrowIfAny();
   return kit;
 }
+}  // namespace
 
 KitModel LoadKit(const std::filesystem::path& path, const g::Workspace& workspace) {
   KitModel kit = ParseKit(ReadJsonFile(path), path.string(), path.parent_path(), workspace);

@@ -2,10 +2,12 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <fstream>
 #include <optional>
 
 #include <fmt/format.h>
+#include <zlib.h>
 
 #include "form2fit/common/error.h"
 #include "form2fit/common/strings.h"
@@ -63,20 +65,33 @@ std::optional<Directory> FindDirectory(const Bytes& b, std::string* why) {
   return std::nullopt;
 }
 
-// CRC-32 (the zip one: reflected polynomial 0xedb88320), table-driven.
-uint32_t Crc32(const char* data, size_t n) {
-  static const auto table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xffffffffu;
-  for (size_t i = 0; i < n; ++i) c = table[(c ^ static_cast<unsigned char>(data[i])) & 0xff] ^ (c >> 8);
-  return c ^ 0xffffffffu;
+uint32_t Crc32(const char* data, uint64_t n) {
+  return static_cast<uint32_t>(crc32_z(0L, reinterpret_cast<const Bytef*>(data), static_cast<z_size_t>(n)));
+}
+
+// Whether a raw deflate stream inflates to exactly `size` bytes of CRC-32 `crc`; inflated through
+// a small buffer, so a record claiming gigabytes allocates nothing.
+bool InflatesTo(const char* data, uint64_t n, uint64_t size, uint32_t crc) {
+  if (n > std::numeric_limits<uInt>::max()) return false;  // no deflated record of libtorch's is near 4 GB
+  z_stream z{};
+  if (inflateInit2(&z, -MAX_WBITS) != Z_OK) return false;
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data));
+  z.avail_in = static_cast<uInt>(n);
+  std::array<Bytef, 1 << 16> chunk;
+  uLong running = crc32_z(0L, Z_NULL, 0);
+  uint64_t total = 0;
+  int rc = Z_OK;
+  while (rc == Z_OK && total <= size) {
+    z.next_out = chunk.data();
+    z.avail_out = static_cast<uInt>(chunk.size());
+    rc = inflate(&z, Z_NO_FLUSH);
+    const size_t got = chunk.size() - z.avail_out;
+    running = crc32_z(running, chunk.data(), got);
+    total += got;
+    if (rc == Z_OK && got == 0 && z.avail_in == 0) break;  // input ended before the stream did
+  }
+  inflateEnd(&z);
+  return rc == Z_STREAM_END && total == size && static_cast<uint32_t>(running) == crc;
 }
 
 // The zip64 extra field's values for the central entry's fields that are 0xffffffff.
@@ -131,9 +146,12 @@ std::string ReadTorchArchive(const std::filesystem::path& path, const std::strin
     if (!b.Has(local, kLocalHeaderSize) || b.Le(local, 4) != kLocalHeader) fail(fmt::format("record '{}' has no local header at {}", name, local));
     const uint64_t data = local + kLocalHeaderSize + b.Le(local + 26, 2) + b.Le(local + 28, 2);
     if (!b.Has(data, compressed)) fail(fmt::format("record '{}' claims {} bytes at {}, the file has {}", name, compressed, data, b.size()));
-    // libtorch does not check the CRCs: a changed byte in a stored record (the pickled module
-    // state, a tensor) would reach its unpickler, which allocates whatever lengths it reads.
-    if (method == kStored && Crc32(bytes.data() + data, compressed) != b.Le(at + 16, 4))
+    // libtorch checks no CRC: a changed byte in a stored record (the pickled module state) would
+    // reach its unpickler, which allocates whatever lengths it reads, and one in a deflated record
+    // (the module's TorchScript source) its parser, which can crash on it.
+    const uint32_t crc = static_cast<uint32_t>(b.Le(at + 16, 4));
+    if (method == kStored ? Crc32(bytes.data() + data, compressed) != crc
+                          : !InflatesTo(bytes.data() + data, compressed, uncompressed, crc))
       fail(fmt::format("record '{}' is damaged: its CRC-32 does not match", name));
     at += kCentralHeaderSize + name_len + extra_len + comment_len;
   }

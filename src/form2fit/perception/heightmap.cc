@@ -363,10 +363,10 @@ Heightmap ReadHeightmap(const std::filesystem::path& dir, const std::string& pre
   const std::filesystem::path depth_path = DepthPngPath(dir, prefix);
   const std::filesystem::path unit_path = DepthUnitPath(dir, prefix);
   Heightmap hm;
-  hm.gray = ReadImageFile(gray_path);
+  hm.gray = ReadPngFile(gray_path);
   if (hm.gray.type() != CV_8UC1)
     throw InputError(fmt::format("{}: expected 8-bit single channel PNG", gray_path.string()));
-  const cv::Mat height_counts = ReadImageFile(depth_path);
+  const cv::Mat height_counts = ReadPngFile(depth_path);
   if (height_counts.type() != CV_16UC1)
     throw InputError(fmt::format("{}: expected 16-bit single channel PNG", depth_path.string()));
   if (height_counts.size() != hm.gray.size())

@@ -1,5 +1,6 @@
 #include "form2fit/perception/image_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -30,15 +31,17 @@ std::string DescribeType(int type) {
 
 // Through imdecode, so that a missing file and an undecodable one give different messages
 // (imread returns an empty Mat for both).
-cv::Mat ReadImageFile(const std::filesystem::path& path) {
+cv::Mat ReadPngFile(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     if (!std::filesystem::exists(path)) throw MissingFileError(fmt::format("{}: cannot open file", path.string()));
     throw InputError(fmt::format("{}: cannot open file", path.string()));
   }
   std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  cv::Mat image;
-  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  static constexpr unsigned char kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (bytes.size() < sizeof kPngSignature || !std::equal(std::begin(kPngSignature), std::end(kPngSignature), bytes.begin()))
+    throw InputError(fmt::format("{}: not a PNG file (no PNG signature in its first 8 bytes)", path.string()));
+  const cv::Mat image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   if (image.empty()) throw InputError(fmt::format("{}: cannot decode image", path.string()));
   return image;
 }

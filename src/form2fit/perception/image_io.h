@@ -24,9 +24,12 @@ inline constexpr const char* kDepthUnitKey = "depth_unit_m";
 /// Largest count a uint16 PNG holds.
 inline constexpr double kMaxPngCount = 65535.0;
 
-/// Reads any image OpenCV decodes, unchanged (depth, channels).
-/// @throws InputError "PATH: cannot open file" or "PATH: cannot decode image".
-cv::Mat ReadImageFile(const std::filesystem::path& path);
+/// Reads a PNG file, unchanged (depth, channels). Only PNG: every image form2fit reads is one, and
+/// OpenCV would otherwise hand other signatures to other decoders (GDAL's among them, which
+/// writes the bytes to a temporary file and parses dozens of formats).
+/// @throws InputError "PATH: cannot open file", "PATH: not a PNG file ..." or "PATH: cannot decode
+/// image".
+cv::Mat ReadPngFile(const std::filesystem::path& path);
 
 /// Encodes `image` as PNG and writes it atomically. @throws InputError "PATH: cannot encode PNG (TYPE)".
 void WritePngFile(const std::filesystem::path& path, const cv::Mat& image);

@@ -140,7 +140,7 @@ RgbdFrame ReadRgbdFrame(const std::filesystem::path& dir) {
   const double depth_unit = DepthUnitFromJson(root);
   const int width = frame.camera.width, height = frame.camera.height;
 
-  cv::Mat intensity = ReadImageFile(intensity_path);
+  cv::Mat intensity = ReadPngFile(intensity_path);
   // A logger may store colour; the heightmap uses one intensity channel.
   if (intensity.type() == CV_8UC3) {
     cv::cvtColor(intensity, frame.intensity, cv::COLOR_BGR2GRAY);
@@ -157,7 +157,7 @@ RgbdFrame ReadRgbdFrame(const std::filesystem::path& dir) {
                                  intensity_path.string(), frame.intensity.cols, frame.intensity.rows, width,
                                  height));
 
-  const cv::Mat depth_counts = ReadImageFile(depth_path);
+  const cv::Mat depth_counts = ReadPngFile(depth_path);
   if (depth_counts.type() != CV_16UC1)
     throw InputError(fmt::format("{}: expected 16-bit single channel PNG, got {}", depth_path.string(),
                                  DescribeType(depth_counts.type())));

@@ -137,7 +137,7 @@ TEST(Dataset, AVersionOneDatasetInWholeMillimetresStillReads) {
   ASSERT_EQ(depth_pngs.size(), 8u);
   for (const fs::path& png : depth_pngs) {
     cv::Mat mm;
-    perception::ReadImageFile(png).convertTo(mm, CV_16UC1, 0.1);  // 0.1 mm counts -> mm, exact here
+    perception::ReadPngFile(png).convertTo(mm, CV_16UC1, 0.1);  // 0.1 mm counts -> mm, exact here
     perception::WritePngFile(png, mm);
     fs::path unit = png;
     ASSERT_TRUE(fs::remove(unit.replace_extension(".json")));
@@ -168,7 +168,7 @@ TEST(Dataset, CorruptFilesAreReportedByNameOnReadAndByCheck) {
   j["action"].erase("q_rc");
   WriteJsonFile(step_json, j);
   const fs::path mask = dir / "seq_000001" / "step_01" / "hole_mask.png";
-  cv::Mat m = perception::ReadImageFile(mask);
+  cv::Mat m = perception::ReadPngFile(mask);
   m.at<uint8_t>(0, 0) = 255;
   perception::WritePngFile(mask, m);
 

@@ -184,3 +184,29 @@ TEST(KitModel, AMeshVertexBeyondTheGeometrysRangeIsRefusedNamingTheFile) {
 
 }  // namespace
 }  // namespace form2fit::kits
+
+namespace form2fit::kits {
+namespace {
+
+// The fuzzer's meshes (fuzz/regressions/mesh; the first byte picks the extension as mesh_fuzz does):
+// refused with an InputError naming the file, never an invariant failure or Clipper's own error.
+TEST(KitModel, TheFuzzersDegenerateMeshesAreInputErrorsNamingTheFile) {
+  for (const std::string name : {"clipper_range", "clipper_execute_fails"}) {
+    std::ifstream in(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "fuzz" / "regressions" / "mesh" / name, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_GT(bytes.size(), 1u) << name;
+    static const char* kExtensions[] = {".obj", ".stl", ".OBJ", ".STL"};
+    const auto path = std::filesystem::temp_directory_path() / ("form2fit_fuzz_" + name + kExtensions[static_cast<unsigned char>(bytes[0]) % 4]);
+    std::ofstream(path, std::ios::binary) << bytes.substr(1);
+    try {
+      ObjectFromMesh("fuzz", path, MeshImport{}, 0.8, -1);
+      FAIL() << name << ": loaded";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(path.string() + ": ", 0), 0u) << name << ": " << e.what();
+    }
+    std::filesystem::remove(path);
+  }
+}
+
+}  // namespace
+}  // namespace form2fit::kits

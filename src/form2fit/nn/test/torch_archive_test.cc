@@ -105,6 +105,27 @@ TEST(TorchArchive, AChangedByteInAStoredRecordIsCaughtByItsCrc) {
   fs::remove_all(s.dir);
 }
 
+// fuzz/regressions/model/torchscript_parser_segv: a changed byte in a deflated record (the
+// module's TorchScript source) crashed libtorch's parser; the record is inflated and its CRC-32
+// checked first.
+TEST(TorchArchive, AChangedByteInADeflatedRecordIsCaughtByItsCrc) {
+  const SavedNetwork s = Save("deflated");
+  std::string bad = s.bytes;
+  const std::string name = "archive/code/__torch__.py";
+  const size_t at_name = bad.find(name);  // in its local header, which starts 30 bytes before
+  ASSERT_NE(at_name, std::string::npos);
+  const size_t local = at_name - 30;
+  ASSERT_EQ(bad.substr(local, 4), std::string("PK\x03\x04", 4));
+  ASSERT_EQ(static_cast<unsigned char>(bad[local + 8]), 8u) << "the source record is no longer deflated";
+  const auto le16 = [&](size_t at) { return size_t(static_cast<unsigned char>(bad[at])) | size_t(static_cast<unsigned char>(bad[at + 1])) << 8; };
+  const size_t data = local + 30 + le16(local + 26) + le16(local + 28);
+  bad[data + 5] = static_cast<char>(bad[data + 5] ^ 0x01);
+  Write(s.path, bad);
+  const std::string m = MessageOf([&] { Fcn net = SmallMapNetwork(); LoadNetwork(net, s.path); });
+  EXPECT_NE(m.find("record '" + name + "' is damaged: its CRC-32 does not match"), std::string::npos) << m;
+  fs::remove_all(s.dir);
+}
+
 TEST(TorchArchive, AMissingFileIsAMissingFileError) {
   EXPECT_THROW(ReadTorchArchive("/nonexistent/suction.pt", "network weights"), MissingFileError);
 }

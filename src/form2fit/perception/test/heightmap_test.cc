@@ -583,7 +583,7 @@ TEST(Heightmap, RoundTripKeepsATenthOfAMillimetre) {
   WriteHeightmap(tmp.path(), "before", hm);
   const Heightmap back = ReadHeightmap(tmp.path(), "before");
   EXPECT_NEAR(back.height.at<float>(10, 20), 0.01234, kHeightFileTol) << "12.34 mm within 0.05 mm, not 12 mm";
-  EXPECT_EQ(ReadImageFile(tmp.path() / "before_depth.png").at<uint16_t>(10, 20), 123);
+  EXPECT_EQ(ReadPngFile(tmp.path() / "before_depth.png").at<uint16_t>(10, 20), 123);
   const Json unit = ReadJsonFile(tmp.path() / "before_depth.json");
   EXPECT_EQ(unit.at("depth_unit_m").get<double>(), 0.0001);
 }
@@ -663,12 +663,13 @@ TEST(Heightmap, ReadErrorsNameTheFile) {
       cv::imwrite((tmp.path() / "obj_depth.png").string(), cv::Mat(360, 464, CV_8UC1, cv::Scalar(5))));
   EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
             (tmp.path() / "obj_depth.png").string() + ": expected 16-bit single channel PNG");
-  {
-    std::ofstream junk(tmp.path() / "obj_gray.png");
-    junk << "not a png";
+  // Only PNG: other signatures (here GDAL's NITF, which OpenCV would hand to GDAL) are refused
+  // before any decoder sees them.
+  for (const std::string junk : {"not a png", "NITF02.10 a GDAL format"}) {
+    std::ofstream(tmp.path() / "obj_gray.png") << junk;
+    EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
+              (tmp.path() / "obj_gray.png").string() + ": not a PNG file (no PNG signature in its first 8 bytes)");
   }
-  EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
-            (tmp.path() / "obj_gray.png").string() + ": cannot decode image");
 }
 
 }  // namespace
