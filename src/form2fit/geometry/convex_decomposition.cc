@@ -416,8 +416,10 @@ std::vector<Ring> HertelMehlhorn(const std::vector<Point2>& points, const std::v
     if (p == q) continue;  // already merged around a hole bridge: merging again would enclose it
     std::vector<int>& P = pieces[p];
     std::vector<int>& Q = pieces[q];
-    // P = [b, ..., a] and Q = [a, ..., b] after rotation.
-    F2F_CHECK(rotate_after(P, d.a, d.b) && rotate_after(Q, d.b, d.a), "diagonal shared by its two pieces");
+    // P = [b, ..., a] and Q = [a, ..., b] after rotation. A degenerate outline (repeated or
+    // collinear vertices, as a corrupt mesh's footprint has: fuzz/regressions/mesh) can leave a
+    // diagonal that is not an edge of both pieces: they stay apart, convex as they are.
+    if (!rotate_after(P, d.a, d.b) || !rotate_after(Q, d.b, d.a)) continue;
     const size_t np = P.size(), nq = Q.size();
     const Point2& a = points[d.a];
     const Point2& b = points[d.b];
