@@ -85,9 +85,10 @@ if [ ! -d "$seeds" ]; then
     pack "$d" "$seeds.tmp/kit/$(basename "$k" .json)"
   done
   # mesh: the library's meshes and small third-party OBJ/STL files (assimp-testmodels), with the
-  # extension byte the target reads first (0 .obj, 1 .stl)
-  for m in kits/meshes/* $(find /usr/share/assimp-testmodels -iname '*.obj' -size -16k 2>/dev/null | sort | head -12) \
-      $(find /usr/share/assimp-testmodels -iname '*.stl' -size -16k 2>/dev/null | sort | head -12); do
+  # extension byte the target reads first (0 .obj, 1 .stl); assimp-testmodels installs them in
+  # /usr/share/assimp/models
+  for m in kits/meshes/* $(find /usr/share/assimp/models -iname '*.obj' -size -16k 2>/dev/null | sort | head -12) \
+      $(find /usr/share/assimp/models -iname '*.stl' -size -16k 2>/dev/null | sort | head -12); do
     case "${m,,}" in *.obj) b='\x00' ;; *.stl) b='\x01' ;; *) continue ;; esac
     { printf "$b"; cat "$m"; } > "$seeds.tmp/mesh/$(basename "$m")"
   done
@@ -97,12 +98,13 @@ if [ ! -d "$seeds" ]; then
     rm -rf "$work/frame_$k" && "$bdir/fuzz/form2fit_fuzz_pack" small-frame "$work/render_$k" "$work/frame_$k" 96
     pack "$work/frame_$k" "$seeds.tmp/frame/$k"
   done
-  # plan: heightmaps on the tiny model's 8 mm grid, of a collection scene and a loose one
+  # plan: heightmaps on the tiny model's 8 mm grid, of a loose scene and a seated one
   tiny_model
-  for k in tape-runner; do
-    "$root/build/form2fit" scene render --kit "$k" --seed 4 --pixel-size-mm 8 --out "$work/render8_$k" > /dev/null
-    d="$work/plan_$k" && rm -rf "$d" && mkdir -p "$d" && cp "$work/render8_$k"/heightmap_{gray.png,depth.png,depth.json} "$d/"
-    pack "$d" "$seeds.tmp/plan/$k"
+  for scene in loose seated; do
+    flag=(); [ "$scene" = seated ] && flag=(--seated)
+    "$root/build/form2fit" scene render --kit tape-runner --seed 4 "${flag[@]}" --pixel-size-mm 8 --out "$work/render8_$scene" > /dev/null
+    d="$work/plan_$scene" && rm -rf "$d" && mkdir -p "$d" && cp "$work/render8_$scene"/heightmap_{gray.png,depth.png,depth.json} "$d/"
+    pack "$d" "$seeds.tmp/plan/$scene"
   done
   # dataset: the tiny dataset (2 sequences on 8 mm cells)
   pack "$work/tiny_dataset" "$seeds.tmp/dataset/tiny"
