@@ -2,8 +2,9 @@
 # Builds the libFuzzer targets (fuzz/, clang 14, ASan + UBSan) into build-sanitize/, makes their
 # seeds from testdata/, the kit library and files the tool itself writes, and runs each target.
 #
-#   scripts/fuzz.sh [--seconds S] [--targets kit,mesh,...] [--runs N]
-#       every target for S seconds (default 60), or N inputs each (--runs); the corpus grows in
+#   scripts/fuzz.sh [--seconds S] [--targets kit,mesh,...] [--runs N] [--seed K]
+#       every target for S seconds (default 60), or N inputs each (--runs), libFuzzer's random
+#       seed K (default: a new one each run; CI fixes it, so that its mutations repeat); the corpus grows in
 #       build-sanitize/fuzz/corpus/TARGET (kept between runs), findings land in
 #       build-sanitize/fuzz/findings/ and the run fails. Prints a table: target, inputs run,
 #       seconds, inputs per second, corpus size, result.
@@ -21,12 +22,14 @@ seconds=60
 runs=""
 targets="kit,mesh,frame,plan,dataset,model"
 replay=""
+fuzz_seed=""
 bdir="$root/build-sanitize"
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds="$2"; shift 2 ;;
     --runs) runs="$2"; shift 2 ;;
     --targets) targets="$2"; shift 2 ;;
+    --seed) fuzz_seed="$2"; shift 2 ;;
     --replay) replay="$2"; shift 2 ;;
     --build) bdir="$2"; shift 2 ;;
     *) echo "fuzz.sh: unknown option '$1'" >&2; exit 2 ;;
@@ -123,6 +126,7 @@ for t in "${names[@]}"; do
   corpus="$bdir/fuzz/corpus/$t" && mkdir -p "$corpus"
   budget=(-max_total_time="$seconds")
   [ -n "$runs" ] && budget=(-runs="$runs")
+  [ -n "$fuzz_seed" ] && budget+=(-seed="$fuzz_seed")
   log="$bdir/fuzz/$t.log"
   echo "fuzz: $t ($([ -n "$runs" ] && echo "$runs inputs" || echo "$seconds s"))"
   start=$(date +%s.%N)
