@@ -191,24 +191,25 @@ namespace {
 // The fuzzer's meshes (fuzz/regressions/mesh; the first byte picks the extension as mesh_fuzz does):
 // refused with an InputError naming the file, never an invariant failure or Clipper's own error;
 // the one whose footprint broke the convex decomposition's merge loads.
+// A mesh input of fuzz/regressions/mesh written as the file mesh_fuzz reads: the first byte picks
+// the extension, the rest is the file.
+std::filesystem::path WriteFuzzMesh(const std::string& name) {
+  std::ifstream in(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "fuzz" / "regressions" / "mesh" / name, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_GT(bytes.size(), 1u) << name;
+  static const char* kExtensions[] = {".obj", ".stl", ".OBJ", ".STL"};
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("form2fit_fuzz_" + name + kExtensions[bytes.empty() ? 0 : static_cast<unsigned char>(bytes[0]) % 4]);
+  std::ofstream(path, std::ios::binary) << (bytes.empty() ? bytes : bytes.substr(1));
+  return path;
+}
+
 TEST(KitModel, TheFuzzersDegenerateMeshesLoadOrAreInputErrorsNamingTheFile) {
-  const ObjectModel loaded = [] {
-    std::ifstream in(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "fuzz" / "regressions" / "mesh" / "convex_decomposition_diagonal", std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    static const char* kExtensions[] = {".obj", ".stl", ".OBJ", ".STL"};
-    const auto path = std::filesystem::temp_directory_path() /
-                      (std::string("form2fit_fuzz_convex_decomposition_diagonal") + kExtensions[static_cast<unsigned char>(bytes.at(0)) % 4]);
-    std::ofstream(path, std::ios::binary) << bytes.substr(1);
-    return ObjectFromMesh("fuzz", path, MeshImport{}, 0.8, -1);
-  }();
-  EXPECT_FALSE(loaded.pieces.empty());
+  const auto loads = WriteFuzzMesh("convex_decomposition_diagonal");
+  EXPECT_FALSE(ObjectFromMesh("fuzz", loads, MeshImport{}, 0.8, -1).pieces.empty());
+  std::filesystem::remove(loads);
   for (const std::string name : {"clipper_range", "clipper_execute_fails"}) {
-    std::ifstream in(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "fuzz" / "regressions" / "mesh" / name, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ASSERT_GT(bytes.size(), 1u) << name;
-    static const char* kExtensions[] = {".obj", ".stl", ".OBJ", ".STL"};
-    const auto path = std::filesystem::temp_directory_path() / ("form2fit_fuzz_" + name + kExtensions[static_cast<unsigned char>(bytes[0]) % 4]);
-    std::ofstream(path, std::ios::binary) << bytes.substr(1);
+    const auto path = WriteFuzzMesh(name);
     try {
       ObjectFromMesh("fuzz", path, MeshImport{}, 0.8, -1);
       FAIL() << name << ": loaded";
