@@ -32,7 +32,8 @@ while [ $# -gt 0 ]; do
     --seed) fuzz_seed="$2"; shift 2 ;;
     --replay) replay="$2"; shift 2 ;;
     --build) bdir="$2"; shift 2 ;;
-    *) echo "fuzz.sh: unknown option '$1'" >&2; exit 2 ;;
+    -h|--help) sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; exit 0 ;;
+    *) echo "fuzz.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 work="$bdir/fuzz/work"

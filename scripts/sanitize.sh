@@ -13,6 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
 bdir="$root/build-sanitize"
+case "${1:-}" in -h|--help) sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; exit 0 ;; esac
 
 scripts/setup.sh --no-build --with-clang
 echo "sanitize: building the libraries and tests into $bdir (log: $bdir/sanitize_build.log)"
