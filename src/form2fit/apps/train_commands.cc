@@ -18,7 +18,8 @@ struct TrainFlags {
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
   int steps = 0, batch = 0, threads = 0, valid_every = 0, checkpoint_every = 0, flip_non_matches = -1;
   double placement_weight = -1;
-  int placement_radius = -1, placement_stride = 0;
+  int placement_radius = -1, placement_stride = 0, placement_anchors = 0;
+  double placement_temperature = 0;
   int rotations_per_sample = 0;
   bool neighbour_turns = false;
   CLI::Option* neighbour_turns_flag = nullptr;  // given on the command line: else the profile's
@@ -70,6 +71,8 @@ void TrainCommand(const TrainFlags& f) {
   if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
   if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
   if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
+  if (f.placement_anchors > 0) cfg.train.loss.placement_anchors = f.placement_anchors;
+  if (f.placement_temperature > 0) cfg.train.loss.placement_temperature = f.placement_temperature;
   if (f.rotations_per_sample > 0) cfg.train.loss.rotations_per_sample = f.rotations_per_sample;
   if (f.neighbour_turns_flag && f.neighbour_turns_flag->count() > 0) cfg.train.loss.neighbour_turns = f.neighbour_turns;
   cfg.resume = f.resume;
@@ -129,6 +132,14 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--placement-stride", f->placement_stride,
                     "Matching: the placement cross-entropy takes those pixels on a grid of this many network pixels (default: the profile's)")
       ->check(CLI::Range(1, 100));
+  train->add_option("--placement-anchors", f->placement_anchors,
+                    "Matching: anchors (object pixels whose partner is the target) of the placement cross-entropy per pair (default: "
+                    "the profile's)")
+      ->check(CLI::Range(1, 1000));
+  train->add_option("--placement-temperature", f->placement_temperature,
+                    "Matching: the placement cross-entropy's softmax temperature on mean squared descriptor distances (lower: "
+                    "sharper; default: the profile's)")
+      ->check(CLI::Range(1e-6, 1e6));
   train->add_option("--rotations-per-pair", f->rotations_per_sample,
                     "Matching: kit rotations forwarded per pair, the true one and its half turn included (default: the profile's)")
       ->check(CLI::Range(1, 20));

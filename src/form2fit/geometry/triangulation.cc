@@ -356,7 +356,7 @@ void FlipToDelaunay(const std::vector<Point2>& v, std::vector<Triangle>& triangl
     for (int k = 0; k < 3; ++k) stack.emplace_back(t[k], t[(k + 1) % 3]);
   // Each flip raises the smallest angle of the pair, so this ends; the bound guards rounding.
   for (size_t budget = 50 * triangles.size() + 100; !stack.empty() && budget > 0; --budget) {
-    const auto [a, b] = stack.back();
+    const int a = stack.back().first, b = stack.back().second;
     stack.pop_back();
     const auto i = owner.find(key(a, b)), j = owner.find(key(b, a));
     if (i == owner.end() || j == owner.end() || i->second < 0 || j->second < 0 || i->second == j->second) continue;
