@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
-#include <utility>
 #include <cstdint>
+#include <limits>
 #include <unordered_map>
+#include <utility>
 
 #include "form2fit/geometry/polygon_detail.h"
 
