@@ -157,6 +157,9 @@ function(form2fit_tests name label)
   if(tsrcs)
     add_executable(${name}_test ${tsrcs})
     target_link_libraries(${name}_test PRIVATE form2fit_${name} GTest::gtest_main)
+    # One translation unit per module's tests: GoogleTest's and the modules' headers are parsed
+    # once instead of once per file (the tests keep their helpers in distinct names for it).
+    set_target_properties(${name}_test PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
     target_compile_definitions(${name}_test PRIVATE FORM2FIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")  # test data
     if(ARGN)  # the module's private dependencies, for tests that look inside it
       target_link_libraries(${name}_test PRIVATE ${ARGN})

@@ -17,7 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::Bytes;
-fs::path FreshDir(const std::string& name) { return testing::FreshDir("shard", name); }
+fs::path ShardDir(const std::string& name) { return testing::FreshDir("shard", name); }
 
 CollectorOptions Options(int shard_index, int shard_count, uint64_t seed = 5) {
   CollectorOptions opt;
@@ -38,7 +38,7 @@ const fs::path& Shard(int index) {
   static const std::vector<fs::path> dirs = [] {
     std::vector<fs::path> out;
     for (int i = 0; i < 2; ++i) {
-      out.push_back(FreshDir("s" + std::to_string(i)));
+      out.push_back(ShardDir("s" + std::to_string(i)));
       Collect(TapeRunner(), out.back(), Options(i, 2));
     }
     return out;
@@ -66,7 +66,7 @@ TEST(Shard, AShardHoldsItsOwnSequencesAndSaysSo) {
 }
 
 TEST(Shard, MergedShardsEqualTheOneMachineDatasetByteForByte) {
-  const fs::path whole = FreshDir("whole"), merged = FreshDir("merged");
+  const fs::path whole = ShardDir("whole"), merged = ShardDir("merged");
   Collect(TapeRunner(), whole, Options(0, 1));
   const data::MergeResult r = data::MergeShards({Shard(1), Shard(0)}, merged);  // any order
   EXPECT_EQ(r.shards, 2);
@@ -85,43 +85,43 @@ TEST(Shard, MergedShardsEqualTheOneMachineDatasetByteForByte) {
 
 TEST(Shard, MergeRefusesShardsThatDoNotBelongTogether) {
   // Another seed's shard 1.
-  const fs::path other_seed = FreshDir("seed9");
+  const fs::path other_seed = ShardDir("seed9");
   Collect(TapeRunner(), other_seed, Options(1, 2, 9));
   EXPECT_NE(MessageOf([&] {
-              data::MergeShards({Shard(0), other_seed}, FreshDir("m1"));
+              data::MergeShards({Shard(0), other_seed}, ShardDir("m1"));
             }).find(other_seed.string() + "/manifest.json: seed: is 9"),
             std::string::npos);
   // Another kit's.
-  const fs::path other_kit = FreshDir("floss");
+  const fs::path other_kit = ShardDir("floss");
   CollectorOptions floss = Options(1, 2);
   Collect(kits::LoadKit(kits::ResolveKit("black-floss")), other_kit, floss);
   EXPECT_NE(MessageOf([&] {
-              data::MergeShards({Shard(0), other_kit}, FreshDir("m2"));
+              data::MergeShards({Shard(0), other_kit}, ShardDir("m2"));
             }).find("kit: is \"black-floss\""),
             std::string::npos);
   // A gap, a repeat, a whole dataset, an existing output.
-  EXPECT_NE(MessageOf([&] { data::MergeShards({Shard(0)}, FreshDir("m3")); }).find("shard 1/2 is missing"), std::string::npos);
-  EXPECT_NE(MessageOf([&] { data::MergeShards({Shard(0), Shard(0)}, FreshDir("m4")); }).find("shard 0/2 given twice"), std::string::npos);
-  const fs::path whole = FreshDir("whole2");
+  EXPECT_NE(MessageOf([&] { data::MergeShards({Shard(0)}, ShardDir("m3")); }).find("shard 1/2 is missing"), std::string::npos);
+  EXPECT_NE(MessageOf([&] { data::MergeShards({Shard(0), Shard(0)}, ShardDir("m4")); }).find("shard 0/2 given twice"), std::string::npos);
+  const fs::path whole = ShardDir("whole2");
   Collect(TapeRunner(), whole, Options(0, 1));
-  EXPECT_NE(MessageOf([&] { data::MergeShards({whole}, FreshDir("m5")); }).find("not a shard"), std::string::npos);
+  EXPECT_NE(MessageOf([&] { data::MergeShards({whole}, ShardDir("m5")); }).find("not a shard"), std::string::npos);
   EXPECT_NE(MessageOf([&] { data::MergeShards({Shard(0), Shard(1)}, whole); }).find("already exists"), std::string::npos);
-  for (const char* m : {"m1", "m2", "m3", "m4", "m5"}) EXPECT_FALSE(fs::exists(FreshDir(m))) << m << ": a refused merge writes nothing";
+  for (const char* m : {"m1", "m2", "m3", "m4", "m5"}) EXPECT_FALSE(fs::exists(ShardDir(m))) << m << ": a refused merge writes nothing";
 }
 
 TEST(Shard, MergeRefusesAnUnfinishedOrIncompleteShard) {
   // A shard killed in its second sequence.
-  const fs::path killed = FreshDir("killed");
+  const fs::path killed = ShardDir("killed");
   CollectorOptions opt = Options(1, 2);
   opt.abort_after_steps = 1;
   EXPECT_THROW(Collect(TapeRunner(), killed, opt), std::runtime_error);
-  const std::string message = MessageOf([&] { data::MergeShards({Shard(0), killed}, FreshDir("m6")); });
+  const std::string message = MessageOf([&] { data::MergeShards({Shard(0), killed}, ShardDir("m6")); });
   EXPECT_NE(message.find("sequence 3 of shard 1/2 is missing"), std::string::npos) << message;
   // Resumed, it merges.
   opt.abort_after_steps = -1;
   opt.resume = true;
   Collect(TapeRunner(), killed, opt);
-  EXPECT_EQ(data::MergeShards({Shard(0), killed}, FreshDir("m7")).sequences, 5);
+  EXPECT_EQ(data::MergeShards({Shard(0), killed}, ShardDir("m7")).sequences, 5);
   // Resuming a shard as another shard is refused.
   CollectorOptions wrong = Options(0, 2);
   wrong.resume = true;
@@ -132,7 +132,7 @@ TEST(Shard, BadShardsAreRefused) {
   EXPECT_EQ(ParseShard("1/4"), std::make_pair(1, 4));
   for (const char* bad : {"4/4", "-1/2", "1/0", "1", "a/b", "1/2x", ""})
     EXPECT_NE(MessageOf([&] { ParseShard(bad); }).find("--shard"), std::string::npos) << bad;
-  EXPECT_NE(MessageOf([&] { Collect(TapeRunner(), FreshDir("many"), Options(0, 6)); }).find("would leave some empty"), std::string::npos);
+  EXPECT_NE(MessageOf([&] { Collect(TapeRunner(), ShardDir("many"), Options(0, 6)); }).find("would leave some empty"), std::string::npos);
 }
 
 }  // namespace

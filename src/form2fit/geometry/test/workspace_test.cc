@@ -10,7 +10,7 @@
 namespace form2fit::geometry {
 namespace {
 
-constexpr double kTol = 1e-12;
+constexpr double kGridTol = 1e-12;
 
 TEST(Workspace, CellOfInvertsCellCenter) {
   const Workspace ws;
@@ -30,7 +30,7 @@ TEST(Workspace, KitHalfIsNegativeXAndIsTheFirstHalfOfColumns) {
   EXPECT_EQ(ws.object_half().x_min, 0.0);
   EXPECT_LT(ws.CellCenter(0, ws.half_cols() - 1).x(), 0.0);
   EXPECT_GT(ws.CellCenter(0, ws.half_cols()).x(), 0.0);
-  EXPECT_NEAR(ws.bounds().width(), ws.cols() * ws.pixel_size(), kTol);
+  EXPECT_NEAR(ws.bounds().width(), ws.cols() * ws.pixel_size(), kGridTol);
 }
 
 TEST(Workspace, OddColumnCountIsRejectedWithTheValue) {
