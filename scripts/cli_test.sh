@@ -57,6 +57,8 @@ check "oracle on the made kit" $bin scene run --kit "$tmp/made.json" --trials 2 
 contains "oracle on the made kit" "$tmp/out" '"success_rate": 1.0'
 fails_with "kits make with a missing mesh" "$tmp/nope.obj" $bin kits make --objects "$tmp/nope.obj" --out "$tmp/x.json"
 fails_with "kits make with huge parts" "does not fit" $bin kits make --objects "$root/kits/meshes/bracket.obj" --units m --out "$tmp/x.json"
+check "kits make into a new folder" $bin kits make --objects "$root/kits/meshes/hexnut.stl" --out "$tmp/new/folder/made.json"
+check "the kit made in a new folder loads" $bin kits show "$tmp/new/folder/made.json"
 
 # scene render writes sensor files, heightmaps and ground truth; heightmap reads them back.
 check "scene render" $bin scene render --kit fruits --seated --seed 3 --out "$tmp/render"

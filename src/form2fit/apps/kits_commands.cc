@@ -1,3 +1,4 @@
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -86,6 +87,9 @@ void MakeKitCommand(const KitsFlags& f) {
   opt.fit_size = f.size_mm * 1e-3;
   opt.depth_fraction = f.depth_fraction;
   std::vector<std::filesystem::path> meshes(f.objects.begin(), f.objects.end());
+  // The kit file names its meshes relative to its folder, which must exist to resolve them.
+  const std::filesystem::path out_dir = std::filesystem::path(f.out).parent_path();
+  if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
   const Json kit = kits::MakeKit(meshes, f.out, opt);
   WriteJsonFile(f.out, kit);
   const kits::KitModel parsed = kits::LoadKit(f.out);
