@@ -18,6 +18,7 @@ namespace form2fit::geometry {
 namespace {
 
 using detail::Cross;
+using detail::EdgeKey;
 using detail::IsZeroArea;
 using detail::kCollinearSin;
 
@@ -40,13 +41,12 @@ std::vector<Ring> HertelMehlhorn(const std::vector<Point2>& points, const std::v
     while (parent[t] != t) t = parent[t] = parent[parent[t]];
     return t;
   };
-  auto key = [](int a, int b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); };
 
   // Directed triangle edges; an edge whose reverse also belongs to a triangle is a diagonal.
   std::unordered_map<uint64_t, int> edge_owner;
   edge_owner.reserve(3 * num_tris);
   for (int t = 0; t < num_tris; ++t) {
-    for (int k = 0; k < 3; ++k) edge_owner.emplace(key(triangles[t][k], triangles[t][(k + 1) % 3]), t);
+    for (int k = 0; k < 3; ++k) edge_owner.emplace(EdgeKey(triangles[t][k], triangles[t][(k + 1) % 3]), t);
   }
   struct Diagonal {
     int a, b, left, right;  // left owns a -> b, right owns b -> a
@@ -56,7 +56,7 @@ std::vector<Ring> HertelMehlhorn(const std::vector<Point2>& points, const std::v
     for (int k = 0; k < 3; ++k) {
       const int a = triangles[t][k], b = triangles[t][(k + 1) % 3];
       if (a >= b) continue;
-      auto it = edge_owner.find(key(b, a));
+      auto it = edge_owner.find(EdgeKey(b, a));
       if (it != edge_owner.end() && it->second != t) diagonals.push_back({a, b, t, it->second});
     }
   }
@@ -133,9 +133,7 @@ std::vector<Ring> ConvexDecomposition(const Polygon& polygon) {
   for (size_t h = 0; h < p.holes.size(); ++h) check(p.holes[h], fmt::format("holes[{}]", h));
   problems.ThrowIfAny();
 
-  std::vector<Point2> points(p.outer);
-  for (const Ring& hole : p.holes) points.insert(points.end(), hole.begin(), hole.end());
-  return HertelMehlhorn(points, Triangulate(p));
+  return HertelMehlhorn(TriangulationVertices(p), Triangulate(p));
 }
 
 std::vector<Ring> ConvexDecomposition(const PolygonSet& polygons) {

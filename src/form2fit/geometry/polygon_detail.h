@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "form2fit/geometry/polygon.h"
 
@@ -21,6 +22,9 @@ inline constexpr double kZeroAreaFraction = 1e-12;
 inline double Cross(const Point2& a, const Point2& b, const Point2& c) {
   return (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
 }
+
+/// A directed edge a -> b between vertex indices as one map key.
+inline uint64_t EdgeKey(int a, int b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); }
 
 /// Distance from p to the segment a-b.
 inline double SegmentDistance(const Point2& p, const Point2& a, const Point2& b) {

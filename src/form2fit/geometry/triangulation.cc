@@ -13,6 +13,7 @@ namespace form2fit::geometry {
 namespace {
 
 using detail::Cross;
+using detail::EdgeKey;
 using detail::kCollinearSin;
 
 /// Whether x lies in the closed triangle a, b, c (either orientation).
@@ -336,17 +337,16 @@ bool InCircumcircle(const Point2& a, const Point2& b, const Point2& c, const Poi
 /// triangulation, the one whose smallest angle is largest: no long slivers from a far corner,
 /// which the convex merging cannot absorb and which make poor contact geometry in the simulator.
 void FlipToDelaunay(const std::vector<Point2>& v, std::vector<Triangle>& triangles) {
-  auto key = [](int a, int b) { return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b); };
   std::unordered_map<uint64_t, int> owner;  // directed edge -> triangle; -1 when two share it
   auto own = [&](int t) {
     for (int k = 0; k < 3; ++k) {
-      const auto [it, fresh] = owner.emplace(key(triangles[t][k], triangles[t][(k + 1) % 3]), t);
+      const auto [it, fresh] = owner.emplace(EdgeKey(triangles[t][k], triangles[t][(k + 1) % 3]), t);
       if (!fresh) it->second = -1;  // a polygon touching itself: leave that edge alone
     }
   };
   auto disown = [&](int t) {
     for (int k = 0; k < 3; ++k) {
-      const auto it = owner.find(key(triangles[t][k], triangles[t][(k + 1) % 3]));
+      const auto it = owner.find(EdgeKey(triangles[t][k], triangles[t][(k + 1) % 3]));
       if (it != owner.end() && it->second == t) owner.erase(it);
     }
   };
@@ -358,7 +358,7 @@ void FlipToDelaunay(const std::vector<Point2>& v, std::vector<Triangle>& triangl
   for (size_t budget = 50 * triangles.size() + 100; !stack.empty() && budget > 0; --budget) {
     const int a = stack.back().first, b = stack.back().second;
     stack.pop_back();
-    const auto i = owner.find(key(a, b)), j = owner.find(key(b, a));
+    const auto i = owner.find(EdgeKey(a, b)), j = owner.find(EdgeKey(b, a));
     if (i == owner.end() || j == owner.end() || i->second < 0 || j->second < 0 || i->second == j->second) continue;
     const int t1 = i->second, t2 = j->second;
     auto third = [&](int t) {
@@ -383,11 +383,15 @@ void FlipToDelaunay(const std::vector<Point2>& v, std::vector<Triangle>& triangl
 
 }  // namespace
 
-std::vector<Triangle> Triangulate(const Polygon& polygon) {
-  std::vector<Triangle> triangles = EarClipping().Run(polygon);
+std::vector<Point2> TriangulationVertices(const Polygon& polygon) {
   std::vector<Point2> v(polygon.outer);
   for (const Ring& h : polygon.holes) v.insert(v.end(), h.begin(), h.end());
-  FlipToDelaunay(v, triangles);
+  return v;
+}
+
+std::vector<Triangle> Triangulate(const Polygon& polygon) {
+  std::vector<Triangle> triangles = EarClipping().Run(polygon);
+  FlipToDelaunay(TriangulationVertices(polygon), triangles);
   return triangles;
 }
 

@@ -15,6 +15,9 @@ namespace form2fit::geometry {
 /// in order (outer first, then holes[0], holes[1], ...).
 using Triangle = std::array<int, 3>;
 
+/// The polygon's vertices in the order Triangle indices refer to: the outer ring, then each hole.
+std::vector<Point2> TriangulationVertices(const Polygon& polygon);
+
 /// Triangles covering the polygon, counter-clockwise, none of zero area, whose areas add up to
 /// the polygon's. Rings may run either way round; straight-angle and repeated vertices are
 /// allowed (they end up in no triangle). A hole must lie inside the outer ring and not touch

@@ -15,12 +15,6 @@ namespace {
 
 using namespace testing;  // NOLINT(build/namespaces): the shared test shapes
 
-std::vector<Point2> Vertices(const Polygon& p) {
-  std::vector<Point2> v(p.outer);
-  for (const Ring& h : p.holes) v.insert(v.end(), h.begin(), h.end());
-  return v;
-}
-
 double TriangleArea(const std::vector<Point2>& v, const Triangle& t) {
   const Point2 &a = v[t[0]], &b = v[t[1]], &c = v[t[2]];
   return 0.5 * ((b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x()));
@@ -30,7 +24,7 @@ double TriangleArea(const std::vector<Point2>& v, const Triangle& t) {
 // together exactly the polygon (their areas add up to its area, none sticks out, none overlaps
 // another: the union's area equals the sum).
 void ExpectTriangulates(const Polygon& polygon, const std::vector<Triangle>& triangles) {
-  const std::vector<Point2> v = Vertices(polygon);
+  const std::vector<Point2> v = TriangulationVertices(polygon);
   ASSERT_FALSE(triangles.empty());
   double sum = 0;
   PolygonSet as_set;
@@ -50,7 +44,7 @@ void ExpectTriangulates(const Polygon& polygon, const std::vector<Triangle>& tri
 // Across every edge two triangles share, neither's far vertex lies inside the other's circumcircle
 // (beyond rounding): the constrained Delaunay property, which keeps long slivers out.
 void ExpectLocallyDelaunay(const Polygon& polygon, const std::vector<Triangle>& triangles) {
-  const std::vector<Point2> v = Vertices(polygon);
+  const std::vector<Point2> v = TriangulationVertices(polygon);
   std::map<std::pair<int, int>, int> owner;
   for (size_t t = 0; t < triangles.size(); ++t)
     for (int k = 0; k < 3; ++k) owner[{triangles[t][k], triangles[t][(k + 1) % 3]}] = static_cast<int>(t);
@@ -192,7 +186,7 @@ TEST(Triangulate, SelfCrossingRingEndsWithTriangles) {
   // triangle is counter-clockwise.
   const Polygon bow{{{0, 0}, {1, 1}, {1, 0}, {0, 1}}, {}};
   const std::vector<Triangle> t = Triangulate(bow);
-  const std::vector<Point2> v = Vertices(bow);
+  const std::vector<Point2> v = TriangulationVertices(bow);
   for (const Triangle& tri : t) EXPECT_GT(TriangleArea(v, tri), 0);
   // A ring of one repeated point and a hole outside the outer ring.
   EXPECT_TRUE(Triangulate(Polygon{{{0, 0}, {0, 0}, {0, 0}}, {}}).empty());
