@@ -25,6 +25,8 @@ struct TrainFlags {
   CLI::Option* neighbour_turns_flag = nullptr;  // given on the command line: else the profile's
   unsigned long long seed = 1;
   double learning_rate = 0;
+  std::string lr_schedule = "constant";
+  bool skip_connections = false;
   bool resume = false, json = false, balance_kits = false;
   // model check
   std::string model, split = "valid";
@@ -60,6 +62,8 @@ void TrainCommand(const TrainFlags& f) {
   if (f.steps > 0) cfg.train.steps = f.steps;
   if (f.batch > 0) cfg.train.batch = f.batch;
   if (f.learning_rate > 0) cfg.train.learning_rate = f.learning_rate;
+  cfg.train.lr_schedule = f.lr_schedule;
+  if (f.skip_connections) cfg.network.skip_connections = true;
   if (f.valid_every > 0) cfg.train.valid_every = f.valid_every;
   if (f.checkpoint_every < 0) throw InputError(fmt::format("--checkpoint-every: must be >= 1, got {}", f.checkpoint_every));
   if (f.checkpoint_every > 0) cfg.train.checkpoint_every = f.checkpoint_every;
@@ -77,6 +81,8 @@ void TrainCommand(const TrainFlags& f) {
   if (f.neighbour_turns_flag && f.neighbour_turns_flag->count() > 0) cfg.train.loss.neighbour_turns = f.neighbour_turns;
   cfg.resume = f.resume;
   cfg.init = f.init.empty() ? std::filesystem::path() : nn::ResolveModelDir(f.init);
+  // A fine-tune keeps the skip connections its --init model has.
+  if (!cfg.init.empty() && nn::ReadModelInfo(cfg.init).network.skip_connections) cfg.network.skip_connections = true;
   const nn::TrainResult result = nn::Train(cfg);
   if (f.json) {
     std::cout << result.model.dump(2) << "\n";
@@ -112,6 +118,10 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--nets", f->nets, "Networks to train, comma-separated")->capture_default_str();
   train->add_option("--batch", f->batch, "Images (suction, place) or pairs (matching) per step (default: the profile's)");
   train->add_option("--lr", f->learning_rate, "Adam learning rate (default 1e-3)");
+  train->add_option("--lr-schedule", f->lr_schedule,
+                    "How the learning rate moves over each network's steps: constant, or cosine (a half cosine from --lr down to zero)")
+      ->check(CLI::IsMember(nn::kLearningRateSchedules))
+      ->capture_default_str();
   train->add_option("--valid-every", f->valid_every, "Validate every N steps (default: 10 times per network)");
   train->add_option("--checkpoint-every", f->checkpoint_every, "Write the resumable checkpoint every N steps (default 50): a kill loses at most N steps");
   train->add_option("--seed", f->seed, "Random seed (initialisation, sampling, augmentation)")->capture_default_str();
@@ -147,6 +157,9 @@ void AddTrainCommands(CLI::App& app) {
       "--neighbour-turns,!--no-neighbour-turns", f->neighbour_turns,
       "Matching: forward the bins either side of the true turn and share the placement target with the nearer one, by how far "
       "the turn lies between them (needs --rotations-per-pair >= 4; default: the profile's)");
+  train->add_flag("--skip-connections", f->skip_connections,
+                   "Networks with skip connections from the encoder at full and half resolution (zero at first: with --init, a model "
+                   "without them grows into one that computes the same and then learns them)");
   train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile): a model directory or a shipped model's name");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_flag("--json", f->json, "Print model.json");

@@ -55,19 +55,27 @@ FcnImpl::FcnImpl(int in_channels, int out_channels, const NetworkOptions& o) : c
   mid4 = register_module("mid4", ResidualBlock(4 * c, 2 * c, 1));
   up1 = register_module("up1", ResidualBlock(2 * c, c, 1));
   head = register_module("head", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, out_channels, 1)));
+  if (o.skip_connections) {
+    skip_full = register_module("skip_full", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 1).bias(false)));
+    skip_half = register_module("skip_half", torch::nn::Conv2d(torch::nn::Conv2dOptions(2 * c, 2 * c, 1).bias(false)));
+    torch::NoGradGuard no_grad;
+    skip_full->weight.zero_();
+    skip_half->weight.zero_();
+  }
 }
 
 torch::Tensor FcnImpl::forward(const torch::Tensor& x) {
   const int64_t h0 = x.size(2), w0 = x.size(3);
-  torch::Tensor y = torch::relu(stem_bn(stem(x)));
-  y = torch::max_pool2d(y, 2, 2, 0, 1, /*ceil_mode=*/true);
+  const torch::Tensor full = torch::relu(stem_bn(stem(x)));
+  torch::Tensor y = torch::max_pool2d(full, 2, 2, 0, 1, /*ceil_mode=*/true);
   const int64_t h1 = y.size(2), w1 = y.size(3);
-  y = down1(y);
-  y = torch::max_pool2d(y, 2, 2, 0, 1, /*ceil_mode=*/true);
-  y = mid4(mid3(mid2(mid1(y))));
-  y = up1(UpsampleTo(y, h1, w1));
-  y = head(UpsampleTo(y, h0, w0));
-  return y;
+  const torch::Tensor half = down1(y);
+  y = torch::max_pool2d(half, 2, 2, 0, 1, /*ceil_mode=*/true);
+  y = UpsampleTo(mid4(mid3(mid2(mid1(y)))), h1, w1);
+  if (skip_half) y = y + skip_half(half);
+  y = UpsampleTo(up1(y), h0, w0);
+  if (skip_full) y = y + skip_full(full);
+  return head(y);
 }
 
 Fcn MakeMapNetwork(const NetworkOptions& options) {
@@ -198,5 +206,34 @@ void LoadNetwork(Fcn& net, const std::filesystem::path& path) {
   ApplyMemoryFormat(net);
 }
 
+bool CanGrow(const NetworkOptions& from, const NetworkOptions& to, std::string* why) {
+  if (from.skip_connections && !to.skip_connections) {
+    if (why) *why = "it has skip connections, this run's network has none";
+    return false;
+  }
+  NetworkOptions same = from;
+  same.skip_connections = to.skip_connections;
+  if (ToJson(same) != ToJson(to)) {
+    if (why) *why = fmt::format("its network options ({} profile) differ from this run's ({} profile)", from.profile, to.profile);
+    return false;
+  }
+  return true;
+}
+
+void GrowFrom(Fcn& net, const NetworkOptions& net_options, const std::filesystem::path& path, const NetworkOptions& from) {
+  std::string why;
+  if (!CanGrow(from, net_options, &why)) throw InputError(fmt::format("{}: cannot start from these weights: {}", path.string(), why));
+  if (from.skip_connections == net_options.skip_connections) {
+    LoadNetwork(net, path);
+    return;
+  }
+  Fcn saved(kInputChannels, static_cast<int>(net->head->options.out_channels()), from);
+  LoadNetwork(saved, path);
+  torch::NoGradGuard no_grad;
+  const auto params = net->named_parameters(), buffers = net->named_buffers();
+  for (const auto& p : saved->named_parameters()) params[p.key()].copy_(p.value());
+  for (const auto& b : saved->named_buffers()) buffers[b.key()].copy_(b.value());
+  ApplyMemoryFormat(net);
+}
 
 }  // namespace form2fit::nn

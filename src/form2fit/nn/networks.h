@@ -31,12 +31,14 @@ TORCH_MODULE(ResidualBlock);
 /// The backbone of the original implementation: conv3x3 + BN + ReLU to c, max-pool /2, residual
 /// block to 2c, max-pool /2, residual blocks 4c-8c-4c-2c (the middle three dilated), bilinear x2,
 /// residual block to c, bilinear x2, 1x1 conv to the outputs. Any input size (the upsamplings go
-/// back to the sizes before each pooling), so the output has one value per input pixel.
+/// back to the sizes before each pooling), so the output has one value per input pixel. With
+/// NetworkOptions::skip_connections, 1x1 convolutions of the stem's output (full resolution) and of
+/// down1's (half) are added to the upsampled features before up1 and before the head.
 struct FcnImpl : torch::nn::Module {
   FcnImpl(int in_channels, int out_channels, const NetworkOptions& options);
   /// x: [B, in, H, W] normalised input -> [B, out, H, W].
   torch::Tensor forward(const torch::Tensor& x);
-  torch::nn::Conv2d stem{nullptr}, head{nullptr};
+  torch::nn::Conv2d stem{nullptr}, head{nullptr}, skip_full{nullptr}, skip_half{nullptr};
   torch::nn::BatchNorm2d stem_bn{nullptr};
   ResidualBlock down1{nullptr}, mid1{nullptr}, mid2{nullptr}, mid3{nullptr}, mid4{nullptr}, up1{nullptr};
   bool channels_last = true;
@@ -87,5 +89,14 @@ std::string TorchErrorLine(const std::exception& e);
 /// @throws InputError "PATH: cannot read network weights: ..." on a missing, corrupt or
 /// mismatched file.
 void LoadNetwork(Fcn& net, const std::filesystem::path& path);
+/// Loads the weights at `path`, saved by a network of options `from`, into `net`, which may have
+/// grown from those options: every parameter and buffer of the saved network is copied by name;
+/// those `net` has in addition (the skip connections) keep their construction (zero, so that `net`
+/// computes what the saved network did). @throws InputError as LoadNetwork, or naming the option
+/// when `net` is not a growth of `from` (CanGrow).
+void GrowFrom(Fcn& net, const NetworkOptions& net_options, const std::filesystem::path& path, const NetworkOptions& from);
+/// Whether a network of options `to` can start from one of `from` (GrowFrom): equal options, or
+/// equal but for skip connections added. On false, `why` names the difference.
+bool CanGrow(const NetworkOptions& from, const NetworkOptions& to, std::string* why = nullptr);
 
 }  // namespace form2fit::nn

@@ -1,8 +1,10 @@
 #include "form2fit/nn/options.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "form2fit/common/error.h"
 
@@ -61,10 +63,16 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
   return t;
 }
 
+double LearningRateAt(const TrainOptions& o, int step, int steps) {
+  if (o.lr_schedule == "constant") return o.learning_rate;
+  if (o.lr_schedule == "cosine") return o.learning_rate * 0.5 * (1 + std::cos(M_PI * step / std::max(1, steps)));
+  throw InputError(fmt::format("--lr-schedule: unknown schedule \"{}\" ({})", o.lr_schedule, fmt::join(kLearningRateSchedules, ", ")));
+}
+
 Json ToJson(const NetworkOptions& o) {
   return {{"profile", o.profile},         {"downsample", o.downsample}, {"base_channels", o.base_channels},
           {"descriptor_dim", o.descriptor_dim}, {"dilation", o.dilation},     {"rotations", o.rotations},
-          {"channels_last", o.channels_last}};
+          {"channels_last", o.channels_last}, {"skip_connections", o.skip_connections}};
 }
 
 Json ToJson(const LossOptions& o) {
@@ -92,6 +100,7 @@ Json ToJson(const TrainOptions& o) {
           {"steps", o.steps},
           {"batch", o.batch},
           {"learning_rate", o.learning_rate},
+          {"lr_schedule", o.lr_schedule},
           {"weight_decay", o.weight_decay},
           {"valid_every", o.valid_every},
           {"valid_samples", o.valid_samples},
@@ -124,6 +133,7 @@ NetworkOptions NetworkOptionsFromJson(const JsonField& f) {
   o.rotations = f.At("rotations").Integer();
   if (o.rotations < 1 || o.rotations > 360) f.At("rotations").Fail("must be 1 to 360");
   o.channels_last = f.At("channels_last").Bool();
+  o.skip_connections = f.Has("skip_connections") && f.At("skip_connections").Bool();
   return o;
 }
 

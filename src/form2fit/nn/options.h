@@ -20,6 +20,13 @@ struct NetworkOptions {
   int dilation = 1;         ///< dilation of the three middle residual blocks (the paper adds it).
   int rotations = 20;       ///< kit rotations of the matching stream (multiples of 360/rotations).
   bool channels_last = true;  ///< NHWC layout: oneDNN's fast convolutions on CPU (docs/NETWORKS.md).
+  /// Skip connections from the encoder to the decoder at the two finer resolutions (a 1x1
+  /// convolution of the stem's and of the first block's features added to the upsampled decoder
+  /// features there, both initialised to zero), so that the outputs see detail finer than the
+  /// bottleneck's quarter resolution (16 mm at the cpu profile). Zero-initialised, a network
+  /// grown from one without them computes the same at first (GrowFrom). false: the original
+  /// backbone, what model.json files without the field mean.
+  bool skip_connections = false;
 };
 
 /// The per-pixel losses.
@@ -72,6 +79,11 @@ struct TrainOptions {
   int steps = 0;                  ///< optimiser steps per network (0: the profile's default).
   int batch = 4;                  ///< images per suction/place step; pairs per matching step.
   double learning_rate = 1e-3;
+  /// How the learning rate moves over a network's steps (LearningRateAt): "constant", or
+  /// "cosine" (from learning_rate at the first step down a half cosine towards zero at the last,
+  /// so that a long run ends on small steps instead of batch-4 noise). "constant" is what
+  /// model.json files without the field mean.
+  std::string lr_schedule = "constant";
   double weight_decay = 1e-5;
   int valid_every = 0;            ///< validate every N steps (0: 10 times per network).
   int valid_samples = 60;         ///< at most this many held-out images or pairs per validation.
@@ -92,6 +104,13 @@ struct TrainOptions {
 struct Normalisation {
   double gray_mean = 0, gray_std = 1, height_mean = 0, height_std = 1;
 };
+
+/// The learning rates a schedule may name (TrainOptions::lr_schedule).
+inline const std::vector<std::string> kLearningRateSchedules = {"constant", "cosine"};
+/// The learning rate of 0-based `step` of `steps` under o.lr_schedule: constant, or
+/// learning_rate * (1 + cos(pi * step / steps)) / 2.
+/// @throws InputError "--lr-schedule: ..." for an unknown schedule.
+double LearningRateAt(const TrainOptions& o, int step, int steps);
 
 /// The network options of a profile. @throws InputError "--profile: ..." for an unknown name.
 NetworkOptions ProfileNetworkOptions(const std::string& profile);

@@ -555,9 +555,8 @@ CheckpointState FreshState(const TrainConfig& cfg, const TrainingSet& set, const
   state.normalisation = ToJson(ComputeNormalisation(set));
   if (!cfg.init.empty()) {
     const ModelInfo init = ReadModelInfo(cfg.init);
-    if (ToJson(init.network) != ToJson(o))
-      throw InputError(fmt::format("--init {}: its network options ({} profile) differ from this run's ({} profile)", cfg.init.string(),
-                                   init.network.profile, o.profile));
+    std::string why;
+    if (!CanGrow(init.network, o, &why)) throw InputError(fmt::format("--init {}: {}", cfg.init.string(), why));
     if (!geometry::SameGrid(init.workspace, set.workspace))
       throw InputError(fmt::format("--init {}: it was trained on {}, the data has {}", cfg.init.string(), geometry::DescribeGrid(init.workspace),
                                    geometry::DescribeGrid(set.workspace)));
@@ -603,7 +602,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   net->to(run.device);
   ApplyMemoryFormat(net);
   if (!cfg.init.empty() && fs::exists(cfg.init / (name + ".pt"), ec)) {
-    LoadNetwork(net, cfg.init / (name + ".pt"));
+    GrowFrom(net, o, cfg.init / (name + ".pt"), ReadModelInfo(cfg.init).network);
     net->to(run.device);
     ApplyMemoryFormat(net);
   }
@@ -667,6 +666,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
     if (cfg.abort_after_steps >= 0 && *run.steps_this_run >= cfg.abort_after_steps) throw TrainingAborted("training aborted (test hook)");
     if (cfg.cancelled && cfg.cancelled()) throw Cancelled("training cancelled; rerun with resume to continue from the last checkpoint");
     Rng rng = MakeRng(cfg.train.seed, static_cast<uint64_t>(net_index) * 100000000ULL + static_cast<uint64_t>(step));
+    for (auto& group : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(LearningRateAt(cfg.train, step, steps));
     const StepResult r = name == "matching" ? MatchStep(net, opt, samples.match_train, cfg, run.norm, run.ws, run.device, rng)
                                             : MapStep(net, opt, name == "place" ? samples.place_train : samples.suction_train, name == "place",
                                                       cfg, run.norm, run.ws, run.device, rng);
@@ -729,9 +729,15 @@ void CarryOverFromInit(const TrainConfig& cfg, CheckpointState& state) {
   const Json per_net = init.json.contains("training") ? init.json["training"].value("per_net", Json::object()) : Json::object();
   for (const std::string& name : init.nets) {
     if (state.finished.contains(name)) continue;
-    const fs::path tmp = cfg.out / (name + ".pt.tmp");
-    fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
-    fs::rename(tmp, cfg.out / (name + ".pt"));
+    if (ToJson(init.network) == ToJson(cfg.network)) {
+      const fs::path tmp = cfg.out / (name + ".pt.tmp");
+      fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
+      fs::rename(tmp, cfg.out / (name + ".pt"));
+    } else {  // grown (skip connections added, at zero): the same function in the new network's weights
+      Fcn net = MakeNetwork(name, cfg.network);
+      GrowFrom(net, cfg.network, cfg.init / (name + ".pt"), init.network);
+      SaveNetwork(net, cfg.out / (name + ".pt"));
+    }
     Json entry = per_net.is_object() && per_net.contains(name) ? per_net[name] : Json::object();
     entry["from_init"] = cfg.init.string();
     entry["seconds"] = 0.0;  // no training time in this run
@@ -819,6 +825,7 @@ TrainResult Train(const TrainConfig& cfg) {
   for (const auto& n : cfg.train.nets) NetIndex(n);
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
+  LearningRateAt(cfg.train, 0, cfg.train.steps);  // an unknown schedule fails here, before any work
   if (cfg.train.loss.neighbour_turns && cfg.train.loss.rotations_per_sample < 4)
     throw InputError(fmt::format(
         "--neighbour-turns: needs --rotations-per-pair of at least 4 (the truth, its half turn and both neighbours), got {} "

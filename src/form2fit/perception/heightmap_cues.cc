@@ -49,6 +49,20 @@ cv::Mat FlatCells(const cv::Mat& height, double radius, double pixel_size, doubl
   return ((highest - lowest) <= flatness) & (lowest > min_height);
 }
 
+cv::Mat RaisedRegions(const cv::Mat& height, double min_height) {
+  cv::Mat labels;
+  cv::connectedComponents(height > min_height, labels, 8, CV_32S);
+  return labels;
+}
+
+cv::Mat RaisedRegionAt(const cv::Mat& height, int row, int col, double min_height) {
+  if (row < 0 || row >= height.rows || col < 0 || col >= height.cols) return {};
+  const cv::Mat labels = RaisedRegions(height, min_height);
+  const int label = labels.at<int32_t>(row, col);
+  if (label == 0) return {};
+  return labels == label;
+}
+
 std::vector<Eigen::Vector2d> FootprintOf(const cv::Mat& mask, const geometry::Workspace& ws, int col0) {
   std::vector<Eigen::Vector2d> out;
   for (int r = 0; r < mask.rows; ++r)

@@ -27,6 +27,13 @@ cv::Mat RecessedCells(const Heightmap& kit_half, double recess);
 /// that radius can seal.
 cv::Mat FlatCells(const cv::Mat& height, double radius, double pixel_size, double flatness, double min_height = -1);
 
+/// The raised regions of a height image (metres, any grid): cells above `min_height`, 8-connected,
+/// labelled 1, 2, ... (CV_32SC1; 0: not raised). An object on the object half is one region.
+cv::Mat RaisedRegions(const cv::Mat& height, double min_height);
+/// The raised region (RaisedRegions' rule) that holds cell (row, col) of `height`, as a CV_8UC1
+/// mask (255: in it); empty when the cell lies off the image or is not raised.
+cv::Mat RaisedRegionAt(const cv::Mat& height, int row, int col, double min_height);
+
 /// The W points (cell centres, metres) of the set cells of `mask`, a half's grid whose first
 /// column is column `col0` of the workspace grid: an object's footprint.
 std::vector<Eigen::Vector2d> FootprintOf(const cv::Mat& mask, const geometry::Workspace& ws, int col0);

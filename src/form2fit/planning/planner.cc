@@ -301,19 +301,6 @@ cv::Mat PlaceCellMask(const std::vector<Candidate>& places, int ds, int rows, in
   return mask;
 }
 
-/// The object under the pick: the raised connected region of the object half (its grid) that
-/// holds the pick cell; empty when the pick is not on a raised object.
-cv::Mat ObjectUnderPick(const perception::Heightmap& object, const Eigen::Vector2d& pick_rc, int half, double min_height) {
-  const int pr = static_cast<int>(pick_rc.x()), pc = static_cast<int>(pick_rc.y()) - half;
-  if (pr < 0 || pr >= object.rows() || pc < 0 || pc >= object.cols()) return {};
-  const cv::Mat raised = object.height > min_height;
-  cv::Mat labels;
-  cv::connectedComponents(raised, labels, 8, CV_32S);
-  const int label = labels.at<int32_t>(pr, pc);
-  if (label == 0) return {};
-  return labels == label;
-}
-
 // The whole object against the hole at the chosen place: the object's cells (the raised
 // connected region under the pick) and the kit cells within the object's reach of the place that
 // are recessed place candidates go through EstimatePose; its rigid fit decides the turn and where
@@ -398,9 +385,9 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   const nn::KitDescriptorSet kit_set = model.KitDescriptors(kit);
   PatchWeights patch;
   if (o.object_patch_radius > 0) {
-    // The object's regions at network resolution: raised pixels (a heightmap cue), connected.
-    cv::Mat regions;
-    cv::connectedComponents(object_heights > o.pose_fit_min_height, regions, 8, CV_32S);
+    // The object's regions at network resolution (a heightmap cue, the rule of the pose fit's
+    // object mask below).
+    const cv::Mat regions = perception::RaisedRegions(object_heights, o.pose_fit_min_height);
     const double pixel = ds * ws.pixel_size();
     patch = ObjectPatch(plan.picks, regions, static_cast<int>(std::lround(o.object_patch_radius / pixel)),
                         std::max(1, static_cast<int>(std::lround(o.object_patch_stride / pixel))));
@@ -430,7 +417,9 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     plan.place_rc = OnKitHalf(half_px * ds, ws);
   }
   plan.p_W = perception::SurfacePoint(full, ws, plan.pick_rc);
-  const cv::Mat object_mask = ObjectUnderPick(object, plan.pick_rc, ws.half_cols(), o.pose_fit_min_height);
+  // The object under the pick: its raised region on the object half's grid.
+  const cv::Mat object_mask = perception::RaisedRegionAt(object.height, static_cast<int>(plan.pick_rc.x()),
+                                                         static_cast<int>(plan.pick_rc.y()) - ws.half_cols(), o.pose_fit_min_height);
   if (o.pose_fit && !object_mask.empty()) RefineByPoseFit(plan, obj_desc, kit_set, full, kit, object_mask, ws, ds, o);
   const std::vector<Eigen::Vector2d> footprint = perception::FootprintOf(object_mask, ws, ws.half_cols());
   // The W point of the place, continuous (row, col) of the grid.

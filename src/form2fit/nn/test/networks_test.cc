@@ -50,6 +50,55 @@ TEST(Networks, PaperBackboneHasTheOriginalSize) {
   EXPECT_LT(n, 7.6e6);
 }
 
+TEST(Networks, AGrownNetworkComputesTheSameUntilItsSkipConnectionsLearn) {
+  perception::testing::TempDir dir("nn_grow");
+  NetworkOptions plain = ProfileNetworkOptions("cpu");
+  plain.base_channels = 4;
+  plain.descriptor_dim = 6;
+  NetworkOptions skips = plain;
+  skips.skip_connections = true;
+  torch::manual_seed(3);
+  Fcn old_net = MakeMatchingNetwork(plain);
+  // Some non-trivial batch-norm statistics to carry over.
+  cv::Mat ramp(37, 29, CV_32FC2);
+  for (int r = 0; r < ramp.rows; ++r)
+    for (int c = 0; c < ramp.cols; ++c) ramp.at<cv::Vec2f>(r, c) = cv::Vec2f(static_cast<float>((r * 7 + c * 3) % 11) / 10.f, 0.001f * (r % 5));
+  const torch::Tensor x = Normalise(InputTensor({ramp, Constant(37, 29, 0.3f, 0.02f)}), Normalisation{}, true);
+  old_net(x);
+  SaveNetwork(old_net, dir.path() / "m.pt");
+  Fcn grown = MakeMatchingNetwork(skips);
+  EXPECT_GT(ParameterCount(*grown), ParameterCount(*old_net));
+  GrowFrom(grown, skips, dir.path() / "m.pt", plain);
+  {
+    torch::NoGradGuard no_grad;
+    old_net->eval();
+    grown->eval();
+    EXPECT_TRUE(torch::allclose(old_net(x), grown(x), 1e-6, 1e-6));
+  }
+  // The skip connections get gradients (they are not stuck at zero), and one step changes the output.
+  grown->train();
+  const torch::Tensor target = torch::randn_like(grown(x));
+  torch::optim::SGD opt(grown->parameters(), 0.1);
+  opt.zero_grad();
+  (grown(x) - target).pow(2).mean().backward();
+  EXPECT_GT(grown->skip_full->weight.grad().abs().sum().item<double>(), 0);
+  EXPECT_GT(grown->skip_half->weight.grad().abs().sum().item<double>(), 0);
+  opt.step();
+  EXPECT_GT(grown->skip_full->weight.abs().sum().item<double>(), 0);
+  // What may grow into what.
+  std::string why;
+  EXPECT_TRUE(CanGrow(plain, skips));
+  EXPECT_TRUE(CanGrow(skips, skips));
+  EXPECT_FALSE(CanGrow(skips, plain, &why));
+  EXPECT_EQ(why, "it has skip connections, this run's network has none");
+  NetworkOptions wider = skips;
+  wider.base_channels = 8;
+  EXPECT_FALSE(CanGrow(plain, wider, &why));
+  Fcn other = MakeMatchingNetwork(wider);
+  EXPECT_NE(MessageOf([&] { GrowFrom(other, wider, dir.path() / "m.pt", plain); }).find("m.pt: cannot start from these weights: its network options"),
+            std::string::npos);
+}
+
 TEST(Rotation, ABrightPixelLandsWhereRotatePointSays) {
   const int rows = 40, cols = 30;
   for (const double angle : {M_PI / 2, -M_PI / 2, M_PI, 3 * 2 * M_PI / 20, 0.7}) {

@@ -229,6 +229,27 @@ TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
   EXPECT_NO_THROW(Model::Load(dir.path() / "tuned"));
 }
 
+TEST_F(SyntheticData, AFineTuneGrowsSkipConnectionsAndTheCarriedNetworksComputeTheSame) {
+  TempDir dir("nn_grow_train");
+  Train(TinyConfig(data(), dir.path() / "base"));
+  TrainConfig tune = TinyConfig(data(), dir.path() / "grown");
+  tune.init = dir.path() / "base";
+  tune.train.nets = {"matching"};
+  tune.train.steps = 2;
+  tune.network.skip_connections = true;
+  const Json model = Train(tune).model;
+  EXPECT_EQ(model["network"]["skip_connections"], true);
+  const Model base = Model::Load(dir.path() / "base"), grown = Model::Load(dir.path() / "grown");
+  perception::Heightmap half = data::testing::Empty(geometry::Workspace(testing::SmallWorkspace())).Columns(0, 64);
+  half.height(cv::Rect(10, 12, 20, 14)) = 0.02f;
+  const cv::Mat a = base.SuctionLogits(half), b = grown.SuctionLogits(half);
+  EXPECT_LT(cv::norm(a, b, cv::NORM_INF), 1e-5);
+  // Back the other way is refused, naming the option.
+  TrainConfig shrink = TinyConfig(data(), dir.path() / "shrunk");
+  shrink.init = dir.path() / "grown";
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(shrink); }), "it has skip connections, this run's network has none"));
+}
+
 TEST(Training, TheTurnsForwardedPerPairAreTheTruthItsHalfTurnItsNeighboursAndDistinctOthers) {
   Rng rng(3);
   for (const int truth : {0, 7, 19}) {
@@ -298,6 +319,40 @@ TEST_F(SyntheticData, NeighbourTurnsTrainAndAreRecordedAndNeedFourRotations) {
   EXPECT_TRUE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
   loss.erase("neighbour_turns");
   EXPECT_FALSE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
+}
+
+TEST(Training, TheCosineScheduleFallsFromTheLearningRateToZeroAndConstantStays) {
+  TrainOptions o;
+  o.learning_rate = 0.002;
+  for (int step : {0, 7, 99}) EXPECT_DOUBLE_EQ(LearningRateAt(o, step, 100), 0.002);
+  o.lr_schedule = "cosine";
+  EXPECT_DOUBLE_EQ(LearningRateAt(o, 0, 100), 0.002);
+  EXPECT_NEAR(LearningRateAt(o, 50, 100), 0.001, 1e-12);
+  EXPECT_NEAR(LearningRateAt(o, 25, 100), 0.001 * (1 + std::sqrt(0.5)), 1e-12);
+  EXPECT_NEAR(LearningRateAt(o, 100, 100), 0, 1e-12);
+  for (int step = 1; step < 100; ++step) EXPECT_LT(LearningRateAt(o, step, 100), LearningRateAt(o, step - 1, 100)) << step;
+  o.lr_schedule = "step";
+  EXPECT_TRUE(Contains(MessageOf([&] { LearningRateAt(o, 0, 100); }), "--lr-schedule: unknown schedule \"step\" (constant, cosine)"));
+}
+
+TEST_F(SyntheticData, TheLearningRateScheduleIsAppliedRecordedAndCheckedFirst) {
+  TempDir dir("nn_schedule");
+  TrainConfig cfg = TinyConfig(data(), dir.path() / "cosine");
+  cfg.train.nets = {"suction"};
+  cfg.train.lr_schedule = "cosine";
+  const Json model = Train(cfg).model;
+  EXPECT_EQ(model["training"]["options"]["lr_schedule"], "cosine");
+  // The schedule changes what is learned: the same run at a constant rate writes other weights.
+  TrainConfig constant = cfg;
+  constant.out = dir.path() / "constant";
+  constant.train.lr_schedule = "constant";
+  Train(constant);
+  EXPECT_NE(FileBytes(dir.path() / "cosine" / "suction.pt"), FileBytes(dir.path() / "constant" / "suction.pt"));
+  TrainConfig bad = cfg;
+  bad.out = dir.path() / "bad";
+  bad.train.lr_schedule = "linear";
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(bad); }), "--lr-schedule: unknown schedule"));
+  EXPECT_FALSE(fs::exists(dir.path() / "bad"));
 }
 
 TEST_F(SyntheticData, AStopHookEndsOneNetworkAtACheckpointAndTheModelSaysSo) {

@@ -80,5 +80,29 @@ TEST(Footprint, IsTheMaskCellsCentresOnTheFullGrid) {
   EXPECT_GT(points[0].x(), 0);  // the object half
 }
 
+TEST(RaisedRegions, AreTheConnectedRaisedCellsAndTheOneUnderACellIsItsOwn) {
+  cv::Mat height = cv::Mat::zeros(20, 30, CV_32FC1);
+  height(cv::Rect(2, 2, 5, 4)) = 0.02;    // one object
+  height(cv::Rect(7, 6, 2, 2)) = 0.01;    // touching it at a corner: the same region (8-connected)
+  height(cv::Rect(20, 10, 6, 6)) = 0.03;  // another
+  height.at<float>(15, 2) = 0.002;        // below the threshold: not raised
+  const cv::Mat labels = RaisedRegions(height, 0.003);
+  ASSERT_EQ(labels.type(), CV_32SC1);
+  double max_label = 0;
+  cv::minMaxLoc(labels, nullptr, &max_label);
+  EXPECT_EQ(max_label, 2);
+  EXPECT_EQ(labels.at<int32_t>(3, 3), labels.at<int32_t>(7, 8));
+  EXPECT_NE(labels.at<int32_t>(3, 3), labels.at<int32_t>(12, 22));
+  EXPECT_EQ(labels.at<int32_t>(15, 2), 0);
+  const cv::Mat first = RaisedRegionAt(height, 3, 3, 0.003);
+  ASSERT_EQ(first.type(), CV_8UC1);
+  EXPECT_EQ(cv::countNonZero(first), 5 * 4 + 2 * 2);
+  EXPECT_EQ(first.at<uint8_t>(12, 22), 0);
+  EXPECT_EQ(cv::countNonZero(RaisedRegionAt(height, 12, 22, 0.003)), 36);
+  EXPECT_TRUE(RaisedRegionAt(height, 15, 2, 0.003).empty());   // the table
+  EXPECT_TRUE(RaisedRegionAt(height, -1, 3, 0.003).empty());   // off the image
+  EXPECT_TRUE(RaisedRegionAt(height, 3, 30, 0.003).empty());
+}
+
 }  // namespace
 }  // namespace form2fit::perception
