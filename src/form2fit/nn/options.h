@@ -105,7 +105,7 @@ struct Normalisation {
   double gray_mean = 0, gray_std = 1, height_mean = 0, height_std = 1;
 };
 
-/// The learning rates a schedule may name (TrainOptions::lr_schedule).
+/// The schedules TrainOptions::lr_schedule may name.
 inline const std::vector<std::string> kLearningRateSchedules = {"constant", "cosine"};
 /// The learning rate of 0-based `step` of `steps` under o.lr_schedule: constant, or
 /// learning_rate * (1 + cos(pi * step / steps)) / 2.
