@@ -173,7 +173,7 @@ form2fit_tests(perception unit)
 form2fit_tests(kits unit)
 form2fit_tests(robot unit)
 form2fit_tests(data unit)
-form2fit_tests(nn nn ${TORCH_LIBRARIES})
+form2fit_tests(nn nn ${TORCH_LIBRARIES} form2fit_planning)  # losses_test: the mined winners against the planner
 form2fit_tests(planning unit)
 form2fit_tests(sim sim mujoco::mujoco)
 form2fit_tests(collect sim)

@@ -127,9 +127,10 @@ for f in model.json suction.pt place.pt matching.pt train_log.csv; do
   [ -s "$tmp/model/$f" ] || { echo "FAIL: train did not write $f"; failures=$((failures + 1)); }
 done
 check "train the matching loss's options" $bin train --data "$tmp/floss" --out "$tmp/model_loss" --nets matching --steps 1 --threads 2 \
-  --placement-temperature 0.125 --placement-anchors 3 --placement-radius 12 --lr-schedule cosine --json
-for key in '"placement_temperature": 0.125' '"placement_anchors": 3' '"placement_radius": 12' '"lr_schedule": "cosine"'; do contains "train's loss options in model.json" "$tmp/model_loss/model.json" "$key"; done
+  --placement-temperature 0.125 --placement-anchors 3 --placement-radius 12 --lr-schedule cosine --mined-winners 2 --json
+for key in '"placement_temperature": 0.125' '"placement_anchors": 3' '"placement_radius": 12' '"lr_schedule": "cosine"' '"mined_winners": 2'; do contains "train's loss options in model.json" "$tmp/model_loss/model.json" "$key"; done
 fails_with "train with an unknown schedule" "--lr-schedule" $bin train --data "$tmp/floss" --out "$tmp/m6" --lr-schedule linear
+fails_with "train with too many mined winners" "--mined-winners: must be 0 to 64" $bin train --data "$tmp/floss" --out "$tmp/m7" --mined-winners 100
 fails_with "train with a zero temperature" "--placement-temperature" $bin train --data "$tmp/floss" --out "$tmp/m5" --placement-temperature 0
 check "model check" $bin model check "$tmp/model" --data "$tmp/floss" --json
 contains "model check" "$tmp/out" '"matching"'

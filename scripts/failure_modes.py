@@ -14,9 +14,15 @@ The turn error is the action's turn minus the turn that would have seated the ob
               (a place off the hole, or another object's hole)
   seat        turn right and within 5 mm, but not seated (tilted, or on a rim)
   unknown     no action or no diagnostics (a planner failure)
+
+Reports with `place_error_slot_mm` (the action's place minus where the pick point lands when
+the object sits in its slot, in the slot's frame) also get, per category with the turn right
+(ok, place, seat), the mean of that error and the median of its size along each slot axis: a
+mean far from zero is a bias, a spread along one axis an ambiguity along it.
 """
 import argparse
 import json
+import statistics
 import sys
 
 CATEGORIES = ("ok", "half_turn", "other_turn", "one_bin", "place", "seat", "unknown")
@@ -55,6 +61,28 @@ def failure_modes(report):
     return counts
 
 
+def place_errors(report):
+    """Per category with the turn right: the slot-frame place errors (mm) of its first placements."""
+    errors = {c: [] for c in ("ok", "place", "seat")}
+    for trial in report["per_trial"]:
+        for s in trial["steps"]:
+            c = category(s) if s.get("first_placement") else None
+            if c in errors and "place_error_slot_mm" in s:
+                errors[c].append(s["place_error_slot_mm"])
+    return errors
+
+
+def describe_errors(errors):
+    parts = []
+    for c, e in errors.items():
+        if not e:
+            continue
+        mean = [statistics.fmean(v[i] for v in e) for i in (0, 1)]
+        size = [statistics.median(abs(v[i]) for v in e) for i in (0, 1)]
+        parts.append(f"{c} {len(e)}: mean ({mean[0]:+.1f}, {mean[1]:+.1f}), median |x| {size[0]:.1f}, |y| {size[1]:.1f}")
+    return "; ".join(parts)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("reports", nargs="+")
@@ -65,14 +93,18 @@ def main():
             with open(path) as f:
                 report = json.load(f)
             counts = failure_modes(report)
+            errors = place_errors(report)
         except (OSError, ValueError, KeyError, TypeError) as e:
             sys.exit(f"failure_modes.py: {path}: not an `eval success` report with steps ({e})")
         if args.json:
-            print(json.dumps({"report": path, "kit": report.get("kit"), "planner": report.get("planner"), **counts}))
+            print(json.dumps({"report": path, "kit": report.get("kit"), "planner": report.get("planner"), **counts,
+                              "place_errors_slot_mm": errors}))
         else:
             total = sum(counts.values())
             print(f"{path}: {report.get('kit')}, {report.get('planner')} planner, {total} placements: "
                   + ", ".join(f"{k} {v}" for k, v in counts.items() if v))
+            if any(errors.values()):
+                print(f"  place error in the slot frame (mm): {describe_errors(errors)}")
 
 
 if __name__ == "__main__":

@@ -16,13 +16,14 @@ namespace {
 struct TrainFlags {
   std::string init;
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
-  int steps = 0, batch = 0, threads = 0, valid_every = 0, checkpoint_every = 0, flip_non_matches = -1;
+  int steps = 0, batch = 0, threads = 0, valid_every = 0, checkpoint_every = 0, flip_non_matches = -1, mined_winners = 0;
   double placement_weight = -1;
   int placement_radius = -1, placement_stride = 0, placement_anchors = 0;
   double placement_temperature = 0;
   int rotations_per_sample = 0;
   bool neighbour_turns = false;
   CLI::Option* neighbour_turns_flag = nullptr;  // given on the command line: else the profile's
+  CLI::Option* mined_winners_option = nullptr;  // likewise
   unsigned long long seed = 1;
   double learning_rate = 0;
   std::string lr_schedule = "constant";
@@ -71,6 +72,7 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train.device = f.device;
   cfg.train.threads = f.threads;
   if (f.flip_non_matches >= 0) cfg.train.loss.flip_non_matches = f.flip_non_matches;
+  if (f.mined_winners_option && f.mined_winners_option->count() > 0) cfg.train.loss.mined_winners = f.mined_winners;
   cfg.train.balance_kits = f.balance_kits;
   if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
   if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
@@ -157,6 +159,9 @@ void AddTrainCommands(CLI::App& app) {
       "--neighbour-turns,!--no-neighbour-turns", f->neighbour_turns,
       "Matching: forward the bins either side of the true turn and share the placement target with the nearer one, by how far "
       "the turn lies between them (needs --rotations-per-pair >= 4; default: the profile's)");
+  f->mined_winners_option = train->add_option("--mined-winners", f->mined_winners,
+                    "Matching: at each placement anchor, the planner's N best wrong cells (its own mistakes on the pair) give their "
+                    "object-patch pixel pairs as non-matches (0 to 64; 0: off; default: the profile's)");
   train->add_flag("--skip-connections", f->skip_connections,
                    "Networks with skip connections from the encoder at full and half resolution (zero at first: with --init, a model "
                    "without them grows into one that computes the same and then learns them)");

@@ -68,8 +68,8 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
   for (; out.actions < o.actions_per_object * n; ++out.actions) {
     if (std::count(out.placed.begin(), out.placed.end(), -1) == 0) break;
     Observation obs = Observe(camera, ws);
-    std::vector<double> yaw_before(n);
-    for (int i = 0; i < n; ++i) yaw_before[i] = geometry::YawOf(world.ObjectPose(i));
+    std::vector<geometry::RigidTransform> pose_before(n);
+    for (int i = 0; i < n; ++i) pose_before[i] = world.ObjectPose(i);
     Decision d = policy.Decide(obs, rng);
     StepRecord step;
     step.plan = std::move(d.plan);
@@ -92,8 +92,16 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
       const auto verdicts = sim::JudgeAll(world, judge);
       const sim::ObjectVerdict& v = verdicts[obj];
       step.verdict = v;
-      if (v.slot >= 0)  // the turn that would have been right (simulator diagnostics)
-        step.needed_turn = geometry::WrapAngle(sim::SlotPoseW(world.scene(), v.kit, v.slot).yaw - yaw_before[obj]);
+      if (v.slot >= 0) {  // the turn and the place that would have been right (simulator diagnostics)
+        const geometry::Pose2 slot = sim::SlotPoseW(world.scene(), v.kit, v.slot);
+        step.needed_turn = geometry::WrapAngle(slot.yaw - geometry::YawOf(pose_before[obj]));
+        // Where the pick point lands when the object sits in the slot: the pick in the object's
+        // frame before the action, carried to the slot's pose.
+        const Eigen::Vector2d pick_O = (pose_before[obj].inverse() * d.action->p_W).head<2>();
+        const Eigen::Rotation2Dd slot_turn(slot.yaw);
+        step.needed_place = Eigen::Vector2d(slot.x, slot.y) + slot_turn * pick_O;
+        step.place_error_slot = slot_turn.inverse() * (d.action->q_W.head<2>() - *step.needed_place);
+      }
       if (out.placed[obj] < 0) {
         out.placed[obj] = v.success ? 1 : 0;
         step.first_placement = true;

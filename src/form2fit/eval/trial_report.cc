@@ -25,6 +25,8 @@ Json StepJson(const StepRecord& s) {
     j["success"] = s.verdict->success;
   }
   if (s.needed_turn) j["needed_turn_deg"] = *s.needed_turn * kDeg;
+  if (s.needed_place) j["needed_place_mm"] = {s.needed_place->x() * kMm, s.needed_place->y() * kMm};
+  if (s.place_error_slot) j["place_error_slot_mm"] = {s.place_error_slot->x() * kMm, s.place_error_slot->y() * kMm};
   if (s.first_placement) j["first_placement"] = true;
   if (s.intervention) j["intervention"] = true;
   return j;

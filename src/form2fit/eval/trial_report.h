@@ -27,6 +27,10 @@ struct StepRecord {
   int object = -1;                 ///< the object the cell moved, -1 none.
   std::optional<sim::ObjectVerdict> verdict;  ///< of the moved object, right after the action.
   std::optional<double> needed_turn;          ///< radians: the turn that would have seated it (simulator diagnostics).
+  /// Metres, world (x, y): where the pick point lands when the object sits in the verdict's slot
+  /// (simulator diagnostics), and the action's place minus it in the slot's frame (x, y along the
+  /// slot's own axes), the place error a turn cannot explain.
+  std::optional<Eigen::Vector2d> needed_place, place_error_slot;
   bool first_placement = false;    ///< this action was the object's first placement (it counts).
   bool intervention = false;       ///< the object was then seated by hand.
 };

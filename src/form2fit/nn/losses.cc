@@ -1,6 +1,7 @@
 #include "form2fit/nn/losses.h"
 
 #include <cmath>
+#include <numeric>
 #include <set>
 
 #include <fmt/format.h>
@@ -92,21 +93,17 @@ torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vect
   return PlacementCrossEntropy(object, pixels, kits, std::vector<PlacementTarget>{{target, 1.0}}, radius, stride, temperature);
 }
 
-torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
-                                    const std::vector<PlacementTarget>& targets, int radius, int stride, double temperature) {
+PlacementScores PlacementScoresOf(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits, int radius,
+                                  int stride) {
   if (radius < 0 || stride < 1) throw InputError(fmt::format("PlacementCrossEntropy: radius {} and stride {}", radius, stride));
-  if (object.dim() != 3 || kits.dim() != 4 || kits.size(1) != object.size(0))
+  if (object.dim() != 3 || kits.dim() != 4 || kits.size(1) != object.size(0) || kits.size(2) != kits.size(3))
     throw InputError("PlacementCrossEntropy: object must be [d, H, W] and kits [K, d, S, S] with the same d");
-  const int64_t H = object.size(1), W = object.size(2), K = kits.size(0), S = kits.size(2);
+  const int64_t H = object.size(1), W = object.size(2);
   if (pixels.empty() || pixels[0].x() < 0 || pixels[0].x() >= H || pixels[0].y() < 0 || pixels[0].y() >= W)
     throw InputError("PlacementCrossEntropy: the anchor lies outside the object image");
-  double weight_sum = 0;
-  for (const PlacementTarget& t : targets) {
-    if (t.cell < 0 || t.cell >= K * S * kits.size(3)) throw InputError(fmt::format("PlacementCrossEntropy: target {} outside the kit cells", t.cell));
-    if (!(t.weight >= 0)) throw InputError(fmt::format("PlacementCrossEntropy: target {} has the weight {}", t.cell, t.weight));
-    weight_sum += t.weight;
-  }
-  if (!(weight_sum > 0)) throw InputError("PlacementCrossEntropy: no target of positive weight");
+  PlacementScores out;
+  out.rotations = kits.size(0);
+  out.side = kits.size(2);
   const Eigen::Vector2i anchor = pixels[0];
   const int half = radius / stride, side = 2 * half + 1;
   // The object's pixels around the anchor on the stride's grid, once each, as flat indices into
@@ -120,6 +117,7 @@ torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vect
       continue;
     in_object.push_back(p.x() * W + p.y());
     in_kernel.push_back((o.x() / stride + half) * side + (o.y() / stride + half));
+    out.offsets.push_back(o);
   }
   const auto n = static_cast<int64_t>(in_object.size());
   const auto opts = torch::TensorOptions().dtype(torch::kInt64).device(object.device());
@@ -134,16 +132,63 @@ torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vect
   const torch::Tensor kit = kits.contiguous();
   const torch::Tensor cross = F::conv2d(kit, kernel, conv);                    // [K, 1, S, S]
   const torch::Tensor kit_sq = F::conv2d(kit.pow(2).sum(1, true), mask, conv);  // [K, 1, S, S]
-  const torch::Tensor mean_sq = (a.pow(2).sum() + kit_sq - 2 * cross) / static_cast<double>(n);
-  const torch::Tensor log_p = torch::log_softmax((-mean_sq / temperature).reshape({-1}), 0);
-  std::vector<int64_t> cells;
+  out.mean_sq = ((a.pow(2).sum() + kit_sq - 2 * cross) / static_cast<double>(n)).reshape({-1});
+  return out;
+}
+
+torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
+                                    const std::vector<PlacementTarget>& targets, int radius, int stride, double temperature) {
+  return PlacementCrossEntropy(PlacementScoresOf(object, pixels, kits, radius, stride), targets, temperature);
+}
+
+torch::Tensor PlacementCrossEntropy(const PlacementScores& scores, const std::vector<PlacementTarget>& targets, double temperature) {
+  const int64_t cells = scores.mean_sq.size(0);
+  double weight_sum = 0;
+  for (const PlacementTarget& t : targets) {
+    if (t.cell < 0 || t.cell >= cells) throw InputError(fmt::format("PlacementCrossEntropy: target {} outside the kit cells", t.cell));
+    if (!(t.weight >= 0)) throw InputError(fmt::format("PlacementCrossEntropy: target {} has the weight {}", t.cell, t.weight));
+    weight_sum += t.weight;
+  }
+  if (!(weight_sum > 0)) throw InputError("PlacementCrossEntropy: no target of positive weight");
+  const torch::Tensor log_p = torch::log_softmax(-scores.mean_sq / temperature, 0);
+  std::vector<int64_t> index;
   std::vector<float> weights;
   for (const PlacementTarget& t : targets) {
-    cells.push_back(t.cell);
+    index.push_back(t.cell);
     weights.push_back(static_cast<float>(t.weight / weight_sum));
   }
-  const torch::Tensor w = torch::tensor(weights, object.options());
-  return -(log_p.index_select(0, torch::tensor(cells, opts)) * w).sum();
+  const auto opts = torch::TensorOptions().dtype(torch::kInt64).device(scores.mean_sq.device());
+  const torch::Tensor w = torch::tensor(weights, scores.mean_sq.options());
+  return -(log_p.index_select(0, torch::tensor(index, opts)) * w).sum();
+}
+
+std::vector<int64_t> WrongWinners(const PlacementScores& scores, const std::vector<PlacementTarget>& targets, double separation, int count) {
+  if (count <= 0) return {};
+  const int64_t S = scores.side, cells = scores.mean_sq.size(0);
+  const torch::Tensor values = scores.mean_sq.detach().to(torch::kCPU, torch::kFloat).contiguous();
+  const float* v = values.data_ptr<float>();
+  // Taken cells, the targets first: a cell is free when it lies `separation` or more from each
+  // taken cell of its own kit image.
+  std::vector<int64_t> taken, out;
+  for (const PlacementTarget& t : targets)
+    if (t.weight > 0) taken.push_back(t.cell);
+  auto free = [&](int64_t cell) {
+    for (const int64_t t : taken)
+      if (t / (S * S) == cell / (S * S) && std::hypot(static_cast<double>((t % (S * S)) / S - (cell % (S * S)) / S),
+                                                     static_cast<double>(t % S - cell % S)) < separation)
+        return false;
+    return true;
+  };
+  std::vector<int64_t> order(static_cast<size_t>(cells));
+  std::iota(order.begin(), order.end(), int64_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return v[a] < v[b]; });
+  for (const int64_t cell : order) {
+    if (static_cast<int>(out.size()) >= count) break;
+    if (!std::isfinite(v[cell]) || !free(cell)) continue;
+    out.push_back(cell);
+    taken.push_back(cell);
+  }
+  return out;
 }
 
 }  // namespace form2fit::nn

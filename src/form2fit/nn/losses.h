@@ -45,6 +45,22 @@ struct ContrastiveTerms {
 ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
                                  const torch::Tensor& b_non, const LossOptions& options);
 
+/// The placement scores of one anchor: `object` ([d, H, W], one object image's descriptors),
+/// `pixels` (network pixels (row, col) of the object, the anchor first; those beyond `radius` of
+/// it or off the grid of `stride` around it are left out, duplicates too), `kits` ([K, d, S, S],
+/// the forwarded kit images of the pair). Every cell (k, r, c) scores
+/// mean_o ||object(anchor + o) - kits[k](r + o_row, c + o_col)||^2 (zero descriptors outside the
+/// image): the planner's object-patch distance (planning::ObjectPatch), its least the planner's
+/// choice among these images.
+struct PlacementScores {
+  torch::Tensor mean_sq;                  ///< [K * S * S], cell k * S * S + r * S + c.
+  std::vector<Eigen::Vector2i> offsets;   ///< the object pixels used, as offsets from the anchor.
+  int64_t rotations = 0, side = 0;        ///< K and S.
+};
+/// @throws InputError if the anchor lies outside the object image or the shapes disagree.
+PlacementScores PlacementScoresOf(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits, int radius,
+                                  int stride);
+
 /// The placement cross-entropy of one anchor (LossOptions::placement_weight): `object` ([d, H, W],
 /// one object image's descriptors), `pixels` (network pixels (row, col) of the object, the anchor
 /// first; those beyond `radius` of it or off the grid of `stride` around it are left out,
@@ -67,5 +83,15 @@ struct PlacementTarget {
 /// @throws InputError if a cell lies outside the kit images, a weight is negative or all are zero.
 torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,
                                     const std::vector<PlacementTarget>& targets, int radius, int stride, double temperature);
+/// The same on scores already computed: -sum_i w_i log softmax(-mean_sq / temperature)(cell_i) / sum_i w_i.
+torch::Tensor PlacementCrossEntropy(const PlacementScores& scores, const std::vector<PlacementTarget>& targets, double temperature);
+
+/// The planner's wrong winners on a training pair (LossOptions::mined_winners): the `count` cells
+/// of least score that lie at least `separation` network pixels from every target cell of
+/// positive weight in the same kit image, and from every winner already taken there (so that
+/// each is a mode of its own, not the next cell of one valley), in increasing score. When the
+/// planner would choose wrong, the first is its choice. Read from the scores' values (no
+/// gradient).
+std::vector<int64_t> WrongWinners(const PlacementScores& scores, const std::vector<PlacementTarget>& targets, double separation, int count);
 
 }  // namespace form2fit::nn

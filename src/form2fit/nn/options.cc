@@ -91,7 +91,8 @@ Json ToJson(const LossOptions& o) {
           {"placement_stride", o.placement_stride},
           {"placement_anchors", o.placement_anchors},
           {"placement_temperature", o.placement_temperature},
-          {"neighbour_turns", o.neighbour_turns}};
+          {"neighbour_turns", o.neighbour_turns},
+          {"mined_winners", o.mined_winners}};
 }
 
 Json ToJson(const TrainOptions& o) {
@@ -159,6 +160,10 @@ LossOptions LossOptionsFromJson(const JsonField& f) {
     o.placement_temperature = f.At("placement_temperature").NumberIn(1e-6, 1e6);
   }
   if (f.Has("neighbour_turns")) o.neighbour_turns = f.At("neighbour_turns").Bool();  // absent before 2026-12-19
+  if (f.Has("mined_winners")) {  // absent before 2026-12-22
+    o.mined_winners = f.At("mined_winners").Integer();
+    if (o.mined_winners < 0 || o.mined_winners > 64) f.At("mined_winners").Fail("must be 0 to 64");
+  }
   return o;
 }
 

@@ -70,6 +70,13 @@ struct LossOptions {
   /// parabola reads their distances. The true partner at a neighbouring rotation is then no
   /// contrastive non-match. false: what model.json files written before 2026-12-19 mean.
   bool neighbour_turns = false;
+  /// Mined non-matches (the loss where the planner fails): at each placement anchor, the
+  /// `mined_winners` cells of least placement score away from the truth (WrongWinners: the
+  /// planner's own wrong choices among the forwarded kit images, the first of them its choice
+  /// when it would choose wrong) give their object-patch pixel pairs as contrastive non-matches,
+  /// those within kNonMatchSeparation of a true partner left out. 0: off, what model.json files
+  /// written before 2026-12-22 mean.
+  int mined_winners = 0;
 };
 
 /// The training run.

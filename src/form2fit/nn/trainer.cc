@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <set>
@@ -29,6 +30,10 @@ namespace form2fit::nn {
 namespace fs = std::filesystem;
 
 namespace {
+
+/// Network pixels: a kit pixel nearer than this to an object pixel's true partner (in the same
+/// kit image) is no non-match of it.
+constexpr double kNonMatchSeparation = 2;
 
 const std::vector<std::string> kNetOrder = {"suction", "place", "matching"};
 /// Validation metrics in the CSV log, in column order (empty where a network has none).
@@ -402,7 +407,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
       } else if (kind == 1) {
         int tr, tc;
         if (!kit_pixel(kit_rc, 0, tr, tc) || !kit_pixel(s.correspondences[UniformInt(rng, 0, n - 1)].first, 0, kr, kc)) continue;
-        if (std::hypot(kr - tr, kc - tc) < 2) continue;  // too close to the true partner
+        if (std::hypot(kr - tr, kc - tc) < kNonMatchSeparation) continue;  // too close to the true partner
       } else if (!other[b].empty() && UniformInt(rng, 0, 1) == 0) {
         // A pixel of another emptied hole (another object's place) at any forwarded rotation:
         // what tells objects of similar size apart.
@@ -415,7 +420,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         kit_pixel(kit_rc, slot, tr, tc);
         kr = UniformInt(rng, 0, S - 1);
         kc = UniformInt(rng, 0, S - 1);
-        if (slot == 0 && std::hypot(kr - tr, kc - tc) < 2) continue;
+        if (slot == 0 && std::hypot(kr - tr, kc - tc) < kNonMatchSeparation) continue;
       }
       na.push_back(Flat(b, orr, oc, h, w));
       nb.push_back(Flat(kit_image(slot), kr, kc, h, w));
@@ -432,11 +437,15 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
     }
     // The placement cross-entropy: the object around an anchor slid over every forwarded kit
     // image, the anchor's partner at the true rotation the one right cell.
-    if (lo.placement_weight > 0 && lo.placement_anchors > 0) {
+    if ((lo.placement_weight > 0 || lo.mined_winners > 0) && lo.placement_anchors > 0) {
       std::vector<Eigen::Vector2i> object_px;
+      std::map<std::pair<int, int>, Eigen::Vector2d> partner;  // an object pixel's first partner (kit half, full grid)
       for (const auto& c : s.correspondences) {
         int r, cc;
-        if (PixelOf(ToNetworkRc(c.second, o.downsample), h, w, r, cc)) object_px.emplace_back(r, cc);
+        if (PixelOf(ToNetworkRc(c.second, o.downsample), h, w, r, cc)) {
+          object_px.emplace_back(r, cc);
+          partner.emplace(std::make_pair(r, cc), c.first);
+        }
       }
       const torch::Tensor kits_b = desc.slice(0, B + b * K, B + (b + 1) * K).slice(2, 0, S).slice(3, 0, S);
       for (int a = 0; a < lo.placement_anchors; ++a) {
@@ -457,8 +466,25 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
             targets.push_back({static_cast<int64_t>(slot) * S * S + static_cast<int64_t>(nr) * S + nc, std::abs(past)});
           }
         }
-        placement.push_back(
-            PlacementCrossEntropy(desc[b], pixels, kits_b, targets, lo.placement_radius, lo.placement_stride, lo.placement_temperature));
+        const PlacementScores scores = PlacementScoresOf(desc[b], pixels, kits_b, lo.placement_radius, lo.placement_stride);
+        if (lo.placement_weight > 0) placement.push_back(PlacementCrossEntropy(scores, targets, lo.placement_temperature));
+        // Mined non-matches: the object's patch against the kit pixels under it where the
+        // planner's score would place it wrongly (the best cells away from the truth), each pair
+        // kept only if that kit pixel is no near-partner of its object pixel.
+        for (const int64_t cell : WrongWinners(scores, targets, kNonMatchSeparation, lo.mined_winners)) {
+          const int slot = static_cast<int>(cell / (S * S));
+          const Eigen::Vector2i centre(static_cast<int>((cell % (S * S)) / S), static_cast<int>(cell % S));
+          for (const Eigen::Vector2i& off : scores.offsets) {
+            const Eigen::Vector2i op = Eigen::Vector2i(orr, oc) + off, kp = centre + off;
+            int tr, tc;
+            if (kp.x() < 0 || kp.x() >= S || kp.y() < 0 || kp.y() >= S) continue;
+            const auto found = partner.find({op.x(), op.y()});
+            if (found != partner.end() && kit_pixel(found->second, slot, tr, tc) && std::hypot(kp.x() - tr, kp.y() - tc) < kNonMatchSeparation)
+              continue;
+            na.push_back(Flat(b, op.x(), op.y(), h, w));
+            nb.push_back(Flat(kit_image(slot), kp.x(), kp.y(), h, w));
+          }
+        }
       }
     }
   }
@@ -826,6 +852,10 @@ TrainResult Train(const TrainConfig& cfg) {
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
   LearningRateAt(cfg.train, 0, cfg.train.steps);  // an unknown schedule fails here, before any work
+  if (cfg.train.loss.mined_winners < 0 || cfg.train.loss.mined_winners > 64)
+    throw InputError(fmt::format("--mined-winners: must be 0 to 64, got {}", cfg.train.loss.mined_winners));
+  if (cfg.train.loss.mined_winners > 0 && cfg.train.loss.placement_anchors < 1)
+    throw InputError("--mined-winners: mines at the placement anchors; needs --placement-anchors of at least 1");
   if (cfg.train.loss.neighbour_turns && cfg.train.loss.rotations_per_sample < 4)
     throw InputError(fmt::format(
         "--neighbour-turns: needs --rotations-per-pair of at least 4 (the truth, its half turn and both neighbours), got {} "

@@ -47,6 +47,17 @@ TEST(Runner, OracleRandomAndAShippedModelReportThroughOneType) {
     EXPECT_EQ(j.at("ci95").size(), 2u);
     EXPECT_DOUBLE_EQ(j.at("success_rate").get<double>(), r->success_rate());
   }
+  // The place diagnostics: the oracle places each pick point exactly where it lands in the slot.
+  int diagnosed = 0;
+  for (const auto& t : oracle.per_trial)
+    for (const auto& s : t.steps)
+      if (s.first_placement) {
+        ASSERT_TRUE(s.needed_place && s.place_error_slot);
+        EXPECT_LT(s.place_error_slot->norm(), 1e-4) << "trial " << t.trial;
+        EXPECT_LT((*s.needed_place - s.action->q_W.head<2>()).norm(), 1e-4);
+        ++diagnosed;
+      }
+  EXPECT_EQ(diagnosed, 8);
   EXPECT_EQ(oracle.policy, "oracle");
   EXPECT_EQ(learned.policy, "form2fit");
   EXPECT_DOUBLE_EQ(oracle.success_rate(), 1.0);

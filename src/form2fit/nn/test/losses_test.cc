@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/nn/inputs.h"
+#include "form2fit/planning/planner.h"
 
 namespace form2fit::nn {
 namespace {
@@ -130,6 +132,114 @@ TEST(PlacementCrossEntropy, TheTrueCellWinsWhenTheKitHoldsTheObjectThere) {
   EXPECT_LT(right, 0.01);
   EXPECT_GT(PlacementCrossEntropy(object, pixels, kits, wrong, 2, 1, 0.25).item<double>(), 5.0);
   EXPECT_THROW(PlacementCrossEntropy(object, pixels, kits, 3 * S * S, 2, 1, 0.25), InputError);
+}
+
+/// A hand-made training pair for the mined winners: an object blob of 15 pixels (rows 4-8, cols
+/// 5-7 of a 12 x 12 image) about the anchor (6, 6), four kit images of 14 x 14 (rotations 0, 90,
+/// 180, 270 degrees) of noise, the object's descriptors written under the true cell (rotation 0,
+/// centre (7, 6)) and under a wrong one (rotation 2, centre (5, 8)), `truth_noise` and
+/// `wrong_noise` added to each copy.
+struct MinedPair {
+  static constexpr int d = 4, H = 12, K = 4, S = 14;
+  torch::Tensor object, kits;
+  std::vector<Eigen::Vector2i> pixels;  // the anchor first
+  int64_t truth = 0 * S * S + 7 * S + 6, wrong = 2 * S * S + 5 * S + 8;
+  MinedPair(double truth_noise, double wrong_noise) {
+    torch::manual_seed(11);
+    object = torch::randn({d, H, H});
+    kits = torch::randn({K, d, S, S});
+    pixels = {{6, 6}};
+    for (int r = 4; r <= 8; ++r)
+      for (int c = 5; c <= 7; ++c) pixels.emplace_back(r, c);
+    for (const auto& [cell, noise] : {std::pair{truth, truth_noise}, std::pair{wrong, wrong_noise}})
+      for (const auto& p : pixels) {
+        const int64_t k = cell / (S * S), r = (cell % (S * S)) / S + p.x() - 6, c = cell % S + p.y() - 6;
+        using torch::indexing::Slice;
+        kits.index_put_({k, Slice(), r, c}, object.index({Slice(), p.x(), p.y()}) + noise * torch::randn({d}));
+      }
+  }
+  static nn::DescriptorMap Map(const torch::Tensor& chw) {  // [d, h, w] -> the planner's row-major (h, w, d)
+    const torch::Tensor hwc = chw.permute({1, 2, 0}).contiguous();
+    nn::DescriptorMap m{static_cast<int>(chw.size(1)), static_cast<int>(chw.size(2)), static_cast<int>(chw.size(0)), {}};
+    m.data.assign(hwc.data_ptr<float>(), hwc.data_ptr<float>() + hwc.numel());
+    return m;
+  }
+  /// The planner on the same descriptors: pick = the anchor, places = every kit pixel, the
+  /// object patch of the blob (radius 3, stride 1), the kit window the whole image.
+  planning::MatchResult Plan(std::vector<planning::Candidate>& places) const {
+    nn::KitDescriptorSet set;
+    set.window.centre = Eigen::Vector2d(S / 2.0, S / 2.0);
+    set.window.size = S;
+    for (int k = 0; k < K; ++k) set.rotations.push_back(Map(kits[k]));
+    cv::Mat regions = cv::Mat::zeros(H, H, CV_32SC1);
+    for (const auto& p : pixels) regions.at<int32_t>(p.x(), p.y()) = 1;
+    const std::vector<planning::Candidate> picks = {{pixels[0], 1.f}};
+    for (int r = 0; r < S; ++r)
+      for (int c = 0; c < S; ++c) places.push_back({{r, c}, 1.f});
+    return planning::MatchCandidates(Map(object), set, picks, places, planning::ObjectPatch(picks, regions, 3, 1));
+  }
+  /// The kit cell (k * S * S + r * S + c) that the planner's place j reads at rotation k.
+  static int64_t CellOf(const planning::Candidate& place, int k) {
+    const Eigen::Vector2d u = RotatePoint(place.pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5), RotationAngle(k, K), S, S);
+    return k * S * S + static_cast<int64_t>(std::floor(u.x())) * S + static_cast<int64_t>(std::floor(u.y()));
+  }
+};
+
+double CellDistance(int64_t a, int64_t b, int64_t S) {
+  if (a / (S * S) != b / (S * S)) return std::numeric_limits<double>::infinity();
+  return std::hypot(static_cast<double>((a % (S * S)) / S - (b % (S * S)) / S), static_cast<double>(a % S - b % S));
+}
+
+TEST(WrongWinners, AreThePlannersChoiceWhenItChoosesWrong) {
+  // The wrong cell holds the object exactly, the true one with noise: the planner picks the wrong
+  // one, and the first mined winner is that cell, with the planner's own distance.
+  const MinedPair pair(0.5, 0.0);
+  std::vector<planning::Candidate> places;
+  const planning::MatchResult m = pair.Plan(places);
+  ASSERT_GE(m.place, 0);
+  const int64_t chosen = MinedPair::CellOf(places[m.place], m.rotation);
+  ASSERT_EQ(chosen, pair.wrong);
+  const PlacementScores scores = PlacementScoresOf(pair.object, pair.pixels, pair.kits, 3, 1);
+  const std::vector<int64_t> winners = WrongWinners(scores, {{pair.truth, 1.0}}, 2, 3);
+  ASSERT_EQ(winners.size(), 3u);
+  EXPECT_EQ(winners[0], chosen);
+  EXPECT_NEAR(scores.mean_sq[winners[0]].item<double>(), m.distance, 1e-4);
+  // Distinct modes in increasing score, none near the truth.
+  for (size_t i = 0; i < winners.size(); ++i) {
+    EXPECT_GE(CellDistance(winners[i], pair.truth, MinedPair::S), 2.0);
+    for (size_t j = 0; j < i; ++j) {
+      EXPECT_GE(CellDistance(winners[i], winners[j], MinedPair::S), 2.0);
+      EXPECT_LE(scores.mean_sq[winners[j]].item<double>(), scores.mean_sq[winners[i]].item<double>());
+    }
+  }
+}
+
+TEST(WrongWinners, AreThePlannersBestChoiceAwayFromTheTruthWhenItChoosesRight) {
+  // The truth exact, the wrong cell with a little noise: the planner is right, and the mined
+  // winner is its best choice among the places at least two pixels from the truth.
+  const MinedPair pair(0.0, 0.3);
+  std::vector<planning::Candidate> places;
+  const planning::MatchResult m = pair.Plan(places);
+  ASSERT_EQ(MinedPair::CellOf(places[m.place], m.rotation), pair.truth);
+  double best = std::numeric_limits<double>::infinity();
+  int64_t best_cell = -1;
+  for (int k = 0; k < MinedPair::K; ++k)
+    for (size_t j = 0; j < places.size(); ++j) {
+      const int64_t cell = MinedPair::CellOf(places[j], k);
+      if (CellDistance(cell, pair.truth, MinedPair::S) >= 2 && m.distances[k](0, static_cast<Eigen::Index>(j)) < best) {
+        best = m.distances[k](0, static_cast<Eigen::Index>(j));
+        best_cell = cell;
+      }
+    }
+  ASSERT_EQ(best_cell, pair.wrong);
+  const PlacementScores scores = PlacementScoresOf(pair.object, pair.pixels, pair.kits, 3, 1);
+  const std::vector<int64_t> winners = WrongWinners(scores, {{pair.truth, 1.0}}, 2, 1);
+  ASSERT_EQ(winners.size(), 1u);
+  EXPECT_EQ(winners[0], best_cell);
+  EXPECT_NEAR(scores.mean_sq[winners[0]].item<double>(), best, 1e-4);
+  // A target of zero weight excludes nothing; none asked, none given.
+  EXPECT_EQ(WrongWinners(scores, {{pair.truth, 0.0}}, 2, 1), std::vector<int64_t>{pair.truth});
+  EXPECT_TRUE(WrongWinners(scores, {{pair.truth, 1.0}}, 2, 0).empty());
 }
 
 }  // namespace

@@ -210,13 +210,19 @@ std::string FileBytes(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+/// The tiny run fine-tuning the matching network alone from `init` for `steps` steps.
+TrainConfig MatchingFineTune(const fs::path& data, const fs::path& init, const fs::path& out, int steps) {
+  TrainConfig c = TinyConfig(data, out);
+  c.init = init;
+  c.train.nets = {"matching"};
+  c.train.steps = steps;
+  return c;
+}
+
 TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
   TempDir dir("nn_init");
   Train(TinyConfig(data(), dir.path() / "base"));
-  TrainConfig tune = TinyConfig(data(), dir.path() / "tuned");
-  tune.init = dir.path() / "base";
-  tune.train.nets = {"matching"};
-  tune.train.steps = 3;
+  TrainConfig tune = MatchingFineTune(data(), dir.path() / "base", dir.path() / "tuned", 3);
   tune.train.loss.flip_non_matches = 16;
   const Json model = Train(tune).model;
   EXPECT_EQ(model["nets"], Json({"suction", "place", "matching"}));
@@ -232,10 +238,7 @@ TEST_F(SyntheticData, FineTuningOneNetworkCarriesTheOthersFromInit) {
 TEST_F(SyntheticData, AFineTuneGrowsSkipConnectionsAndTheCarriedNetworksComputeTheSame) {
   TempDir dir("nn_grow_train");
   Train(TinyConfig(data(), dir.path() / "base"));
-  TrainConfig tune = TinyConfig(data(), dir.path() / "grown");
-  tune.init = dir.path() / "base";
-  tune.train.nets = {"matching"};
-  tune.train.steps = 2;
+  TrainConfig tune = MatchingFineTune(data(), dir.path() / "base", dir.path() / "grown", 2);
   tune.network.skip_connections = true;
   const Json model = Train(tune).model;
   EXPECT_EQ(model["network"]["skip_connections"], true);
@@ -319,6 +322,34 @@ TEST_F(SyntheticData, NeighbourTurnsTrainAndAreRecordedAndNeedFourRotations) {
   EXPECT_TRUE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
   loss.erase("neighbour_turns");
   EXPECT_FALSE(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).neighbour_turns);
+}
+
+TEST_F(SyntheticData, MinedWinnersTrainAreRecordedAndChecked) {
+  TempDir dir("nn_mined");
+  TrainConfig cfg = TinyConfig(data(), dir.path() / "m");
+  cfg.train.nets = {"matching"};
+  cfg.train.loss.mined_winners = 65;
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(cfg); }), "--mined-winners: must be 0 to 64, got 65"));
+  cfg.train.loss.mined_winners = 2;
+  cfg.train.loss.placement_anchors = 0;
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(cfg); }), "--mined-winners: mines at the placement anchors"));
+  cfg.train.loss.placement_anchors = 2;
+  cfg.train.loss.placement_weight = 0;  // the mining stands alone: no cross-entropy needed
+  const Json model = Train(cfg).model;
+  EXPECT_EQ(model["training"]["options"]["loss"]["mined_winners"], 2);
+  // The option changes what is learned: the same run without it writes other weights.
+  TrainConfig off = cfg;
+  off.out = dir.path() / "off";
+  off.train.loss.mined_winners = 0;
+  Train(off);
+  EXPECT_NE(FileBytes(dir.path() / "m" / "matching.pt"), FileBytes(dir.path() / "off" / "matching.pt"));
+  // Read back: the option survives model.json, files without it mean off, a wrong value is named.
+  Json loss = model["training"]["options"]["loss"];
+  EXPECT_EQ(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).mined_winners, 2);
+  loss["mined_winners"] = -1;
+  EXPECT_TRUE(Contains(MessageOf([&] { LossOptionsFromJson(JsonField(loss, "model.json", "loss")); }), "mined_winners"));
+  loss.erase("mined_winners");
+  EXPECT_EQ(LossOptionsFromJson(JsonField(loss, "model.json", "loss")).mined_winners, 0);
 }
 
 TEST(Training, TheCosineScheduleFallsFromTheLearningRateToZeroAndConstantStays) {
