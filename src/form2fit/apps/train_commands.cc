@@ -160,8 +160,9 @@ void AddTrainCommands(CLI::App& app) {
       "Matching: forward the bins either side of the true turn and share the placement target with the nearer one, by how far "
       "the turn lies between them (needs --rotations-per-pair >= 4; default: the profile's)");
   f->mined_winners_option = train->add_option("--mined-winners", f->mined_winners,
-                    "Matching: at each placement anchor, the planner's N best wrong cells (its own mistakes on the pair) give their "
-                    "object-patch pixel pairs as non-matches (0 to 64; 0: off; default: the profile's)");
+                    fmt::format("Matching: at each placement anchor, the planner's N best wrong cells (its own mistakes on the pair) "
+                                "give their object-patch pixel pairs as non-matches (0 to {}; 0: off; default: the profile's)",
+                                nn::kMaxMinedWinners));
   train->add_flag("--skip-connections", f->skip_connections,
                    "Networks with skip connections from the encoder at full and half resolution (zero at first: with --init, a model "
                    "without them grows into one that computes the same and then learns them)");

@@ -102,7 +102,6 @@ PlacementScores PlacementScoresOf(const torch::Tensor& object, const std::vector
   if (pixels.empty() || pixels[0].x() < 0 || pixels[0].x() >= H || pixels[0].y() < 0 || pixels[0].y() >= W)
     throw InputError("PlacementCrossEntropy: the anchor lies outside the object image");
   PlacementScores out;
-  out.rotations = kits.size(0);
   out.side = kits.size(2);
   const Eigen::Vector2i anchor = pixels[0];
   const int half = radius / stride, side = 2 * half + 1;
@@ -173,10 +172,11 @@ std::vector<int64_t> WrongWinners(const PlacementScores& scores, const std::vect
   for (const PlacementTarget& t : targets)
     if (t.weight > 0) taken.push_back(t.cell);
   auto free = [&](int64_t cell) {
-    for (const int64_t t : taken)
-      if (t / (S * S) == cell / (S * S) && std::hypot(static_cast<double>((t % (S * S)) / S - (cell % (S * S)) / S),
-                                                     static_cast<double>(t % S - cell % S)) < separation)
-        return false;
+    const PlacementCell c = CellAt(cell, S);
+    for (const int64_t t : taken) {
+      const PlacementCell o = CellAt(t, S);
+      if (o.image == c.image && (o.pixel - c.pixel).cast<double>().norm() < separation) return false;
+    }
     return true;
   };
   std::vector<int64_t> order(static_cast<size_t>(cells));

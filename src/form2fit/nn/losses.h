@@ -53,10 +53,20 @@ ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tens
 /// image): the planner's object-patch distance (planning::ObjectPatch), its least the planner's
 /// choice among these images.
 struct PlacementScores {
-  torch::Tensor mean_sq;                  ///< [K * S * S], cell k * S * S + r * S + c.
+  torch::Tensor mean_sq;                  ///< [K * S * S], cell k * S * S + r * S + c (CellIndex).
   std::vector<Eigen::Vector2i> offsets;   ///< the object pixels used, as offsets from the anchor.
-  int64_t rotations = 0, side = 0;        ///< K and S.
+  int64_t side = 0;                       ///< S.
 };
+/// A cell of the placement scores: kit image `image`, network pixel (row, col) `pixel`.
+struct PlacementCell {
+  int64_t image = 0;
+  Eigen::Vector2i pixel = Eigen::Vector2i::Zero();
+};
+/// The flat index of a cell in kit images of side S, and back.
+inline int64_t CellIndex(int64_t image, const Eigen::Vector2i& pixel, int64_t S) { return (image * S + pixel.x()) * S + pixel.y(); }
+inline PlacementCell CellAt(int64_t cell, int64_t S) {
+  return {cell / (S * S), Eigen::Vector2i(static_cast<int>((cell % (S * S)) / S), static_cast<int>(cell % S))};
+}
 /// @throws InputError if the anchor lies outside the object image or the shapes disagree.
 PlacementScores PlacementScoresOf(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits, int radius,
                                   int stride);

@@ -162,7 +162,7 @@ LossOptions LossOptionsFromJson(const JsonField& f) {
   if (f.Has("neighbour_turns")) o.neighbour_turns = f.At("neighbour_turns").Bool();  // absent before 2026-12-19
   if (f.Has("mined_winners")) {  // absent before 2026-12-22
     o.mined_winners = f.At("mined_winners").Integer();
-    if (o.mined_winners < 0 || o.mined_winners > 64) f.At("mined_winners").Fail("must be 0 to 64");
+    if (o.mined_winners < 0 || o.mined_winners > kMaxMinedWinners) f.At("mined_winners").Fail(fmt::format("must be 0 to {}", kMaxMinedWinners));
   }
   return o;
 }

@@ -78,6 +78,8 @@ struct LossOptions {
   /// written before 2026-12-22 mean.
   int mined_winners = 0;
 };
+/// The most mined winners an anchor may ask for (LossOptions::mined_winners).
+inline constexpr int kMaxMinedWinners = 64;
 
 /// The training run.
 struct TrainOptions {

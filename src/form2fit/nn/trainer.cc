@@ -439,13 +439,12 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
     // image, the anchor's partner at the true rotation the one right cell.
     if ((lo.placement_weight > 0 || lo.mined_winners > 0) && lo.placement_anchors > 0) {
       std::vector<Eigen::Vector2i> object_px;
-      std::map<std::pair<int, int>, Eigen::Vector2d> partner;  // an object pixel's first partner (kit half, full grid)
+      std::map<std::pair<int, int>, Eigen::Vector2d> partner;  // mined winners: an object pixel's first partner (kit half, full grid)
       for (const auto& c : s.correspondences) {
         int r, cc;
-        if (PixelOf(ToNetworkRc(c.second, o.downsample), h, w, r, cc)) {
-          object_px.emplace_back(r, cc);
-          partner.emplace(std::make_pair(r, cc), c.first);
-        }
+        if (!PixelOf(ToNetworkRc(c.second, o.downsample), h, w, r, cc)) continue;
+        object_px.emplace_back(r, cc);
+        if (lo.mined_winners > 0) partner.emplace(std::make_pair(r, cc), c.first);
       }
       const torch::Tensor kits_b = desc.slice(0, B + b * K, B + (b + 1) * K).slice(2, 0, S).slice(3, 0, S);
       for (int a = 0; a < lo.placement_anchors; ++a) {
@@ -454,7 +453,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         if (!PixelOf(ToNetworkRc(object_rc, o.downsample), h, w, orr, oc) || !kit_pixel(kit_rc, 0, kr, kc)) continue;
         std::vector<Eigen::Vector2i> pixels = {Eigen::Vector2i(orr, oc)};
         pixels.insert(pixels.end(), object_px.begin(), object_px.end());
-        std::vector<PlacementTarget> targets = {{static_cast<int64_t>(kr) * S + kc, 1.0}};
+        std::vector<PlacementTarget> targets = {{CellIndex(0, Eigen::Vector2i(kr, kc), S), 1.0}};
         if (lo.neighbour_turns) {
           // The turn between bins: the neighbouring rotation on its side (slot 3 after the
           // truth, slot 2 before it) takes its share.
@@ -463,7 +462,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
           int nr, nc;
           if (std::abs(past) > 0 && kit_pixel(kit_rc, slot, nr, nc)) {
             targets[0].weight = 1 - std::abs(past);
-            targets.push_back({static_cast<int64_t>(slot) * S * S + static_cast<int64_t>(nr) * S + nc, std::abs(past)});
+            targets.push_back({CellIndex(slot, Eigen::Vector2i(nr, nc), S), std::abs(past)});
           }
         }
         const PlacementScores scores = PlacementScoresOf(desc[b], pixels, kits_b, lo.placement_radius, lo.placement_stride);
@@ -472,10 +471,10 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         // planner's score would place it wrongly (the best cells away from the truth), each pair
         // kept only if that kit pixel is no near-partner of its object pixel.
         for (const int64_t cell : WrongWinners(scores, targets, kNonMatchSeparation, lo.mined_winners)) {
-          const int slot = static_cast<int>(cell / (S * S));
-          const Eigen::Vector2i centre(static_cast<int>((cell % (S * S)) / S), static_cast<int>(cell % S));
+          const PlacementCell winner = CellAt(cell, S);
+          const int slot = static_cast<int>(winner.image);
           for (const Eigen::Vector2i& off : scores.offsets) {
-            const Eigen::Vector2i op = Eigen::Vector2i(orr, oc) + off, kp = centre + off;
+            const Eigen::Vector2i op = Eigen::Vector2i(orr, oc) + off, kp = winner.pixel + off;
             int tr, tc;
             if (kp.x() < 0 || kp.x() >= S || kp.y() < 0 || kp.y() >= S) continue;
             const auto found = partner.find({op.x(), op.y()});
@@ -852,8 +851,8 @@ TrainResult Train(const TrainConfig& cfg) {
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
   LearningRateAt(cfg.train, 0, cfg.train.steps);  // an unknown schedule fails here, before any work
-  if (cfg.train.loss.mined_winners < 0 || cfg.train.loss.mined_winners > 64)
-    throw InputError(fmt::format("--mined-winners: must be 0 to 64, got {}", cfg.train.loss.mined_winners));
+  if (cfg.train.loss.mined_winners < 0 || cfg.train.loss.mined_winners > kMaxMinedWinners)
+    throw InputError(fmt::format("--mined-winners: must be 0 to {}, got {}", kMaxMinedWinners, cfg.train.loss.mined_winners));
   if (cfg.train.loss.mined_winners > 0 && cfg.train.loss.placement_anchors < 1)
     throw InputError("--mined-winners: mines at the placement anchors; needs --placement-anchors of at least 1");
   if (cfg.train.loss.neighbour_turns && cfg.train.loss.rotations_per_sample < 4)
