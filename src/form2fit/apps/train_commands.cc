@@ -1,13 +1,21 @@
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
+#include <thread>
 
 #include <fmt/format.h>
 
 #include "form2fit/apps/commands.h"
+#include "form2fit/apps/local_ranks.h"
 #include "form2fit/common/error.h"
 #include "form2fit/common/strings.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/nn/options.h"
+#include "form2fit/nn/ranks.h"
 #include "form2fit/nn/trainer.h"
 
 namespace form2fit::apps {
@@ -29,8 +37,10 @@ struct TrainFlags {
   std::string lr_schedule = "constant";
   bool skip_connections = false;
   bool resume = false, json = false, balance_kits = false;
+  int nprocs = 0;
+  double rank_timeout_s = 300;
   // model check
-  std::string model, split = "valid";
+  std::string model, split = "valid", other_model;
   int max_samples = 200;
 };
 
@@ -53,8 +63,34 @@ void PrintMetrics(const std::vector<nn::NetTraining>& nets) {
   }
 }
 
+/// Tests of the data-parallel run's failure handling (scripts/distributed_test.sh) set
+/// FORM2FIT_TEST_RANK_FAULT=RANK:STEP:exit|hang: that rank ends abruptly, or stops answering, after
+/// its optimiser step STEP. Nothing else reads it.
+void InstallTestFault(nn::TrainConfig& cfg) {
+  const char* spec = std::getenv("FORM2FIT_TEST_RANK_FAULT");
+  if (!spec) return;
+  int rank = -1, at = -1;
+  char what[8] = {};
+  if (std::sscanf(spec, "%d:%d:%7s", &rank, &at, what) != 3 || (std::string(what) != "exit" && std::string(what) != "hang"))
+    throw InputError(fmt::format("FORM2FIT_TEST_RANK_FAULT: expected RANK:STEP:exit|hang, got \"{}\"", spec));
+  if (rank != cfg.ranks.rank) return;
+  const bool hang = std::string(what) == "hang";
+  cfg.on_step = [at, hang](const std::string&, int done, int, double) {
+    if (done != at) return;
+    if (!hang) ::_exit(3);
+    for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
+  };
+}
+
 void TrainCommand(const TrainFlags& f) {
+  if (f.nprocs > 1) {  // the launcher: the ranks do the work
+    RunLocalRanks(f.nprocs);
+    return;
+  }
   nn::TrainConfig cfg;
+  cfg.ranks = nn::RankEnvFromEnvironment();
+  cfg.rank_timeout_s = f.rank_timeout_s;
+  cfg.progress = cfg.ranks.rank == 0;
   cfg.data = DataDirs(f.data);
   cfg.out = f.out;
   cfg.network = nn::ProfileNetworkOptions(f.profile);
@@ -85,12 +121,23 @@ void TrainCommand(const TrainFlags& f) {
   cfg.init = f.init.empty() ? std::filesystem::path() : nn::ResolveModelDir(f.init);
   // A fine-tune keeps the skip connections its --init model has.
   if (!cfg.init.empty() && nn::ReadModelInfo(cfg.init).network.skip_connections) cfg.network.skip_connections = true;
-  const nn::TrainResult result = nn::Train(cfg);
+  InstallTestFault(cfg);
+  nn::TrainResult result;
+  try {
+    result = nn::Train(cfg);
+  } catch (const std::exception& e) {
+    if (!cfg.ranks.distributed()) throw;
+    // Every rank reports; the rank in front says whose line it is.
+    throw std::runtime_error(fmt::format("rank {} of {}: {}", cfg.ranks.rank, cfg.ranks.world_size, e.what()));
+  }
+  if (cfg.ranks.rank != 0) return;  // rank 0 reports for the run
   if (f.json) {
     std::cout << result.model.dump(2) << "\n";
     return;
   }
-  fmt::print("wrote {} ({} profile, {:.0f} s); validation on the held-out split:\n", f.out, f.profile, result.seconds);
+  fmt::print("wrote {} ({} profile, {:.0f} s{}); validation on the held-out split:\n", f.out, f.profile, result.seconds,
+             cfg.ranks.distributed() ? fmt::format(", {} ranks, global batch {}", cfg.ranks.world_size, cfg.train.batch * cfg.ranks.world_size)
+                                     : std::string());
   PrintMetrics(result.nets);
   fmt::print("  log: {}/train_log.csv\n", f.out);
 }
@@ -106,6 +153,20 @@ void ModelCheckCommand(const TrainFlags& f) {
   for (const char* n : {"suction", "place", "matching"})
     if (report.contains(n)) nets.push_back({n, 0, 0, 0, report[n], false, ""});
   PrintMetrics(nets);
+}
+
+void ModelDiffCommand(const TrainFlags& f) {
+  const Json report = nn::CompareModels(f.model, f.other_model);
+  if (f.json) {
+    std::cout << report.dump(2) << "\n";
+    return;
+  }
+  fmt::print("{} against {}:\n", report["b"].get<std::string>(), report["a"].get<std::string>());
+  for (const auto& [net, m] : report["nets"].items())
+    fmt::print("  {:<9} relative L2 {:.3g}  max |difference| {:.3g}  differing {:.2f}%  batch-norm statistics max relative {:.3g}\n", net,
+               m["relative_l2"].get<double>(), m["max_abs"].get<double>(), 100 * m["share_differing"].get<double>(),
+               m["buffers_max_rel"].get<double>());
+  for (const auto& only : report["only_in"]) fmt::print("  only in {}\n", only.get<std::string>());
 }
 
 }  // namespace
@@ -168,6 +229,15 @@ void AddTrainCommands(CLI::App& app) {
                    "without them grows into one that computes the same and then learns them)");
   train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile): a model directory or a shipped model's name");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
+  train->add_option("--nprocs", f->nprocs,
+                    "Data-parallel: start N ranks on this machine (as torchrun --standalone --nproc_per_node=N would); each computes "
+                    "--batch of every step, the global batch is --batch x N. Under torchrun, leave it out: RANK, WORLD_SIZE, "
+                    "MASTER_ADDR and MASTER_PORT are read")
+      ->check(CLI::Range(1, 1024));
+  train->add_option("--rank-timeout", f->rank_timeout_s,
+                    "Data-parallel: seconds a rank waits for the others (the start included) before the run stops with an error")
+      ->check(CLI::Range(0.1, 86400.0))
+      ->capture_default_str();
   train->add_flag("--json", f->json, "Print model.json");
   train->callback([f] { TrainCommand(*f); });
 
@@ -180,6 +250,11 @@ void AddTrainCommands(CLI::App& app) {
   check->add_option("--max-samples", f->max_samples, "At most this many images or pairs per network")->capture_default_str();
   check->add_flag("--json", f->json, "Print JSON");
   check->callback([f] { ModelCheckCommand(*f); });
+  CLI::App* diff = model->add_subcommand("diff", "How far two models' weights lie apart, per network (reproducibility checks)");
+  diff->add_option("A", f->model, "Model directory (or a shipped model's name)")->required();
+  diff->add_option("B", f->other_model, "Model directory to compare with A")->required();
+  diff->add_flag("--json", f->json, "Print JSON");
+  diff->callback([f] { ModelDiffCommand(*f); });
 }
 
 }  // namespace form2fit::apps

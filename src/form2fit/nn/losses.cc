@@ -52,7 +52,7 @@ void MapPixelLabels(const MapSample& s, int64_t image, int h, int w, int ds, con
   }
 }
 
-torch::Tensor PixelBceLoss(const torch::Tensor& logits, const PixelLabels& labels) {
+torch::Tensor PixelBceSum(const torch::Tensor& logits, const PixelLabels& labels) {
   if (labels.index.empty()) throw InputError("PixelBceLoss: no labelled pixels");
   const int64_t n = logits.numel();
   for (int64_t i : labels.index)
@@ -61,31 +61,47 @@ torch::Tensor PixelBceLoss(const torch::Tensor& logits, const PixelLabels& label
   const torch::Tensor index = torch::from_blob(const_cast<int64_t*>(labels.index.data()), {count}, torch::kInt64).to(logits.device());
   const torch::Tensor target = torch::from_blob(const_cast<float*>(labels.target.data()), {count}, torch::kFloat32).to(logits.device());
   const torch::Tensor picked = logits.reshape({-1}).index_select(0, index);
-  return torch::binary_cross_entropy_with_logits(picked, target);
+  return torch::binary_cross_entropy_with_logits(picked, target, {}, {}, at::Reduction::Sum);
 }
 
-ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
-                                 const torch::Tensor& b_non, const LossOptions& o) {
+torch::Tensor PixelBceLoss(const torch::Tensor& logits, const PixelLabels& labels) {
+  return PixelBceSum(logits, labels) / static_cast<double>(labels.index.size());
+}
+
+ContrastiveSums ContrastiveSumsOf(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
+                                  const torch::Tensor& b_non, const LossOptions& o) {
   if (a_match.sizes() != b_match.sizes() || a_non.sizes() != b_non.sizes())
     throw InputError("ContrastiveLoss: paired descriptor tensors differ in shape");
-  ContrastiveTerms t;
+  ContrastiveSums s;
   const auto zero = torch::zeros({}, a_match.options());
-  t.match = a_match.size(0) > 0 ? (a_match - b_match).pow(2).sum(1).mean() : zero;
+  s.matches = a_match.size(0);
+  s.match = s.matches > 0 ? (a_match - b_match).pow(2).sum() : zero;
   if (a_non.size(0) > 0) {
     // sqrt of a clamped square: finite gradient where two descriptors coincide.
     const torch::Tensor dist = (a_non - b_non).pow(2).sum(1).clamp_min(1e-12).sqrt();
     const torch::Tensor hinge = (o.margin - dist).clamp_min(0).pow(2);
-    const torch::Tensor violating = hinge > 0;
-    t.violating = violating.sum().item<int64_t>();
-    if (o.hard_negatives)
-      t.non_match = t.violating > 0 ? hinge.sum() / static_cast<double>(t.violating) : zero;
-    else
-      t.non_match = hinge.mean();
+    s.violating = (hinge > 0).sum().item<int64_t>();
+    s.non_match = hinge.sum();
+    s.non_matches = o.hard_negatives ? s.violating : a_non.size(0);
   } else {
-    t.non_match = zero;
+    s.non_match = zero;
   }
+  return s;
+}
+
+ContrastiveTerms ContrastiveFromSums(const ContrastiveSums& s, int64_t matches, int64_t non_matches, const LossOptions& o) {
+  ContrastiveTerms t;
+  t.match = matches > 0 ? s.match / static_cast<double>(matches) : torch::zeros_like(s.match);
+  t.non_match = non_matches > 0 ? s.non_match / static_cast<double>(non_matches) : torch::zeros_like(s.non_match);
+  t.violating = s.violating;
   t.total = t.match + o.non_match_weight * t.non_match;
   return t;
+}
+
+ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
+                                 const torch::Tensor& b_non, const LossOptions& o) {
+  const ContrastiveSums s = ContrastiveSumsOf(a_match, b_match, a_non, b_non, o);
+  return ContrastiveFromSums(s, s.matches, s.non_matches, o);
 }
 
 torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits,

@@ -31,6 +31,9 @@ void MapPixelLabels(const MapSample& s, int64_t image, int h, int w, int downsam
 /// Binary cross-entropy on the labelled pixels of `logits` ([B, 1, H, W]), averaged over them.
 /// @throws InputError if there are none or an index is out of range.
 torch::Tensor PixelBceLoss(const torch::Tensor& logits, const PixelLabels& labels);
+/// The same summed over the labelled pixels (a data-parallel step divides each rank's sum by the
+/// global batch's label count). @throws InputError as PixelBceLoss.
+torch::Tensor PixelBceSum(const torch::Tensor& logits, const PixelLabels& labels);
 
 struct ContrastiveTerms {
   torch::Tensor total, match, non_match;
@@ -44,6 +47,20 @@ struct ContrastiveTerms {
 /// only (zero when none violates); total = match + non_match_weight * non_match.
 ContrastiveTerms ContrastiveLoss(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
                                  const torch::Tensor& b_non, const LossOptions& options);
+
+/// ContrastiveLoss's sums and the counts it divides them by, so that a data-parallel step can
+/// divide each rank's sums by the counts of the whole global batch (ContrastiveFromSums).
+struct ContrastiveSums {
+  torch::Tensor match, non_match;  ///< sum of squared match distances; sum of the non-match hinges.
+  int64_t matches = 0;             ///< match pairs.
+  int64_t non_matches = 0;         ///< the non-match term's divisor: the violating pairs with hard_negatives, else all.
+  int64_t violating = 0;
+};
+ContrastiveSums ContrastiveSumsOf(const torch::Tensor& a_match, const torch::Tensor& b_match, const torch::Tensor& a_non,
+                                  const torch::Tensor& b_non, const LossOptions& options);
+/// The terms from sums and the divisors to use (one process: the sums' own counts); a term with
+/// divisor 0 is zero.
+ContrastiveTerms ContrastiveFromSums(const ContrastiveSums& sums, int64_t matches, int64_t non_matches, const LossOptions& options);
 
 /// The placement scores of one anchor: `object` ([d, H, W], one object image's descriptors),
 /// `pixels` (network pixels (row, col) of the object, the anchor first; those beyond `radius` of

@@ -1,5 +1,7 @@
 #include "form2fit/nn/model.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <thread>
 
@@ -190,6 +192,49 @@ void Model::Save(const fs::path& dir) const {
   Json j = impl_->info.json;
   j["online_updates"] = j.value("online_updates", 0) + impl_->online_updates;
   WriteJsonFile(dir / "model.json", j);
+}
+
+Json CompareModels(const fs::path& a_dir, const fs::path& b_dir) {
+  const fs::path a_path = ResolveModelDir(a_dir), b_path = ResolveModelDir(b_dir);
+  const ModelInfo a = ReadModelInfo(a_path), b = ReadModelInfo(b_path);
+  if (ToJson(a.network) != ToJson(b.network))
+    throw InputError(fmt::format("{}/model.json: network: differs from {}'s (profile and sizes): nothing to compare", b_path.string(), a_path.string()));
+  Json out = {{"a", a_path.string()}, {"b", b_path.string()}, {"nets", Json::object()}, {"only_in", Json::array()}};
+  for (const std::string& name : a.nets) {
+    if (std::find(b.nets.begin(), b.nets.end(), name) == b.nets.end()) {
+      out["only_in"].push_back(fmt::format("{}: {}", a_path.string(), name));
+      continue;
+    }
+    Fcn na = MakeNetwork(name, a.network), nb = MakeNetwork(name, b.network);
+    LoadNetwork(na, a_path / (name + ".pt"));
+    LoadNetwork(nb, b_path / (name + ".pt"));
+    torch::NoGradGuard no_grad;
+    double diff_sq = 0, norm_sq = 0, max_abs = 0, buffers_max_rel = 0;
+    int64_t differing = 0, values = 0;
+    const auto pa = na->named_parameters(), pb = nb->named_parameters();
+    for (const auto& item : pa) {
+      const torch::Tensor x = item.value().to(torch::kFloat64), y = pb[item.key()].to(torch::kFloat64);
+      const torch::Tensor d = (x - y).abs();
+      diff_sq += d.pow(2).sum().item<double>();
+      norm_sq += x.pow(2).sum().item<double>();
+      max_abs = std::max(max_abs, d.max().item<double>());
+      differing += (d > 1e-5 * torch::max(torch::max(x.abs(), y.abs()), torch::full_like(x, 1e-3))).sum().item<int64_t>();
+      values += x.numel();
+    }
+    const auto ba = na->named_buffers(), bb = nb->named_buffers();
+    for (const auto& item : ba) {
+      if (!item.value().is_floating_point()) continue;
+      const torch::Tensor x = item.value().to(torch::kFloat64), y = bb[item.key()].to(torch::kFloat64);
+      buffers_max_rel = std::max(buffers_max_rel, ((x - y).abs().max() / x.abs().max().clamp_min(1e-12)).item<double>());
+    }
+    out["nets"][name] = {{"relative_l2", std::sqrt(diff_sq / std::max(1e-300, norm_sq))},
+                         {"max_abs", max_abs},
+                         {"share_differing", static_cast<double>(differing) / std::max<int64_t>(1, values)},
+                         {"buffers_max_rel", buffers_max_rel}};
+  }
+  for (const std::string& name : b.nets)
+    if (std::find(a.nets.begin(), a.nets.end(), name) == a.nets.end()) out["only_in"].push_back(fmt::format("{}: {}", b_path.string(), name));
+  return out;
 }
 
 }  // namespace form2fit::nn

@@ -97,6 +97,13 @@ class Model {
   std::unique_ptr<Impl> impl_;
 };
 
+/// How far two models' weights lie apart (`form2fit model diff`): per network both have, over
+/// its parameters, "relative_l2" (||a - b|| / ||a||), "max_abs", and "share_differing" (the
+/// share of parameter values with |a - b| > 1e-5 max(|a|, |b|, 1e-3)), and over its buffers
+/// (batch-norm statistics) "buffers_max_rel". Networks only one has are listed in "only_in".
+/// @throws InputError as Model::Load, or when the two have different network options.
+Json CompareModels(const std::filesystem::path& a, const std::filesystem::path& b);
+
 /// Sets libtorch's intra-op threads for everything that follows (process-wide): `threads` > 0
 /// exactly, 0 = OMP_NUM_THREADS when set, else every core (libtorch's own default may use fewer:
 /// docs/BENCHMARKS.md). Returns the number now in use.

@@ -37,10 +37,14 @@ ResidualBlockImpl::ResidualBlockImpl(int in_channels, int out_channels, int dila
   }
 }
 
+torch::Tensor ResidualBlockImpl::Norm(torch::nn::BatchNorm2d& bn, const torch::Tensor& x) {
+  return sync && is_training() ? SyncBatchNorm(bn, x, *sync) : bn(x);
+}
+
 torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
-  torch::Tensor y = torch::relu(bn1(conv1(x)));
-  y = bn2(conv2(y));
-  const torch::Tensor shortcut = project ? project_bn(project(x)) : x;
+  torch::Tensor y = torch::relu(Norm(bn1, conv1(x)));
+  y = Norm(bn2, conv2(y));
+  const torch::Tensor shortcut = project ? Norm(project_bn, project(x)) : x;
   return torch::relu(y + shortcut);
 }
 
@@ -66,7 +70,7 @@ FcnImpl::FcnImpl(int in_channels, int out_channels, const NetworkOptions& o) : c
 
 torch::Tensor FcnImpl::forward(const torch::Tensor& x) {
   const int64_t h0 = x.size(2), w0 = x.size(3);
-  const torch::Tensor full = torch::relu(stem_bn(stem(x)));
+  const torch::Tensor full = torch::relu(sync && is_training() ? SyncBatchNorm(stem_bn, stem(x), *sync) : stem_bn(stem(x)));
   torch::Tensor y = torch::max_pool2d(full, 2, 2, 0, 1, /*ceil_mode=*/true);
   const int64_t h1 = y.size(2), w1 = y.size(3);
   const torch::Tensor half = down1(y);
@@ -76,6 +80,56 @@ torch::Tensor FcnImpl::forward(const torch::Tensor& x) {
   y = UpsampleTo(up1(y), h0, w0);
   if (skip_full) y = y + skip_full(full);
   return head(y);
+}
+
+namespace {
+
+/// A sum over the ranks as an autograd function: the gradient of every rank's sum with respect to
+/// one rank's input is the sum of the ranks' output gradients.
+struct AllReduceSum : torch::autograd::Function<AllReduceSum> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x, BatchStatsReducer* reducer) {
+    ctx->saved_data["reducer"] = reinterpret_cast<int64_t>(reducer);
+    torch::Tensor y = x.contiguous().clone();
+    reducer->SumInPlace(y);
+    return y;
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    auto* reducer = reinterpret_cast<BatchStatsReducer*>(ctx->saved_data["reducer"].toInt());
+    torch::Tensor g = grads[0].contiguous().clone();
+    reducer->SumInPlace(g);
+    return {g, torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor SyncBatchNorm(torch::nn::BatchNorm2d& bn, const torch::Tensor& x, BatchStatsReducer& reducer) {
+  const int64_t C = x.size(1);
+  const double count = static_cast<double>(x.numel() / C);
+  // [sum_c, sum of squares_c, count]: the global batch's statistics from one all-reduce.
+  const torch::Tensor local = torch::cat({x.sum({0, 2, 3}, false, torch::kFloat64), (x * x).sum({0, 2, 3}, false, torch::kFloat64),
+                                          torch::full({1}, count, x.options().dtype(torch::kFloat64))});
+  const torch::Tensor global = AllReduceSum::apply(local, &reducer);
+  const torch::Tensor n = global.slice(0, 2 * C, 2 * C + 1);
+  const torch::Tensor mean = global.slice(0, 0, C) / n;
+  const torch::Tensor var = (global.slice(0, C, 2 * C) / n - mean * mean).clamp_min(0);
+  const double eps = bn->options.eps();
+  const torch::Tensor scale = (var + eps).rsqrt() * bn->weight.to(torch::kFloat64);
+  const torch::Tensor shift = bn->bias.to(torch::kFloat64) - mean * scale;
+  {
+    torch::NoGradGuard no_grad;
+    const double momentum = bn->options.momentum().value_or(0.1);
+    const double total = n.item<double>();
+    bn->running_mean.mul_(1 - momentum).add_(mean.detach().to(torch::kFloat32), momentum);
+    bn->running_var.mul_(1 - momentum).add_((var.detach() * (total / std::max(1.0, total - 1))).to(torch::kFloat32), momentum);
+    bn->num_batches_tracked.add_(1);
+  }
+  return x * scale.to(x.scalar_type()).view({1, C, 1, 1}) + shift.to(x.scalar_type()).view({1, C, 1, 1});
+}
+
+void SynchroniseBatchNorm(Fcn& net, BatchStatsReducer* reducer) {
+  net->sync = reducer;
+  for (ResidualBlock* b : {&net->down1, &net->mid1, &net->mid2, &net->mid3, &net->mid4, &net->up1}) (*b)->sync = reducer;
 }
 
 Fcn MakeMapNetwork(const NetworkOptions& options) {

@@ -18,6 +18,22 @@
 
 namespace form2fit::nn {
 
+/// Sums tensors over the ranks of a data-parallel run (nn/process_group.h RankGroup), for batch
+/// normalisation with statistics of the whole global batch.
+struct BatchStatsReducer {
+  virtual ~BatchStatsReducer() = default;
+  /// Element-wise sum over the ranks, in place (contiguous, on the CPU).
+  virtual void SumInPlace(torch::Tensor& t) = 0;
+};
+
+/// Batch normalisation in training mode with the mean and variance of the whole global batch:
+/// each rank's per-channel sums (in double) are summed over the ranks by `reducer`, inside the
+/// autograd graph (the backward pass sums their gradients over the ranks likewise), so that every
+/// rank normalises with, and back-propagates through, the statistics one process would have for
+/// the concatenated batch. `bn`'s running statistics are updated as BatchNorm2d updates them (the
+/// unbiased variance, its momentum), identically on every rank. x: [N, C, H, W].
+torch::Tensor SyncBatchNorm(torch::nn::BatchNorm2d& bn, const torch::Tensor& x, BatchStatsReducer& reducer);
+
 /// Two 3x3 conv + BN (ReLU between and after the sum), with a 1x1 conv + BN projection shortcut
 /// when the widths differ.
 struct ResidualBlockImpl : torch::nn::Module {
@@ -25,6 +41,8 @@ struct ResidualBlockImpl : torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x);
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr}, project{nullptr};
   torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, project_bn{nullptr};
+  BatchStatsReducer* sync = nullptr;  ///< non-null: SyncBatchNorm in training mode (SynchroniseBatchNorm).
+  torch::Tensor Norm(torch::nn::BatchNorm2d& bn, const torch::Tensor& x);
 };
 TORCH_MODULE(ResidualBlock);
 
@@ -42,8 +60,14 @@ struct FcnImpl : torch::nn::Module {
   torch::nn::BatchNorm2d stem_bn{nullptr};
   ResidualBlock down1{nullptr}, mid1{nullptr}, mid2{nullptr}, mid3{nullptr}, mid4{nullptr}, up1{nullptr};
   bool channels_last = true;
+  BatchStatsReducer* sync = nullptr;  ///< as ResidualBlockImpl::sync
 };
 TORCH_MODULE(Fcn);
+
+/// Every batch normalisation of `net` (the stem's and the blocks') uses SyncBatchNorm with
+/// `reducer` in training mode from now on; nullptr: the ordinary per-process BatchNorm2d again.
+/// Inference (eval mode) uses the running statistics either way.
+void SynchroniseBatchNorm(Fcn& net, BatchStatsReducer* reducer);
 
 /// Number of input channels: gray and height.
 inline constexpr int kInputChannels = 2;

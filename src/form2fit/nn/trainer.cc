@@ -22,6 +22,7 @@
 #include "form2fit/nn/losses.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/nn/networks.h"
+#include "form2fit/nn/process_group.h"
 #include "form2fit/nn/torch_archive.h"
 #include "form2fit/nn/training_data.h"
 
@@ -292,12 +293,54 @@ struct StepResult {
   bool finite = true;  ///< false: the loss or a gradient was NaN or infinite, and the step was not applied.
 };
 
-/// Backpropagates `loss` and applies the step only when the loss and every gradient are finite,
-/// so that a diverging run never writes NaN weights into the network or a checkpoint.
-StepResult BackwardAndStep(const torch::Tensor& loss, Fcn& net, torch::optim::Optimizer& opt, int images) {
+/// Gradients all-reduced in buckets of at most this size: 4 MB, about 1M parameters (the cpu
+/// profile's networks fit one bucket, the paper profile's 7.3M parameters take eight).
+constexpr int64_t kGradientBucketBytes = 4 << 20;
+
+/// How one step's global batch is shared among the ranks: rank r computes slots
+/// [r x batch, (r + 1) x batch) of the batch x size slots, each slot with its own random stream
+/// drawn from the step's, so that the samples, augmentations and labels of a step are the same
+/// whatever the number of ranks. One process: rank 0 of 1, no group.
+struct StepRanks {
+  RankGroup* group = nullptr;
+  GradientBuckets* buckets = nullptr;
+  int rank = 0, size = 1;
+  /// Sums counts over the ranks, in place.
+  void Sum(std::vector<double>& v) const {
+    if (!group || v.empty()) return;
+    torch::Tensor t = torch::tensor(v, torch::kFloat64);
+    group->SumInPlace(t);
+    for (size_t i = 0; i < v.size(); ++i) v[i] = t[static_cast<int64_t>(i)].item<double>();
+  }
+  int Max(int v) const {
+    if (!group) return v;
+    torch::Tensor t = torch::tensor({static_cast<int64_t>(v)}, torch::kInt64);
+    group->MaxInPlace(t);
+    return static_cast<int>(t.item<int64_t>());
+  }
+  /// This rank's slots' random streams, `per_rank` of them.
+  std::vector<Rng> SlotRngs(Rng& step_rng, int per_rank) const {
+    std::vector<uint64_t> seeds(static_cast<size_t>(per_rank) * size);
+    for (auto& x : seeds) x = step_rng();
+    std::vector<Rng> out;
+    for (int b = 0; b < per_rank; ++b) out.push_back(MakeRng(seeds[static_cast<size_t>(rank) * per_rank + b]));
+    return out;
+  }
+};
+
+/// Backpropagates this rank's share of the loss (its sums over the global batch's counts), sums
+/// the gradients over the ranks, and applies the step only when the loss and every gradient are
+/// finite, so that a diverging run never writes NaN weights into the network or a checkpoint.
+/// Every rank then holds the same gradients and takes the same decision.
+StepResult BackwardAndStep(const torch::Tensor& loss, Fcn& net, torch::optim::Optimizer& opt, int images, const StepRanks& ranks) {
   opt.zero_grad();
   loss.backward();
-  StepResult r{loss.item<double>(), images, std::isfinite(loss.item<double>())};
+  double value = loss.item<double>();
+  if (ranks.group) {
+    ranks.buckets->AllReduce(*ranks.group);
+    value = ranks.group->Sum(value);
+  }
+  StepResult r{value, images, std::isfinite(value)};
   for (const auto& p : net->parameters())
     if (r.finite && p.grad().defined()) r.finite = torch::isfinite(p.grad()).all().item<bool>();
   if (r.finite) opt.step();
@@ -305,46 +348,53 @@ StepResult BackwardAndStep(const torch::Tensor& loss, Fcn& net, torch::optim::Op
 }
 
 StepResult MapStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<const MapSample*>& train, bool place, const TrainConfig& cfg,
-                   const Normalisation& norm, const geometry::Workspace& ws, const torch::Device& device, Rng& rng) {
+                   const Normalisation& norm, const geometry::Workspace& ws, const torch::Device& device, Rng& rng, const StepRanks& ranks) {
   const NetworkOptions& o = cfg.network;
+  std::vector<Rng> slot_rngs = ranks.SlotRngs(rng, cfg.train.batch);
   std::vector<cv::Mat> inputs;
   std::vector<MapSample> batch;
   for (int b = 0; b < cfg.train.batch; ++b) {
-    const MapSample& s = DrawSample(train, cfg.train.balance_kits, rng);
-    batch.push_back(RandomAugment(s, ws, o.downsample, cfg.train, rng));
+    const MapSample& s = DrawSample(train, cfg.train.balance_kits, slot_rngs[b]);
+    batch.push_back(RandomAugment(s, ws, o.downsample, cfg.train, slot_rngs[b]));
     inputs.push_back(batch.back().input);
   }
   const int h = inputs[0].rows, w = inputs[0].cols;
   PixelLabels labels;
   for (size_t b = 0; b < batch.size(); ++b)
-    MapPixelLabels(batch[b], static_cast<int64_t>(b), h, w, o.downsample, cfg.train.loss, place ? batch[b].strict : batch[b].valid, rng, labels);
+    MapPixelLabels(batch[b], static_cast<int64_t>(b), h, w, o.downsample, cfg.train.loss, place ? batch[b].strict : batch[b].valid, slot_rngs[b],
+                   labels);
   const torch::Tensor logits = net(Prepare(InputTensor(inputs), norm, o, device));
-  return BackwardAndStep(PixelBceLoss(logits, labels), net, opt, static_cast<int>(batch.size()));
+  std::vector<double> count = {static_cast<double>(labels.index.size())};
+  ranks.Sum(count);  // the mean over the global batch's labelled pixels
+  return BackwardAndStep(PixelBceSum(logits, labels) / count[0], net, opt, static_cast<int>(batch.size()) * ranks.size, ranks);
 }
 
 StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<const MatchSample*>& train, const TrainConfig& cfg,
-                     const Normalisation& norm, const geometry::Workspace& ws, const torch::Device& device, Rng& rng) {
+                     const Normalisation& norm, const geometry::Workspace& ws, const torch::Device& device, Rng& step_rng,
+                     const StepRanks& ranks) {
   const NetworkOptions& o = cfg.network;
   const LossOptions& lo = cfg.train.loss;
   const int R = o.rotations, K = std::clamp(lo.rotations_per_sample, 1, R), B = cfg.train.batch;
+  std::vector<Rng> slot_rngs = ranks.SlotRngs(step_rng, B);
   std::vector<MatchSample> batch;
   std::vector<cv::Mat> objects, kits;
   std::vector<double> angles;
   std::vector<std::vector<int>> subsets;
   for (int b = 0; b < B; ++b) {
-    batch.push_back(RandomAugment(DrawSample(train, cfg.train.balance_kits, rng), ws, o.downsample, cfg.train, rng));
+    batch.push_back(RandomAugment(DrawSample(train, cfg.train.balance_kits, slot_rngs[b]), ws, o.downsample, cfg.train, slot_rngs[b]));
     const int truth = NearestRotation(batch.back().theta, R);
-    subsets.push_back(ForwardedRotations(truth, R, K, lo.neighbour_turns, rng));
+    subsets.push_back(ForwardedRotations(truth, R, K, lo.neighbour_turns, slot_rngs[b]));
     objects.push_back(batch.back().object);
     for (int k : subsets.back()) angles.push_back(RotationAngle(k, R));
   }
-  // The kit windows of the batch share one size (the largest), each centred on its own kits.
+  // The kit windows of the global batch share one size (the largest), each centred on its own kits.
   std::vector<KitWindow> windows;
   int S = 0;
   for (const MatchSample& m : batch) {
     windows.push_back(FindKitWindow(m.kit));
     S = std::max(S, windows.back().size);
   }
+  S = ranks.Max(S);
   for (size_t b = 0; b < batch.size(); ++b) {
     windows[b].size = S;
     for (int j = 0; j < K; ++j) kits.push_back(CropKitWindow(batch[b].kit, windows[b]));
@@ -371,6 +421,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   const int matches_per = std::max(1, lo.matches), non_per = std::max(0, lo.non_matches);
   for (int b = 0; b < B; ++b) {
     const MatchSample& s = batch[b];
+    Rng& rng = slot_rngs[b];
     if (s.correspondences.empty()) continue;
     const Eigen::Vector2d hole_centre = HoleCentre(s);
     auto kit_image = [&](int slot) { return static_cast<int64_t>(B + b * K + slot); };
@@ -489,11 +540,14 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   }
   const torch::Tensor empty = torch::zeros({0, obj_rows.size(1)}, obj_rows.options());
   auto take = [&](const torch::Tensor& rows, const std::vector<int64_t>& idx) { return idx.empty() ? empty : Gather(rows, idx); };
-  const ContrastiveTerms t =
-      ContrastiveLoss(take(obj_rows, ma), take(kit_rows, mb), take(obj_rows, na), take(kit_rows, nb), lo);
-  torch::Tensor total = t.total;
-  if (!placement.empty()) total = total + lo.placement_weight * torch::stack(placement).mean();
-  return BackwardAndStep(total, net, opt, B * (K + 1));
+  const ContrastiveSums sums = ContrastiveSumsOf(take(obj_rows, ma), take(kit_rows, mb), take(obj_rows, na), take(kit_rows, nb), lo);
+  // The means are over the global batch: each rank divides its sums by the counts of all ranks.
+  std::vector<double> counts = {static_cast<double>(sums.matches), static_cast<double>(sums.non_matches),
+                                static_cast<double>(placement.size())};
+  ranks.Sum(counts);
+  torch::Tensor total = ContrastiveFromSums(sums, static_cast<int64_t>(counts[0]), static_cast<int64_t>(counts[1]), lo).total;
+  if (!placement.empty()) total = total + lo.placement_weight * torch::stack(placement).sum() / counts[2];
+  return BackwardAndStep(total, net, opt, B * (K + 1) * ranks.size, ranks);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -568,13 +622,21 @@ std::unique_ptr<RunSamples> SplitSamples(const TrainingSet& set, const TrainConf
   return out;
 }
 
+/// The training options a checkpoint records and a resume must repeat: the options, and the world
+/// size of a data-parallel run (its global batch is batch x world size).
+Json CheckpointTrainJson(const TrainConfig& cfg) {
+  Json j = ToJson(cfg.train);
+  if (cfg.ranks.distributed()) j["world_size"] = cfg.ranks.world_size;
+  return j;
+}
+
 /// The state a fresh run starts from; --init lends its normalisation and must match the options
 /// and the data's grid.
 CheckpointState FreshState(const TrainConfig& cfg, const TrainingSet& set, const std::vector<std::string>& data_dirs) {
   const NetworkOptions& o = cfg.network;
   CheckpointState state;
   state.network = ToJson(o);
-  state.train = ToJson(cfg.train);
+  state.train = CheckpointTrainJson(cfg);
   state.data = data_dirs;
   state.init = cfg.init.string();
   state.normalisation = ToJson(ComputeNormalisation(set));
@@ -613,6 +675,9 @@ struct RunContext {
   const torch::Device& device;
   const RunFiles& files;
   int* steps_this_run;  // optimiser steps of this process (the abort test hook)
+  RankGroup* group;     // the other ranks of a data-parallel run, or null
+  /// Whether this process writes the model directory (rank 0).
+  bool writer() const { return !group || group->rank() == 0; }
 };
 
 /// Trains (or continues) network `name` and records it in `state` as finished.
@@ -646,6 +711,22 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
       throw InputError(fmt::format("{}: cannot read the optimiser state: {}", opt_path.string(), TorchErrorLine(e)));
     }
   }
+  // Data-parallel: every rank starts where rank 0 does (the same network, step and weights) and
+  // normalises with the global batch's statistics.
+  std::unique_ptr<GradientBuckets> buckets;
+  StepRanks ranks;
+  const double collective_seconds_before = run.group ? run.group->seconds() : 0;
+  if (run.group) {
+    const int where = net_index * 100000000 + start;
+    if (StepRanks{run.group}.Max(where) != -StepRanks{run.group}.Max(-where))
+      throw InputError(fmt::format("{}: rank {} would start {} at step {}, another rank elsewhere: every rank must see the same --out folder "
+                                   "(a shared file system) and its checkpoint",
+                                   cfg.out.string(), run.group->rank(), name, start));
+    BroadcastModule(*net, *run.group);
+    SynchroniseBatchNorm(net, run.group);
+    buckets = std::make_unique<GradientBuckets>(net->parameters(), kGradientBucketBytes);
+    ranks = {run.group, buckets.get(), run.group->rank(), run.group->size()};
+  }
   const int steps = cfg.train.steps;
   const int valid_every = cfg.train.valid_every > 0 ? cfg.train.valid_every : std::max(1, steps / 10);
   const auto net_start = Clock::now();
@@ -657,6 +738,14 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   auto checkpoint = [&](int done) {
     const std::string weights = fmt::format("{}_step{:06d}.pt", name, done), optim = fmt::format("{}_step{:06d}_optimizer.pt", name, done);
     const CheckpointState before = state;
+    if (!run.writer()) {  // the other ranks keep the same state in memory, and write nothing
+      state.current = name;
+      state.step = done;
+      state.weights = weights;
+      state.optimizer = optim;
+      state.seconds = elapsed();
+      return;
+    }
     try {
       SaveNetwork(net, run.files.checkpoint_dir / weights);
       SaveOptimizer(opt, run.files.checkpoint_dir / optim);
@@ -678,7 +767,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   auto log_row = [&](int done, double loss) {
     Json valid = validate();
     state.log.push_back({name, done, loss, elapsed(), valid});
-    WriteCsvLog(cfg.out, state.log);
+    if (run.writer()) WriteCsvLog(cfg.out, state.log);
     return valid;
   };
 
@@ -689,12 +778,14 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   int saved = start;  // the step of this network's last checkpoint
   for (int step = start; step < steps; ++step) {
     if (cfg.abort_after_steps >= 0 && *run.steps_this_run >= cfg.abort_after_steps) throw TrainingAborted("training aborted (test hook)");
-    if (cfg.cancelled && cfg.cancelled()) throw Cancelled("training cancelled; rerun with resume to continue from the last checkpoint");
+    bool cancel = cfg.cancelled && cfg.cancelled();
+    if (run.group && cfg.cancelled) cancel = run.group->Sum(cancel) > 0;  // all ranks stop together
+    if (cancel) throw Cancelled("training cancelled; rerun with resume to continue from the last checkpoint");
     Rng rng = MakeRng(cfg.train.seed, static_cast<uint64_t>(net_index) * 100000000ULL + static_cast<uint64_t>(step));
     for (auto& group : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(LearningRateAt(cfg.train, step, steps));
-    const StepResult r = name == "matching" ? MatchStep(net, opt, samples.match_train, cfg, run.norm, run.ws, run.device, rng)
+    const StepResult r = name == "matching" ? MatchStep(net, opt, samples.match_train, cfg, run.norm, run.ws, run.device, rng, ranks)
                                             : MapStep(net, opt, name == "place" ? samples.place_train : samples.suction_train, name == "place",
-                                                      cfg, run.norm, run.ws, run.device, rng);
+                                                      cfg, run.norm, run.ws, run.device, rng, ranks);
     if (!r.finite)
       throw InputError(fmt::format("{}: training stopped at {} step {}: the loss or a gradient is not finite (loss {}), the step was not applied; "
                                    "{}; lower --learning-rate and train again",
@@ -714,7 +805,9 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
       loss_n = 0;
     }
     if (done % cfg.train.checkpoint_every == 0 && done != steps) {
-      if (cfg.stop_early && cfg.stop_early(name, done)) {
+      bool stop = cfg.stop_early && cfg.stop_early(name, done);
+      if (run.group && cfg.stop_early) stop = run.group->Sum(stop) > 0;  // a budget ends every rank at the same step
+      if (stop) {
         final_steps = done;
         if (done % valid_every != 0) last_valid = log_row(done, loss_sum / std::max(1, loss_n));
         break;
@@ -725,19 +818,28 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   }
   bar.Finish();
   if (last_valid.is_null()) last_valid = validate();
-  SaveNetwork(net, cfg.out / (name + ".pt"));
+  if (run.writer()) SaveNetwork(net, cfg.out / (name + ".pt"));
   const double secs = elapsed();
   state.finished[name] = {{"steps", final_steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
                           {"parameters", ParameterCount(*net)}, {"valid", last_valid}};
   if (final_steps != steps) state.finished[name]["stopped_early"] = true;
+  if (run.group) {
+    // Rank 0's time in collectives (gradients, batch statistics, counts) during this network's
+    // training, validation included in the total.
+    const double collective = run.group->seconds() - collective_seconds_before;
+    state.finished[name]["collective_seconds"] = collective;
+    state.finished[name]["collective_share"] = collective / std::max(1e-9, Seconds(net_start));
+  }
   const CheckpointState before = state;
   state.current.reset();
   state.step = 0;
   state.seconds = 0.0;
   state.weights.reset();
   state.optimizer.reset();
-  run.files.WriteState(state);
-  run.files.RemoveStale(before, state);
+  if (run.writer()) {
+    run.files.WriteState(state);
+    run.files.RemoveStale(before, state);
+  }
   if (cfg.progress) {
     std::string metrics;
     for (const auto& [k, v] : last_valid.items())
@@ -747,18 +849,19 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
 }
 
 /// Fine-tuning some networks: the others come along unchanged from --init (same normalisation),
-/// so the result is a whole model.
-void CarryOverFromInit(const TrainConfig& cfg, CheckpointState& state) {
+/// so the result is a whole model. `write`: copy their weights into the model directory (rank 0);
+/// else only record them.
+void CarryOverFromInit(const TrainConfig& cfg, CheckpointState& state, bool write) {
   if (cfg.init.empty()) return;
   const ModelInfo init = ReadModelInfo(cfg.init);
   const Json per_net = init.json.contains("training") ? init.json["training"].value("per_net", Json::object()) : Json::object();
   for (const std::string& name : init.nets) {
     if (state.finished.contains(name)) continue;
-    if (ToJson(init.network) == ToJson(cfg.network)) {
+    if (write && ToJson(init.network) == ToJson(cfg.network)) {
       const fs::path tmp = cfg.out / (name + ".pt.tmp");
       fs::copy_file(cfg.init / (name + ".pt"), tmp, fs::copy_options::overwrite_existing);
       fs::rename(tmp, cfg.out / (name + ".pt"));
-    } else {  // grown (skip connections added, at zero): the same function in the new network's weights
+    } else if (write) {  // grown (skip connections added, at zero): the same function in the new network's weights
       Fcn net = MakeNetwork(name, cfg.network);
       GrowFrom(net, cfg.network, cfg.init / (name + ".pt"), init.network);
       SaveNetwork(net, cfg.out / (name + ".pt"));
@@ -793,6 +896,8 @@ Json ModelJson(const TrainConfig& cfg, const TrainingSet& set, const CheckpointS
             {"seconds", total_seconds},
             {"threads", torch::get_num_threads()},
             {"device", cfg.train.device},
+            {"world_size", cfg.ranks.world_size},
+            {"global_batch", cfg.train.batch * cfg.ranks.world_size},
             {"commit", commit}}}};
 }
 
@@ -861,25 +966,43 @@ TrainResult Train(const TrainConfig& cfg) {
         "(or --no-neighbour-turns)",
         cfg.train.loss.rotations_per_sample));
 
+  if (cfg.rank_timeout_s <= 0) throw InputError(fmt::format("--rank-timeout: must be > 0 seconds, got {}", cfg.rank_timeout_s));
+  // The other ranks first (a bounded rendezvous), so that every rank checks --out before rank 0
+  // writes into it.
+  std::unique_ptr<RankGroup> group;
+  if (cfg.ranks.distributed())
+    group = std::make_unique<RankGroup>(cfg.ranks, std::chrono::milliseconds(static_cast<int64_t>(cfg.rank_timeout_s * 1000)));
+  const bool writer = !group || group->rank() == 0;
   const RunFiles files(cfg.out);
   std::error_code ec;
   if (!cfg.resume && (fs::exists(cfg.out / "model.json", ec) || fs::exists(files.state_path, ec)))
     throw InputError(fmt::format("{}: already holds a model or a checkpoint; use --resume or another --out", cfg.out.string()));
-  fs::create_directories(files.checkpoint_dir, ec);
-  if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", cfg.out.string(), ec.message()));
+  if (cfg.resume && fs::exists(files.state_path, ec)) {
+    const Json saved = ReadJsonFile(files.state_path);
+    const int saved_world = saved.contains("train") && saved["train"].is_object() ? saved["train"].value("world_size", 1) : 1;
+    if (saved_world != cfg.ranks.world_size)
+      throw InputError(fmt::format("{}: train.world_size: the checkpoint was written by a run of {} rank(s), this one has {}; resume with "
+                                   "as many ranks (the global batch is --batch x ranks)",
+                                   files.state_path.string(), saved_world, cfg.ranks.world_size));
+  }
+  if (group) group->Barrier();
+  if (writer) {
+    fs::create_directories(files.checkpoint_dir, ec);
+    if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", cfg.out.string(), ec.message()));
+  }
 
   const TrainingSet set = LoadTrainingSet(cfg.data, cfg.network.downsample, 2000, cfg.progress);
   const geometry::Workspace ws(set.workspace);
   std::vector<std::string> data_dirs;
   for (const auto& d : cfg.data) data_dirs.push_back(d.string());
   CheckpointState state = cfg.resume && fs::exists(files.state_path, ec)
-                              ? CheckpointState::Resume(files.state_path, ToJson(cfg.network), ToJson(cfg.train), data_dirs)
+                              ? CheckpointState::Resume(files.state_path, ToJson(cfg.network), CheckpointTrainJson(cfg), data_dirs)
                               : FreshState(cfg, set, data_dirs);
   const Normalisation norm = NormalisationFromJson(JsonField(state.normalisation, files.state_path.string(), "normalisation"));
   const std::unique_ptr<RunSamples> samples = SplitSamples(set, cfg, ws);
 
   int steps_this_run = 0;
-  const RunContext run{cfg, *samples, norm, ws, device, files, &steps_this_run};
+  const RunContext run{cfg, *samples, norm, ws, device, files, &steps_this_run, group.get()};
   Json model;
   try {
     for (const std::string& name : kNetOrder) {
@@ -887,16 +1010,18 @@ TrainResult Train(const TrainConfig& cfg) {
       if (state.finished.contains(name)) continue;
       TrainNetwork(name, run, state);
     }
-    CarryOverFromInit(cfg, state);
+    CarryOverFromInit(cfg, state, writer);
     model = ModelJson(cfg, set, state, commit);
-    WriteCsvLog(cfg.out, state.log);
-    WriteJsonFile(cfg.out / "model.json", model);  // last: the model is complete once this exists
+    if (writer) {
+      WriteCsvLog(cfg.out, state.log);
+      WriteJsonFile(cfg.out / "model.json", model);  // last: the model is complete once this exists
+    }
   } catch (const WriteError& e) {
     throw WriteError(fmt::format("{}; training stopped, its last checkpoint kept ({}): free space and rerun with --resume", e.what(),
                                  state.current ? fmt::format("{} step {}", *state.current, state.step)
                                                : fmt::format("{} network(s) finished", state.finished.size())));
   }
-  fs::remove_all(files.checkpoint_dir, ec);
+  if (writer) fs::remove_all(files.checkpoint_dir, ec);
   return TrainResult::FromModelJson(model, (cfg.out / "model.json").string());
 }
 

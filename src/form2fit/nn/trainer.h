@@ -11,6 +11,7 @@
 #include "form2fit/common/json.h"
 #include "form2fit/common/random.h"
 #include "form2fit/nn/options.h"
+#include "form2fit/nn/ranks.h"
 
 namespace form2fit::nn {
 
@@ -24,6 +25,14 @@ struct TrainConfig {
   /// normalisation); its network options must equal `network`. Empty: from scratch.
   std::filesystem::path init;
   bool progress = true;    ///< progress bar / lines on stderr.
+  /// Data-parallel training (docs/NETWORKS.md, "Data-parallel training"): this process's rank of
+  /// `ranks.world_size`. Every rank runs Train with the same options; the global batch is
+  /// train.batch x world_size, each rank computing its share of every step; rank 0 alone writes
+  /// the model directory, which every rank must see (a shared file system) for --resume.
+  RankEnv ranks;
+  /// Seconds any collective (the rendezvous included) may wait for the other ranks before the run
+  /// stops with an error naming the rank: a rank that died or hangs never hangs the others.
+  double rank_timeout_s = 300;
   int abort_after_steps = -1;  ///< tests: stop like a killed run after this many optimiser steps.
   /// A budget: asked at every checkpoint step (network name, steps done); true ends that network
   /// there as if its steps were those (model.json: per_net.NAME.steps, stopped_early). Empty: never.
