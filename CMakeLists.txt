@@ -128,7 +128,7 @@ install(TARGETS form2fit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # Public headers (the CLI's and the tests' stay out), the CMake package and the Debian package.
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/src/form2fit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
         FILES_MATCHING PATTERN "*.h" PATTERN "test" EXCLUDE PATTERN "apps" EXCLUDE
-        PATTERN "networks.h" EXCLUDE PATTERN "losses.h" EXCLUDE)  # nn's own, with libtorch in them
+        PATTERN "networks.h" EXCLUDE PATTERN "losses.h" EXCLUDE PATTERN "process_group.h" EXCLUDE)  # nn's own, with libtorch in them
 include(CMakePackageConfigHelpers)
 set(form2fit_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/form2fit)
 install(EXPORT form2fitTargets NAMESPACE form2fit:: DESTINATION ${form2fit_cmake_dir})
@@ -187,6 +187,10 @@ set_tests_properties(cli PROPERTIES LABELS "cli")
 # ends with the uninterrupted run's weights.
 add_test(NAME kill COMMAND ${CMAKE_SOURCE_DIR}/scripts/kill_test.sh ${CMAKE_BINARY_DIR}/form2fit)
 set_tests_properties(kill PROPERTIES LABELS "cli")
+# Data-parallel training on loopback: train --nprocs 2 and torchrun against one process, a killed
+# rank and --resume of the job, a hung rank stopping the others, the refusals.
+add_test(NAME distributed COMMAND ${CMAKE_SOURCE_DIR}/scripts/distributed_test.sh ${CMAKE_BINARY_DIR}/form2fit)
+set_tests_properties(distributed PROPERTIES LABELS "cli")
 # Collection and training on a file system that fills up (a small tmpfs in a mount namespace):
 # one clear error, nothing half-written, and --resume once there is space gives the files of a run
 # that never ran out.

@@ -12,6 +12,7 @@ packages=(
   dpkg-dev file            # cpack -G DEB: dpkg-shlibdeps finds the Depends, file finds the ELF files
   libmujoco-dev libqhull-dev  # physics of the simulated cell (its CMake config needs qhull headers)
   libtorch-dev             # the networks (libtorch 1.13, CPU)
+  libgloo-dev              # data-parallel training: the Gloo headers libtorch's c10d ProcessGroupGloo includes
   libopenblas0-pthread     # BLAS under libtorch: without it, the reference BLAS (25x slower)
   libopencv-dev            # images, PNG, warps
   libeigen3-dev            # transforms, linear algebra

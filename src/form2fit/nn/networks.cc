@@ -84,47 +84,68 @@ torch::Tensor FcnImpl::forward(const torch::Tensor& x) {
 
 namespace {
 
-/// A sum over the ranks as an autograd function: the gradient of every rank's sum with respect to
-/// one rank's input is the sum of the ranks' output gradients.
-struct AllReduceSum : torch::autograd::Function<AllReduceSum> {
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x, BatchStatsReducer* reducer) {
+/// Batch normalisation with statistics summed over the ranks, as an autograd function: the
+/// forward pass normalises with libtorch's own kernel (eval-mode batch_norm on the global mean
+/// and variance), the backward pass sums the two per-channel reductions it needs over the ranks.
+/// Each rank's mean and variance (var_mean, accurate to about 1e-7 on the cpu profile's large
+/// padded canvases) are combined over the ranks in double.
+struct SyncBatchNormFunction : torch::autograd::Function<SyncBatchNormFunction> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x, const torch::Tensor& weight,
+                               const torch::Tensor& bias, torch::nn::BatchNorm2dImpl* bn, BatchStatsReducer* reducer) {
+    const int64_t C = x.size(1);
+    const double n_local = static_cast<double>(x.numel() / C);
+    const auto [var_f32, mean_f32] = torch::var_mean(x, {0, 2, 3}, /*unbiased=*/false);
+    const torch::Tensor var_l = var_f32.to(torch::kFloat64), mean_l = mean_f32.to(torch::kFloat64);
+    // [n mean_c, n (var_c + mean_c^2), n]: the sums of x and x^2 and the count, one all-reduce.
+    torch::Tensor stats = torch::cat({mean_l * n_local, (var_l + mean_l * mean_l) * n_local, torch::full({1}, n_local, mean_l.options())});
+    reducer->SumInPlace(stats);
+    const double n = stats[2 * C].item<double>();
+    const torch::Tensor mean = stats.slice(0, 0, C) / n;
+    const torch::Tensor var = (stats.slice(0, C, 2 * C) / n - mean * mean).clamp_min(0);
+    const double eps = bn->options.eps();
+    const torch::Tensor mean_f = mean.to(torch::kFloat32), var_f = var.to(torch::kFloat32);
+    const torch::Tensor invstd = (var + eps).rsqrt().to(torch::kFloat32);
+    {
+      torch::NoGradGuard no_grad;
+      const double momentum = bn->options.momentum().value_or(0.1);
+      bn->running_mean.mul_(1 - momentum).add_(mean_f, momentum);
+      bn->running_var.mul_(1 - momentum).add_((var * (n / std::max(1.0, n - 1))).to(torch::kFloat32), momentum);
+      bn->num_batches_tracked.add_(1);
+    }
+    ctx->save_for_backward({x, weight, mean_f, invstd, var_f});
     ctx->saved_data["reducer"] = reinterpret_cast<int64_t>(reducer);
-    torch::Tensor y = x.contiguous().clone();
-    reducer->SumInPlace(y);
-    return y;
+    ctx->saved_data["count"] = n;
+    ctx->saved_data["eps"] = eps;
+    return torch::batch_norm(x, weight, bias, mean_f, var_f, /*training=*/false, 0.0, eps, /*cudnn_enabled=*/false);
   }
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &x = saved[0], &weight = saved[1], &mean = saved[2], &invstd = saved[3], &var = saved[4];
     auto* reducer = reinterpret_cast<BatchStatsReducer*>(ctx->saved_data["reducer"].toInt());
-    torch::Tensor g = grads[0].contiguous().clone();
-    reducer->SumInPlace(g);
-    return {g, torch::Tensor()};
+    const double n = ctx->saved_data["count"].toDouble();
+    const int64_t C = x.size(1);
+    const torch::Tensor& dy = grads[0];
+    // libtorch's eval-mode backward gives the direct term dy invstd w and, fused, this rank's
+    // reductions: the bias's gradient sum dy and the weight's sum dy (x - mean) invstd.
+    const auto [dx_direct, grad_weight, grad_bias] =
+        torch::native_batch_norm_backward(dy, x, weight, mean, var, mean, invstd, /*train=*/false, ctx->saved_data["eps"].toDouble(),
+                                          {true, true, true});
+    torch::Tensor global = torch::cat({grad_bias, grad_weight / invstd}).to(torch::kFloat64);
+    reducer->SumInPlace(global);
+    // The statistics' part: dx = dy invstd w - invstd w (mean(dy) + (x - mean) invstd^2 mean(dy (x - mean))), over the global batch.
+    const torch::Tensor mean_dy = (global.slice(0, 0, C) / n).to(torch::kFloat32);
+    const torch::Tensor proj = (global.slice(0, C, 2 * C) / n).to(torch::kFloat32) * invstd * invstd;
+    const torch::Tensor scale = invstd * weight;
+    const torch::Tensor a = scale * proj, b = scale * (mean_dy - mean * proj);
+    const torch::Tensor dx = dx_direct - torch::addcmul(b.view({1, C, 1, 1}), x, a.view({1, C, 1, 1}));
+    return {dx, grad_weight, grad_bias, torch::Tensor(), torch::Tensor()};
   }
 };
 
 }  // namespace
 
 torch::Tensor SyncBatchNorm(torch::nn::BatchNorm2d& bn, const torch::Tensor& x, BatchStatsReducer& reducer) {
-  const int64_t C = x.size(1);
-  const double count = static_cast<double>(x.numel() / C);
-  // [sum_c, sum of squares_c, count]: the global batch's statistics from one all-reduce.
-  const torch::Tensor local = torch::cat({x.sum({0, 2, 3}, false, torch::kFloat64), (x * x).sum({0, 2, 3}, false, torch::kFloat64),
-                                          torch::full({1}, count, x.options().dtype(torch::kFloat64))});
-  const torch::Tensor global = AllReduceSum::apply(local, &reducer);
-  const torch::Tensor n = global.slice(0, 2 * C, 2 * C + 1);
-  const torch::Tensor mean = global.slice(0, 0, C) / n;
-  const torch::Tensor var = (global.slice(0, C, 2 * C) / n - mean * mean).clamp_min(0);
-  const double eps = bn->options.eps();
-  const torch::Tensor scale = (var + eps).rsqrt() * bn->weight.to(torch::kFloat64);
-  const torch::Tensor shift = bn->bias.to(torch::kFloat64) - mean * scale;
-  {
-    torch::NoGradGuard no_grad;
-    const double momentum = bn->options.momentum().value_or(0.1);
-    const double total = n.item<double>();
-    bn->running_mean.mul_(1 - momentum).add_(mean.detach().to(torch::kFloat32), momentum);
-    bn->running_var.mul_(1 - momentum).add_((var.detach() * (total / std::max(1.0, total - 1))).to(torch::kFloat32), momentum);
-    bn->num_batches_tracked.add_(1);
-  }
-  return x * scale.to(x.scalar_type()).view({1, C, 1, 1}) + shift.to(x.scalar_type()).view({1, C, 1, 1});
+  return SyncBatchNormFunction::apply(x, bn->weight, bn->bias, bn.get(), &reducer);
 }
 
 void SynchroniseBatchNorm(Fcn& net, BatchStatsReducer* reducer) {

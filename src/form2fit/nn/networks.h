@@ -27,10 +27,10 @@ struct BatchStatsReducer {
 };
 
 /// Batch normalisation in training mode with the mean and variance of the whole global batch:
-/// each rank's per-channel sums (in double) are summed over the ranks by `reducer`, inside the
-/// autograd graph (the backward pass sums their gradients over the ranks likewise), so that every
-/// rank normalises with, and back-propagates through, the statistics one process would have for
-/// the concatenated batch. `bn`'s running statistics are updated as BatchNorm2d updates them (the
+/// each rank's per-channel mean and variance are combined over the ranks by `reducer` (in
+/// double), and the backward pass sums its two per-channel reductions over the ranks likewise, so
+/// that every rank normalises with, and back-propagates through, the statistics one process would
+/// have for the concatenated batch. `bn`'s running statistics are updated as BatchNorm2d updates them (the
 /// unbiased variance, its momentum), identically on every rank. x: [N, C, H, W].
 torch::Tensor SyncBatchNorm(torch::nn::BatchNorm2d& bn, const torch::Tensor& x, BatchStatsReducer& reducer);
 
