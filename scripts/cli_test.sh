@@ -169,6 +169,12 @@ for key in '"theta_deg"' '"p_W_mm"' '"rotation_index"'; do contains "plan --json
 fails_with "plan with nothing to pick (all objects seated)" "the planner found no candidate" \
   $bin plan --model "$tmp/demo/model" --heightmap "$tmp/render"
 fails_with "plan with a missing model" "$tmp/nomodel/model.json: no such file" $bin plan --model "$tmp/nomodel" --heightmap "$tmp/render"
+# The GPU path: on a CPU-only libtorch (Debian's), --device cuda is refused in one line.
+if ! $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --device cuda > /dev/null 2>&1; then
+  fails_with "plan --device cuda without CUDA" "--device: cuda: this libtorch has no CUDA support" \
+    $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --device cuda
+fi
+fails_with "plan --device tpu" '--device: unknown device "tpu"' $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --device tpu
 check "eval success" $bin eval success --model "$tmp/demo/model" --kit tape-runner --trials 1 --json
 for key in '"success_rate"' '"per_object"' '"trials": 1' '"commit"' '"paper_success_rate": 0.9' '"ci95"' '"seed": 1000' '"held_out": true' \
   '"sensor": "structured-light"' '"planner": "full"' "\"model\": \"$tmp/demo/model\""; do contains "eval success --json" "$tmp/out" "$key"; done

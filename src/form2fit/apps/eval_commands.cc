@@ -25,7 +25,7 @@ namespace form2fit::apps {
 namespace {
 
 struct EvalFlags {
-  std::string model, kit, heightmap, out, pictures, sensor = "structured-light";
+  std::string model, kit, heightmap, out, pictures, sensor = "structured-light", device = "cpu";
   int trials = 40, trials_per_pose = 8, attempts = 2, sequences = 25, workers = 2, turns = 4, max_points = 2000;
   double kit_yaw_deg = 120;
   uint64_t seed = eval::kFirstTestSeed, tsne_seed = 0, test_seed = eval::kFirstTestSeed;
@@ -35,7 +35,7 @@ struct EvalFlags {
 };
 
 void PlanCommand(const EvalFlags& f) {
-  const nn::Model model = nn::Model::Load(f.model);
+  const nn::Model model = nn::Model::Load(f.model, f.device);
   const geometry::Workspace ws(f.grid.ForModel(model.info(), f.model));
   const perception::Heightmap hm = perception::ReadHeightmap(f.heightmap, "heightmap");
   if (hm.rows() != ws.rows() || hm.cols() != ws.cols())
@@ -68,7 +68,7 @@ void PlanCommand(const EvalFlags& f) {
 }
 
 void SuccessCommand(const EvalFlags& f) {
-  const nn::Model model = nn::Model::Load(f.model);
+  const nn::Model model = nn::Model::Load(f.model, f.device);
   const planning::PlannerOptions planner = f.success_flags.Options();
   eval::RunOptions opt;
   opt.workspace = f.grid.ForModel(model.info(), f.model);
@@ -195,6 +195,7 @@ void AddEvalCommands(CLI::App& app) {
       ->required();
   f->plan_flags.Add(plan);
   f->grid.Add(plan);
+  plan->add_option("--device", f->device, "The networks' device: cpu, or cuda with a CUDA libtorch")->capture_default_str();
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -210,6 +211,7 @@ void AddEvalCommands(CLI::App& app) {
   success->add_option("--sensor", f->sensor, SensorFlagHelp())->capture_default_str();
   f->success_flags.Add(success);
   f->grid.Add(success);
+  success->add_option("--device", f->device, "The networks' device: cpu, or cuda with a CUDA libtorch")->capture_default_str();
   success->add_option("--attempts", f->attempts, "Action budget per object")->capture_default_str();
   success->add_option("--kit-yaw-range", f->kit_yaw_deg, "Kit yaw drawn within +- this (degrees; the paper: 120)")->capture_default_str();
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");

@@ -715,7 +715,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   // normalises with the global batch's statistics.
   std::unique_ptr<GradientBuckets> buckets;
   StepRanks ranks;
-  const double collective_seconds_before = run.group ? run.group->seconds() : 0;
+  double step_seconds = 0, step_collective_seconds = 0;  // in optimiser steps only (no validation, no checkpoints)
   if (run.group) {
     const int where = net_index * 100000000 + start;
     if (StepRanks{run.group}.Max(where) != -StepRanks{run.group}.Max(-where))
@@ -783,9 +783,13 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
     if (cancel) throw Cancelled("training cancelled; rerun with resume to continue from the last checkpoint");
     Rng rng = MakeRng(cfg.train.seed, static_cast<uint64_t>(net_index) * 100000000ULL + static_cast<uint64_t>(step));
     for (auto& group : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(LearningRateAt(cfg.train, step, steps));
+    const auto step_start = Clock::now();
+    const double collective_before = run.group ? run.group->seconds() : 0;
     const StepResult r = name == "matching" ? MatchStep(net, opt, samples.match_train, cfg, run.norm, run.ws, run.device, rng, ranks)
                                             : MapStep(net, opt, name == "place" ? samples.place_train : samples.suction_train, name == "place",
                                                       cfg, run.norm, run.ws, run.device, rng, ranks);
+    step_seconds += Seconds(step_start);
+    if (run.group) step_collective_seconds += run.group->seconds() - collective_before;
     if (!r.finite)
       throw InputError(fmt::format("{}: training stopped at {} step {}: the loss or a gradient is not finite (loss {}), the step was not applied; "
                                    "{}; lower --learning-rate and train again",
@@ -796,7 +800,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
     ++loss_n;
     images += r.images;
     const int done = step + 1;
-    const double rate = images / std::max(1e-9, Seconds(net_start));
+    const double rate = images / std::max(1e-9, step_seconds);
     bar.Update(done, fmt::format("loss {:.4f}  {:.1f} img/s", r.loss, rate));
     if (cfg.on_step) cfg.on_step(name, done, steps, r.loss);
     if (done % valid_every == 0 || done == steps) {
@@ -820,15 +824,14 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
   if (last_valid.is_null()) last_valid = validate();
   if (run.writer()) SaveNetwork(net, cfg.out / (name + ".pt"));
   const double secs = elapsed();
-  state.finished[name] = {{"steps", final_steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, Seconds(net_start))},
+  state.finished[name] = {{"steps", final_steps}, {"seconds", secs}, {"images_per_s", images / std::max(1e-9, step_seconds)},
                           {"parameters", ParameterCount(*net)}, {"valid", last_valid}};
   if (final_steps != steps) state.finished[name]["stopped_early"] = true;
   if (run.group) {
-    // Rank 0's time in collectives (gradients, batch statistics, counts) during this network's
-    // training, validation included in the total.
-    const double collective = run.group->seconds() - collective_seconds_before;
-    state.finished[name]["collective_seconds"] = collective;
-    state.finished[name]["collective_share"] = collective / std::max(1e-9, Seconds(net_start));
+    // Rank 0's time in collectives (gradients, batch statistics, counts, waiting for the slower
+    // rank included) and its share of the optimiser steps' time, in this run.
+    state.finished[name]["collective_seconds"] = step_collective_seconds;
+    state.finished[name]["collective_share"] = step_collective_seconds / std::max(1e-9, step_seconds);
   }
   const CheckpointState before = state;
   state.current.reset();

@@ -1,0 +1,67 @@
+// The all-reduce of data-parallel training (nn/process_group.h) on loopback: the time to sum one
+// network's gradients over 2 ranks (threads of this process, one RankGroup each, Gloo over
+// 127.0.0.1), at the cpu profile's 0.46M and the paper profile's 7.3M parameters, in the 4 MB
+// buckets the trainer uses. Run: build/form2fit_bench --benchmark_filter=AllReduce
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <thread>
+
+#include <benchmark/benchmark.h>
+#include <fmt/format.h>
+
+#include "form2fit/nn/networks.h"
+#include "form2fit/nn/options.h"
+#include "form2fit/nn/process_group.h"
+
+namespace form2fit::nn {
+namespace {
+
+constexpr int kIterations = 20;
+constexpr int64_t kBucketBytes = 4 << 20;  // as the trainer's buckets
+
+int FreePort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof(addr);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  ::close(fd);
+  return ntohs(addr.sin_port);
+}
+
+/// Sums a network's gradients (range 0: profile cpu or paper) over 2 loopback ranks.
+void BM_AllReduceGradients(benchmark::State& state) {
+  const NetworkOptions o = ProfileNetworkOptions(state.range(0) == 0 ? "cpu" : "paper");
+  torch::set_num_threads(1);
+  Fcn nets[2] = {MakeMatchingNetwork(o), MakeMatchingNetwork(o)};
+  for (Fcn& n : nets)
+    for (auto& p : n->parameters()) p.mutable_grad() = torch::randn_like(p);
+  RankEnv env;
+  env.world_size = 2;
+  env.master_port = FreePort();
+  RankEnv env1 = env;
+  env1.rank = 1;
+  std::unique_ptr<RankGroup> g1;
+  std::thread joiner([&] { g1 = std::make_unique<RankGroup>(env1, std::chrono::seconds(60)); });
+  RankGroup g0(env, std::chrono::seconds(60));
+  joiner.join();
+  GradientBuckets b0(nets[0]->parameters(), kBucketBytes), b1(nets[1]->parameters(), kBucketBytes);
+  std::thread peer([&] {
+    for (int i = 0; i < kIterations; ++i) b1.AllReduce(*g1);
+  });
+  for (auto _ : state) b0.AllReduce(g0);
+  peer.join();
+  const double bytes = static_cast<double>(ParameterCount(*nets[0])) * sizeof(float);
+  state.SetLabel(fmt::format("{}: {:.1f} MB in {} buckets", o.profile, bytes / 1e6, b0.size()));
+  state.counters["MB/s"] = benchmark::Counter(bytes / 1e6 * state.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_AllReduceGradients)->Arg(0)->Arg(1)->Iterations(kIterations)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace form2fit::nn
