@@ -63,5 +63,29 @@ void BM_AllReduceGradients(benchmark::State& state) {
 }
 BENCHMARK(BM_AllReduceGradients)->Arg(0)->Arg(1)->Iterations(kIterations)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+/// One small all-reduce over 2 loopback ranks: a batch normalisation's statistics (2c + 1 doubles,
+/// c = 16: the cpu profile's first stage), the latency each of a step's ~40 such calls pays.
+void BM_AllReduceLatency(benchmark::State& state) {
+  torch::set_num_threads(1);
+  RankEnv env;
+  env.world_size = 2;
+  env.master_port = FreePort();
+  RankEnv env1 = env;
+  env1.rank = 1;
+  std::unique_ptr<RankGroup> g1;
+  std::thread joiner([&] { g1 = std::make_unique<RankGroup>(env1, std::chrono::seconds(60)); });
+  RankGroup g0(env, std::chrono::seconds(60));
+  joiner.join();
+  constexpr int kCalls = 500;
+  std::thread peer([&] {
+    torch::Tensor t = torch::zeros({33}, torch::kFloat64);
+    for (int i = 0; i < kCalls; ++i) g1->SumInPlace(t);
+  });
+  torch::Tensor t = torch::zeros({33}, torch::kFloat64);
+  for (auto _ : state) g0.SumInPlace(t);
+  peer.join();
+}
+BENCHMARK(BM_AllReduceLatency)->Iterations(500)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
 }  // namespace
 }  // namespace form2fit::nn

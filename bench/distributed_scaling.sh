@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Data-parallel training on this machine (docs/BENCHMARKS.md, "Data-parallel training"): one
-# process with 2 threads against 2 ranks with 1 thread each (train --nprocs 2), the same global
-# batch of 4, at the cpu and paper profiles; images per second of each network's optimiser steps
+# process with 2 threads against 2 ranks with 1 thread each (train --nprocs 2; batch statistics
+# synchronised, and each rank's own with --batch-norm local), the same global batch of 4, at the cpu and paper profiles; images per second of each network's optimiser steps
 # (validation and checkpoints excluded) and rank 0's share of that time in collectives.
 # Usage: bench/distributed_scaling.sh path/to/form2fit
 # The paper profile forwards 4 kit rotations per pair here (the cpu profile's), not its 20, so
@@ -31,4 +31,6 @@ for profile in cpu paper; do
   report "$profile, 1 rank x 2 threads" "$tmp/one_$profile"
   OMP_NUM_THREADS=1 "$bin" train "${common[@]}" --threads 1 --batch 2 --nprocs 2 --out "$tmp/two_$profile" > /dev/null 2>&1
   report "$profile, 2 ranks x 1 thread" "$tmp/two_$profile"
+  OMP_NUM_THREADS=1 "$bin" train "${common[@]}" --threads 1 --batch 2 --nprocs 2 --batch-norm local --out "$tmp/local_$profile" > /dev/null 2>&1
+  report "$profile, 2 ranks x 1 thread, --batch-norm local" "$tmp/local_$profile"
 done

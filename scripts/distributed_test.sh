@@ -54,6 +54,12 @@ done
 [ "$(field "$tmp/two1/model.json" "j['training']['world_size'], j['training']['global_batch']")" = "2 4" ] ||
   fail "model.json: training.world_size / global_batch not (2, 4)"
 
+# Per-rank batch statistics on request: no synchronisation, recorded.
+"$bin" train "${common[@]}" --steps 1 --valid-every 1000 --batch 2 --nprocs 2 --batch-norm local --out "$tmp/local1" > /dev/null 2>&1 ||
+  fail "train --nprocs 2 --batch-norm local"
+[ "$(field "$tmp/local1/model.json" "j['training']['batch_norm']")" = "local" ] || fail "model.json: training.batch_norm is not local"
+[ "$(field "$tmp/two1/model.json" "j['training']['batch_norm']")" = "sync" ] || fail "model.json: training.batch_norm is not sync"
+
 # 2. Three steps: 2 ranks differ from 1 rank as 2 threads differ from 1 (reduction order), well
 # below what another sample draw makes.
 three=(--steps 3 --valid-every 1000)

@@ -39,6 +39,7 @@ struct TrainFlags {
   bool resume = false, json = false, balance_kits = false;
   int nprocs = 0;
   double rank_timeout_s = 300;
+  std::string batch_norm = "sync";
   // model check
   std::string model, split = "valid", other_model;
   int max_samples = 200;
@@ -90,6 +91,7 @@ void TrainCommand(const TrainFlags& f) {
   nn::TrainConfig cfg;
   cfg.ranks = nn::RankEnvFromEnvironment();
   cfg.rank_timeout_s = f.rank_timeout_s;
+  cfg.sync_batch_norm = f.batch_norm == "sync";
   cfg.progress = cfg.ranks.rank == 0;
   cfg.data = DataDirs(f.data);
   cfg.out = f.out;
@@ -237,6 +239,11 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--rank-timeout", f->rank_timeout_s,
                     "Data-parallel: seconds a rank waits for the others (the start included) before the run stops with an error")
       ->check(CLI::Range(0.1, 86400.0))
+      ->capture_default_str();
+  train->add_option("--batch-norm", f->batch_norm,
+                    "Data-parallel: sync (statistics of the whole global batch: the same model whatever the number of ranks) or "
+                    "local (each rank's own share's, as DistributedDataParallel by default: no collective per normalisation)")
+      ->check(CLI::IsMember({"sync", "local"}))
       ->capture_default_str();
   train->add_flag("--json", f->json, "Print model.json");
   train->callback([f] { TrainCommand(*f); });

@@ -626,7 +626,10 @@ std::unique_ptr<RunSamples> SplitSamples(const TrainingSet& set, const TrainConf
 /// size of a data-parallel run (its global batch is batch x world size).
 Json CheckpointTrainJson(const TrainConfig& cfg) {
   Json j = ToJson(cfg.train);
-  if (cfg.ranks.distributed()) j["world_size"] = cfg.ranks.world_size;
+  if (cfg.ranks.distributed()) {
+    j["world_size"] = cfg.ranks.world_size;
+    j["batch_norm"] = cfg.sync_batch_norm ? "sync" : "local";
+  }
   return j;
 }
 
@@ -723,7 +726,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
                                    "(a shared file system) and its checkpoint",
                                    cfg.out.string(), run.group->rank(), name, start));
     BroadcastModule(*net, *run.group);
-    SynchroniseBatchNorm(net, run.group);
+    if (cfg.sync_batch_norm) SynchroniseBatchNorm(net, run.group);
     buckets = std::make_unique<GradientBuckets>(net->parameters(), kGradientBucketBytes);
     ranks = {run.group, buckets.get(), run.group->rank(), run.group->size()};
   }
@@ -901,6 +904,7 @@ Json ModelJson(const TrainConfig& cfg, const TrainingSet& set, const CheckpointS
             {"device", cfg.train.device},
             {"world_size", cfg.ranks.world_size},
             {"global_batch", cfg.train.batch * cfg.ranks.world_size},
+            {"batch_norm", cfg.sync_batch_norm || !cfg.ranks.distributed() ? "sync" : "local"},
             {"commit", commit}}}};
 }
 

@@ -33,6 +33,12 @@ struct TrainConfig {
   /// Seconds any collective (the rendezvous included) may wait for the other ranks before the run
   /// stops with an error naming the rank: a rank that died or hangs never hangs the others.
   double rank_timeout_s = 300;
+  /// Data-parallel batch normalisation: true (`--batch-norm sync`), every rank normalises with the
+  /// statistics of the whole global batch, so the model does not depend on the number of ranks;
+  /// false (`local`), each rank with its own share's, as DistributedDataParallel does by default:
+  /// no collective per normalisation (about 40 per step), at the price of noisier statistics
+  /// and a model that depends on how the batch was split.
+  bool sync_batch_norm = true;
   int abort_after_steps = -1;  ///< tests: stop like a killed run after this many optimiser steps.
   /// A budget: asked at every checkpoint step (network name, steps done); true ends that network
   /// there as if its steps were those (model.json: per_net.NAME.steps, stopped_early). Empty: never.
