@@ -114,7 +114,7 @@ done
 wait "${pids[0]}"
 rc=$?
 [ "$rc" -ne 0 ] || fail "rank 0 beside a hung rank exited 0"
-grep -q "rank 0 of 2: rank 0 of 2: .*failed (another rank died or did not answer within 5 s)" "$tmp/err0" ||
+grep -q "^form2fit: error: rank 0 of 2: .*failed (another rank died or did not answer within 5 s)" "$tmp/err0" ||
   fail "hung rank: rank 0 said: $(tail -1 "$tmp/err0")"
 kill -9 "${pids[1]}" 2> /dev/null
 wait "${pids[1]}" 2> /dev/null

@@ -128,9 +128,10 @@ void TrainCommand(const TrainFlags& f) {
   try {
     result = nn::Train(cfg);
   } catch (const std::exception& e) {
-    if (!cfg.ranks.distributed()) throw;
+    const std::string who = fmt::format("rank {} of {}: ", cfg.ranks.rank, cfg.ranks.world_size);
+    if (!cfg.ranks.distributed() || std::string(e.what()).rfind(who, 0) == 0) throw;
     // Every rank reports; the rank in front says whose line it is.
-    throw std::runtime_error(fmt::format("rank {} of {}: {}", cfg.ranks.rank, cfg.ranks.world_size, e.what()));
+    throw std::runtime_error(who + e.what());
   }
   if (cfg.ranks.rank != 0) return;  // rank 0 reports for the run
   if (f.json) {

@@ -51,40 +51,40 @@ RankGroup::RankGroup(const RankEnv& env, std::chrono::milliseconds timeout) : en
 RankGroup::~RankGroup() = default;
 
 template <typename F>
-void RankGroup::Run(const char* what, const torch::Tensor& t, F&& collective) {
-  if (!t.device().is_cpu() || !t.is_contiguous())
-    throw InputError(fmt::format("RankGroup::{}: the tensor must be contiguous on the CPU", what));
+void RankGroup::Run(const char* what, torch::Tensor& t, F&& collective) {
+  // Gloo reduces contiguous CPU tensors: others (a CUDA build's) go through a CPU copy.
+  const bool staged = !t.device().is_cpu() || !t.is_contiguous();
+  torch::Tensor buffer = staged ? t.to(torch::kCPU).contiguous() : t;
   const auto start = Clock::now();
   try {
-    collective()->wait(timeout_);
+    std::vector<at::Tensor> v = {buffer};
+    collective(v)->wait(timeout_);
   } catch (const std::exception& e) {
     throw RankFailure(fmt::format("rank {} of {}: {} failed (another rank died or did not answer within {} s): {}", env_.rank, env_.world_size,
                                   what, timeout_.count() / 1000.0, FirstLine(e)));
   }
+  if (staged) t.copy_(buffer);
   seconds_ += std::chrono::duration<double>(Clock::now() - start).count();
   bytes_ += static_cast<int64_t>(t.numel() * t.element_size());
 }
 
 void RankGroup::SumInPlace(torch::Tensor& t) {
   if (size() == 1) return;
-  std::vector<at::Tensor> v = {t};
-  Run("all-reduce (sum)", t, [&] { return impl_->group->allreduce(v); });
+  Run("all-reduce (sum)", t, [&](std::vector<at::Tensor>& v) { return impl_->group->allreduce(v); });
 }
 
 void RankGroup::MaxInPlace(torch::Tensor& t) {
   if (size() == 1) return;
-  std::vector<at::Tensor> v = {t};
   c10d::AllreduceOptions o;
   o.reduceOp = c10d::ReduceOp::MAX;
-  Run("all-reduce (max)", t, [&] { return impl_->group->allreduce(v, o); });
+  Run("all-reduce (max)", t, [&](std::vector<at::Tensor>& v) { return impl_->group->allreduce(v, o); });
 }
 
 void RankGroup::BroadcastInPlace(torch::Tensor& t, int root) {
   if (size() == 1) return;
-  std::vector<at::Tensor> v = {t};
   c10d::BroadcastOptions o;
   o.rootRank = root;
-  Run("broadcast", t, [&] { return impl_->group->broadcast(v, o); });
+  Run("broadcast", t, [&](std::vector<at::Tensor>& v) { return impl_->group->broadcast(v, o); });
 }
 
 double RankGroup::Sum(double value) {
@@ -123,7 +123,7 @@ torch::Tensor GradientBuckets::Pack(int i) const {
   for (int p = a; p < b; ++p) {
     const torch::Tensor& g = parameters_[p].grad();
     // reshape follows the logical (row-major) order whatever the memory format.
-    parts.push_back(g.defined() ? g.to(torch::kFloat32).reshape({-1}) : torch::zeros({parameters_[p].numel()}, torch::kFloat32));
+    parts.push_back(g.defined() ? g.to(torch::kCPU, torch::kFloat32).reshape({-1}) : torch::zeros({parameters_[p].numel()}, torch::kFloat32));
   }
   return torch::cat(parts).contiguous();
 }

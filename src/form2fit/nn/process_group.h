@@ -39,8 +39,8 @@ class RankGroup : public BatchStatsReducer {
   int size() const { return env_.world_size; }
   std::chrono::milliseconds timeout() const { return timeout_; }
 
-  /// Element-wise sum (or maximum) over the ranks, in place; `t` on the CPU, contiguous, the same
-  /// shape and type on every rank.
+  /// Element-wise sum (or maximum) over the ranks, in place; `t` the same shape and type on every
+  /// rank (Gloo reduces on the CPU: a tensor elsewhere, or not contiguous, goes through a copy).
   void SumInPlace(torch::Tensor& t) override;
   void MaxInPlace(torch::Tensor& t);
   /// Rank `root`'s values into `t` on every rank.
@@ -57,7 +57,7 @@ class RankGroup : public BatchStatsReducer {
  private:
   struct Impl;
   template <typename F>
-  void Run(const char* what, const torch::Tensor& t, F&& collective);
+  void Run(const char* what, torch::Tensor& t, F&& collective);
   RankEnv env_;
   std::chrono::milliseconds timeout_;
   std::unique_ptr<Impl> impl_;
@@ -74,7 +74,8 @@ class GradientBuckets {
   int size() const { return static_cast<int>(first_.size()); }
   /// The parameter indices [first, last) of bucket `i`.
   std::pair<int, int> Range(int i) const;
-  /// Bucket `i`'s gradients as one 1-D float tensor (a parameter without a gradient as zeros).
+  /// Bucket `i`'s gradients as one 1-D float tensor on the CPU (a parameter without a gradient as
+  /// zeros).
   torch::Tensor Pack(int i) const;
   /// `flat` (Pack's layout) back into the gradients of bucket `i`'s parameters, each keeping its
   /// shape and memory format. @throws InputError on a size that is not the bucket's.
