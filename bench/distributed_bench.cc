@@ -3,11 +3,6 @@
 // 127.0.0.1), at the cpu profile's 0.46M and the paper profile's 7.3M parameters, in the 4 MB
 // buckets the trainer uses. Run: build/form2fit_bench --benchmark_filter=AllReduce
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <thread>
 
 #include <benchmark/benchmark.h>
@@ -23,16 +18,18 @@ namespace {
 constexpr int kIterations = 20;
 constexpr int64_t kBucketBytes = 4 << 20;  // as the trainer's buckets
 
-int FreePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof(addr);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
+/// Two ranks of one run as two groups of this process on loopback (rank 0's and rank 1's).
+std::pair<std::unique_ptr<RankGroup>, std::unique_ptr<RankGroup>> LoopbackRanks() {
+  RankEnv env;
+  env.world_size = 2;
+  env.master_port = FreeLoopbackPort();
+  RankEnv env1 = env;
+  env1.rank = 1;
+  std::unique_ptr<RankGroup> g1;
+  std::thread joiner([&] { g1 = std::make_unique<RankGroup>(env1, std::chrono::seconds(60)); });
+  auto g0 = std::make_unique<RankGroup>(env, std::chrono::seconds(60));
+  joiner.join();
+  return {std::move(g0), std::move(g1)};
 }
 
 /// Sums a network's gradients (range 0: profile cpu or paper) over 2 loopback ranks.
@@ -42,18 +39,11 @@ void BM_AllReduceGradients(benchmark::State& state) {
   Fcn nets[2] = {MakeMatchingNetwork(o), MakeMatchingNetwork(o)};
   for (Fcn& n : nets)
     for (auto& p : n->parameters()) p.mutable_grad() = torch::randn_like(p);
-  RankEnv env;
-  env.world_size = 2;
-  env.master_port = FreePort();
-  RankEnv env1 = env;
-  env1.rank = 1;
-  std::unique_ptr<RankGroup> g1;
-  std::thread joiner([&] { g1 = std::make_unique<RankGroup>(env1, std::chrono::seconds(60)); });
-  RankGroup g0(env, std::chrono::seconds(60));
-  joiner.join();
+  const auto ranks = LoopbackRanks();  // (no structured bindings: the lambdas below capture them)
+  RankGroup &g0 = *ranks.first, &g1 = *ranks.second;
   GradientBuckets b0(nets[0]->parameters(), kBucketBytes), b1(nets[1]->parameters(), kBucketBytes);
   std::thread peer([&] {
-    for (int i = 0; i < kIterations; ++i) b1.AllReduce(*g1);
+    for (int i = 0; i < kIterations; ++i) b1.AllReduce(g1);
   });
   for (auto _ : state) b0.AllReduce(g0);
   peer.join();
@@ -67,19 +57,12 @@ BENCHMARK(BM_AllReduceGradients)->Arg(0)->Arg(1)->Iterations(kIterations)->Unit(
 /// c = 16: the cpu profile's first stage), the latency each of a step's ~40 such calls pays.
 void BM_AllReduceLatency(benchmark::State& state) {
   torch::set_num_threads(1);
-  RankEnv env;
-  env.world_size = 2;
-  env.master_port = FreePort();
-  RankEnv env1 = env;
-  env1.rank = 1;
-  std::unique_ptr<RankGroup> g1;
-  std::thread joiner([&] { g1 = std::make_unique<RankGroup>(env1, std::chrono::seconds(60)); });
-  RankGroup g0(env, std::chrono::seconds(60));
-  joiner.join();
+  const auto ranks = LoopbackRanks();  // (no structured bindings: the lambdas below capture them)
+  RankGroup &g0 = *ranks.first, &g1 = *ranks.second;
   constexpr int kCalls = 500;
   std::thread peer([&] {
     torch::Tensor t = torch::zeros({33}, torch::kFloat64);
-    for (int i = 0; i < kCalls; ++i) g1->SumInPlace(t);
+    for (int i = 0; i < kCalls; ++i) g1.SumInPlace(t);
   });
   torch::Tensor t = torch::zeros({33}, torch::kFloat64);
   for (auto _ : state) g0.SumInPlace(t);

@@ -1,9 +1,6 @@
 #include "form2fit/apps/local_ranks.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/nn/ranks.h"
 
 extern char** environ;
 
@@ -48,24 +46,6 @@ std::vector<std::string> OwnCommandLine() {
   return args;
 }
 
-/// A loopback port nobody listens on now (the kernel's choice for port 0).
-int FreeLoopbackPort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) throw InputError(fmt::format("--nprocs: cannot open a socket: {}", std::strerror(errno)));
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  socklen_t len = sizeof(addr);
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
-    const std::string why = std::strerror(errno);
-    ::close(fd);
-    throw InputError(fmt::format("--nprocs: cannot find a free loopback port: {}", why));
-  }
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
-
 std::string HowItEnded(int status) {
   if (WIFEXITED(status)) return fmt::format("exited with status {}", WEXITSTATUS(status));
   if (WIFSIGNALED(status)) return fmt::format("was killed by signal {}", WTERMSIG(status));
@@ -88,7 +68,7 @@ void RunLocalRanks(int nprocs) {
     if (args[i].rfind("--nprocs=", 0) == 0) continue;
     child_args.push_back(args[i]);
   }
-  const int port = FreeLoopbackPort();
+  const int port = nn::FreeLoopbackPort();
   std::vector<std::string> base_env;
   for (char** e = environ; *e; ++e) base_env.emplace_back(*e);
 

@@ -1,7 +1,14 @@
 #include "form2fit/nn/ranks.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <charconv>
 #include <cstdlib>
+#include <cstring>
 
 #include <fmt/format.h>
 
@@ -46,6 +53,23 @@ RankEnv RankEnvFromEnvironment() {
     const char* v = std::getenv(name);
     return v ? std::string(v) : std::string();
   });
+}
+
+int FreeLoopbackPort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) throw InputError(fmt::format("cannot open a socket: {}", std::strerror(errno)));
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  socklen_t len = sizeof(addr);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(fd);
+    throw InputError(fmt::format("cannot find a free loopback port: {}", why));
+  }
+  ::close(fd);
+  return ntohs(addr.sin_port);
 }
 
 }  // namespace form2fit::nn

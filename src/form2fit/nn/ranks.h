@@ -29,4 +29,9 @@ RankEnv RankEnvFrom(const std::function<std::string(const char* name)>& get);
 /// The same from this process's environment.
 RankEnv RankEnvFromEnvironment();
 
+/// A TCP port on 127.0.0.1 that nobody listens on now (the kernel's choice for port 0), for the
+/// rendezvous of ranks started on this machine (`train --nprocs`, tests, benchmarks).
+/// @throws InputError when no socket can be bound.
+int FreeLoopbackPort();
+
 }  // namespace form2fit::nn

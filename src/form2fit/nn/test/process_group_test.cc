@@ -1,10 +1,5 @@
 #include "form2fit/nn/process_group.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <exception>
 #include <map>
 #include <thread>
@@ -22,23 +17,11 @@ namespace {
 using perception::testing::MessageOf;
 using namespace std::chrono_literals;
 
-int FreeLoopbackPortForTest() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof(addr);
-  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
-  EXPECT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
-
 /// Runs fn(rank, group) on `n` threads, each one rank of a run on loopback (127.0.0.1 only), and
 /// rethrows the first rank's exception.
 template <typename F>
 void OnLoopbackRanks(int n, F fn, std::chrono::milliseconds timeout = 30s) {
-  const int port = FreeLoopbackPortForTest();
+  const int port = FreeLoopbackPort();
   std::vector<std::exception_ptr> errors(n);
   std::vector<std::thread> threads;
   for (int r = 0; r < n; ++r)
