@@ -114,6 +114,9 @@ form2fit_module(robot DEPS form2fit_geometry)
 form2fit_module(data DEPS form2fit_perception)
 form2fit_module(sim DEPS form2fit_perception form2fit_robot form2fit_kits PRIVATE_DEPS mujoco::mujoco)
 form2fit_module(nn DEPS form2fit_data PRIVATE_DEPS ${TORCH_LIBRARIES} ZLIB::ZLIB)
+# One translation unit for nn's sources: libtorch's headers (five of its files include them) are
+# parsed once instead of once per file (docs/BENCHMARKS.md, "A full fresh build").
+set_target_properties(form2fit_nn PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 form2fit_module(planning DEPS form2fit_nn)
 form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
 form2fit_module(eval DEPS form2fit_sim form2fit_planning form2fit_nn form2fit_data form2fit_collect)
