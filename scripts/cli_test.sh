@@ -126,6 +126,9 @@ for key in '"format": "form2fit-model"' '"suction"' '"rotation_within_one"' '"co
 for f in model.json suction.pt place.pt matching.pt train_log.csv; do
   [ -s "$tmp/model/$f" ] || { echo "FAIL: train did not write $f"; failures=$((failures + 1)); }
 done
+check "model diff of a model with itself" $bin model diff "$tmp/model" "$tmp/model"
+contains "model diff" "$tmp/out" "relative L2 0  max |difference| 0"
+fails_with "model diff against a missing model" "$tmp/none/model.json: no such file" $bin model diff "$tmp/model" "$tmp/none"
 check "train the matching loss's options" $bin train --data "$tmp/floss" --out "$tmp/model_loss" --nets matching --steps 1 --threads 2 \
   --placement-temperature 0.125 --placement-anchors 3 --placement-radius 12 --lr-schedule cosine --mined-winners 2 --json
 for key in '"placement_temperature": 0.125' '"placement_anchors": 3' '"placement_radius": 12' '"lr_schedule": "cosine"' '"mined_winners": 2'; do contains "train's loss options in model.json" "$tmp/model_loss/model.json" "$key"; done
@@ -140,7 +143,7 @@ fails_with "train with an unknown profile" "--profile: unknown profile" $bin tra
 fails_with "train with an unknown network" "--nets: unknown network" $bin train --data "$tmp/floss" --out "$tmp/m4" --nets grasp
 printf '{"format": "form2fit-model"}' >"$tmp/model/model.json"
 fails_with "model check of a broken model" "model.json: version: missing" $bin model check "$tmp/model" --data "$tmp/floss"
-for cmd in train "model check"; do check "--help of '$cmd'" $bin $cmd --help; done
+for cmd in train "model check" "model diff"; do check "--help of '$cmd'" $bin $cmd --help; done
 
 # learn: a kit to a model in one command (tiny: 2 sequences, 2 steps per network, 1 trial per planner).
 check "learn" $bin learn --kit tape-runner --out "$tmp/learned" --sequences 2 --steps 2 --eval-trials 1 --workers 1
