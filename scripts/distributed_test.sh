@@ -31,7 +31,8 @@ common=(--data "$tmp/floss" --init "$tmp/base" --threads 1 --checkpoint-every 2)
 
 # 1. One step: the same samples, labels and losses on 2 ranks of 2 as on 1 rank of 4.
 "$bin" train "${common[@]}" --steps 1 --valid-every 1 --batch 4 --out "$tmp/one1" > /dev/null 2> "$tmp/err" || fail "1-rank run: $(tail -1 "$tmp/err")"
-"$bin" train "${common[@]}" --steps 1 --valid-every 1 --batch 2 --nprocs 2 --out "$tmp/two1" > /dev/null 2> "$tmp/err" ||
+# (A stale MASTER_PORT in the shell must not reach the ranks.)
+MASTER_PORT=1 "$bin" train "${common[@]}" --steps 1 --valid-every 1 --batch 2 --nprocs 2 --out "$tmp/two1" > /dev/null 2> "$tmp/err" ||
   fail "train --nprocs 2: $(tail -1 "$tmp/err")"
 "$bin" train "${common[@]}" --steps 1 --valid-every 1 --batch 4 --seed 2 --out "$tmp/other1" > /dev/null 2>&1 || fail "control run"
 for net in suction place; do

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -69,8 +70,14 @@ void RunLocalRanks(int nprocs) {
     child_args.push_back(args[i]);
   }
   const int port = nn::FreeLoopbackPort();
+  // The environment less the variables set below: getenv reads the first of duplicates, so a
+  // MASTER_PORT left over in the shell would otherwise win over this run's.
+  const std::vector<std::string> ours = {"RANK=", "WORLD_SIZE=", "LOCAL_RANK=", "LOCAL_WORLD_SIZE=", "MASTER_ADDR=", "MASTER_PORT="};
   std::vector<std::string> base_env;
-  for (char** e = environ; *e; ++e) base_env.emplace_back(*e);
+  for (char** e = environ; *e; ++e) {
+    const std::string var(*e);
+    if (std::none_of(ours.begin(), ours.end(), [&](const std::string& p) { return var.rfind(p, 0) == 0; })) base_env.push_back(var);
+  }
 
   struct sigaction sa{};
   sa.sa_handler = RememberSignal;
