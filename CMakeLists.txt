@@ -28,6 +28,7 @@ find_package(fmt REQUIRED)
 find_package(tinyobjloader REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)  # form2fit inspect's server (libcpp-httplib-dev)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
@@ -121,10 +122,23 @@ form2fit_module(planning DEPS form2fit_nn)
 form2fit_module(collect DEPS form2fit_sim form2fit_data form2fit_nn Threads::Threads)
 form2fit_module(eval DEPS form2fit_sim form2fit_planning form2fit_nn form2fit_data form2fit_collect)
 form2fit_module(learn DEPS form2fit_eval form2fit_collect form2fit_nn)
+form2fit_module(inspect DEPS form2fit_eval form2fit_planning form2fit_data form2fit_nn PRIVATE_DEPS PkgConfig::HTTPLIB Threads::Threads)
+# The inspector's page, compiled in (cmake/embed_assets.cmake): nothing is read from disk or fetched at run time.
+set(inspect_assets_dir ${CMAKE_SOURCE_DIR}/src/form2fit/inspect/assets)
+file(GLOB inspect_assets RELATIVE ${inspect_assets_dir} CONFIGURE_DEPENDS ${inspect_assets_dir}/*.html ${inspect_assets_dir}/*.js ${inspect_assets_dir}/*.css)
+list(SORT inspect_assets)
+set(inspect_asset_files ${inspect_assets})
+list(TRANSFORM inspect_asset_files PREPEND ${inspect_assets_dir}/)
+string(REPLACE ";" "|" inspect_assets_arg "${inspect_assets}")
+set(inspect_assets_cc ${CMAKE_BINARY_DIR}/generated/form2fit/inspect/assets.cc)
+add_custom_command(OUTPUT ${inspect_assets_cc}
+  COMMAND ${CMAKE_COMMAND} -DDIR=${inspect_assets_dir} -DASSETS=${inspect_assets_arg} -DOUT=${inspect_assets_cc} -P ${CMAKE_SOURCE_DIR}/cmake/embed_assets.cmake
+  DEPENDS ${inspect_asset_files} ${CMAKE_SOURCE_DIR}/cmake/embed_assets.cmake VERBATIM)
+target_sources(form2fit_inspect PRIVATE ${inspect_assets_cc})
 
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
 add_executable(form2fit ${app_srcs})
-target_link_libraries(form2fit PRIVATE form2fit_collect form2fit_eval form2fit_learn CLI11::CLI11)
+target_link_libraries(form2fit PRIVATE form2fit_collect form2fit_eval form2fit_learn form2fit_inspect CLI11::CLI11)
 set_target_properties(form2fit PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 install(TARGETS form2fit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
@@ -182,6 +196,7 @@ form2fit_tests(sim sim mujoco::mujoco)
 form2fit_tests(collect sim)
 form2fit_tests(eval sim)
 form2fit_tests(learn sim)
+form2fit_tests(inspect unit PkgConfig::HTTPLIB)  # server_test talks HTTP to it with httplib's client
 
 # CLI tests run the built tool the way a user does.
 add_test(NAME cli COMMAND ${CMAKE_SOURCE_DIR}/scripts/cli_test.sh ${CMAKE_BINARY_DIR}/form2fit)
@@ -197,6 +212,9 @@ set_tests_properties(distributed PROPERTIES LABELS "cli")
 # Collection and training on a file system that fills up (a small tmpfs in a mount namespace):
 # one clear error, nothing half-written, and --resume once there is space gives the files of a run
 # that never ran out.
+add_test(NAME inspect_browser COMMAND ${CMAKE_SOURCE_DIR}/scripts/inspect_browser_test.sh ${CMAKE_BINARY_DIR}/form2fit
+         ${CMAKE_BINARY_DIR}/test_output/inspect)
+set_tests_properties(inspect_browser PROPERTIES LABELS "browser")
 add_test(NAME full_disk COMMAND ${CMAKE_SOURCE_DIR}/scripts/full_disk_test.sh ${CMAKE_BINARY_DIR}/form2fit)
 set_tests_properties(full_disk PROPERTIES LABELS "cli")
 # The installed tree: relocatable, and a project of its own (examples/plan_heightmap) builds

@@ -22,6 +22,8 @@ packages=(
   libcli11-dev             # the command line
   zlib1g-dev               # inflating weight files' records to check their CRCs
   libfmt-dev               # formatting
+  libcpp-httplib-dev       # form2fit inspect's local web server
+  chromium                 # the inspector's browser tests (driven by playwright-core from npm, below)
   libgtest-dev libgmock-dev libbenchmark-dev
   assimp-testmodels        # third-party OBJ/STL files the kit-maker tests read (not made here)
   python3                  # scripts/paper_tables.sh writes its Markdown tables with it (standard library only)
@@ -63,6 +65,22 @@ if [ ! -f "$aloe_dir/aloeGT.png" ]; then
   dpkg-deb --fsys-tarfile "$tmp"/opencv-doc_*.deb | tar -x -C "$tmp" "$data/aloeL.jpg" "$data/aloeR.jpg" "$data/aloeGT.png"
   cp "$tmp/$data"/aloe{L.jpg,R.jpg,GT.png} "$aloe_dir/"
   rm -rf "$tmp"
+fi
+
+# The inspector's browser tests drive Debian's Chromium with playwright-core, pinned in
+# src/form2fit/inspect/test/browser/package-lock.json (npm ci: that version exactly; it never
+# downloads a browser). Node.js 20 or newer: the machine's, else Debian's nodejs and npm.
+if ! command -v npm > /dev/null; then
+  echo "setup: installing nodejs npm"
+  $sudo_cmd apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -q --no-install-recommends nodejs npm
+fi
+browser_dir=src/form2fit/inspect/test/browser
+if ! cmp -s "$browser_dir/package-lock.json" "$browser_dir/node_modules/.form2fit-lock.json" 2> /dev/null; then
+  echo "setup: npm ci in $browser_dir (playwright-core for the browser tests)"
+  (cd "$browser_dir" && npm ci --no-audit --no-fund --loglevel=error > /dev/null) ||
+    { echo "setup: npm ci failed in $browser_dir (it needs the npm registry)"; exit 1; }
+  cp "$browser_dir/package-lock.json" "$browser_dir/node_modules/.form2fit-lock.json"
 fi
 
 [ "$build" = 1 ] || exit 0

@@ -13,5 +13,6 @@ void AddCollectCommands(CLI::App& app);   ///< collect, data check
 void AddTrainCommands(CLI::App& app);     ///< train, model check
 void AddEvalCommands(CLI::App& app);      ///< plan, eval success | add-auc | tsne
 void AddLearnCommand(CLI::App& app);      ///< learn (collect + train + evaluate)
+void AddInspectCommand(CLI::App& app);    ///< inspect (the local web page)
 
 }  // namespace form2fit::apps

@@ -29,7 +29,8 @@ struct EvalFlags {
   int trials = 40, trials_per_pose = 8, attempts = 2, sequences = 25, workers = 2, turns = 4, max_points = 2000;
   double kit_yaw_deg = 120;
   uint64_t seed = eval::kFirstTestSeed, tsne_seed = 0, test_seed = eval::kFirstTestSeed;
-  bool novel = false, json = false, no_intervene = false, add_shape_fit = true;
+  bool novel = false, json = false, no_intervene = false, add_shape_fit = true, no_observations = false;
+  std::vector<double> pick;  // plan --pick ROW,COL
   PlannerFlags plan_flags, success_flags, add_flags;
   WorkspaceFlags grid;  // on plan and eval success (one of them runs)
 };
@@ -41,7 +42,11 @@ void PlanCommand(const EvalFlags& f) {
   if (hm.rows() != ws.rows() || hm.cols() != ws.cols())
     throw InputError(fmt::format("{}/heightmap_gray.png: is {}x{}, the model's grid is {}", f.heightmap, hm.rows(), hm.cols(),
                                  geometry::DescribeGrid(ws.config())));
-  const planning::PlannerOptions po = f.plan_flags.Options();
+  planning::PlannerOptions po = f.plan_flags.Options();
+  if (!f.pick.empty()) {
+    const cv::Mat only = planning::PickMaskAt({f.pick[0], f.pick[1]}, ws, model.info().network.downsample);
+    po.pick_mask = po.pick_mask.empty() ? only : (po.pick_mask & only);
+  }
   const planning::Plan plan = planning::PlanStep(model, hm, ws, po);
   Json j = plan.ToJson();
   j["model"] = f.model;
@@ -81,6 +86,7 @@ void SuccessCommand(const EvalFlags& f) {
   opt.actions_per_object = f.attempts;
   opt.intervene = !f.no_intervene;
   opt.camera.sensor = perception::LoadSensorProfile(f.sensor);
+  if (!f.out.empty() && !f.no_observations) opt.observations = std::filesystem::path(f.out) / "observations";
   Progress bar("trials", f.trials);
   eval::TrialReport report = eval::RunTrials(kits, eval::Form2FitPolicyFactory(model, planner, f.pictures), opt,
                                              [&](int done, int, double rate) { bar.Update(done, fmt::format("success {:.2f}", rate)); });
@@ -196,6 +202,9 @@ void AddEvalCommands(CLI::App& app) {
   f->plan_flags.Add(plan);
   f->grid.Add(plan);
   plan->add_option("--device", f->device, "The networks' device: cpu, or cuda with a CUDA libtorch")->capture_default_str();
+  plan->add_option("--pick", f->pick, "Plan with this pick only: full-grid cell ROW,COL on the object half (its network pixel)")
+      ->delimiter(',')
+      ->expected(2);
   plan->add_option("--out", f->out, "Write plan.png and maps.png here");
   plan->add_flag("--json", f->json, "Print JSON");
   plan->callback([f] { PlanCommand(*f); });
@@ -217,7 +226,10 @@ void AddEvalCommands(CLI::App& app) {
   success->add_flag("--novel", f->novel, "Novel kits: placements equal under the outline's symmetry count");
   success->add_flag("--no-intervene", f->no_intervene, "Do not seat misplaced objects by hand");
   success->add_option("--pictures", f->pictures, "Write the first trial's plans and maps here");
-  success->add_option("--out", f->out, "Also write the report (every trial and step) to OUT/success.json");
+  success->add_option("--out", f->out,
+                      "Also write the report (every trial and step) to OUT/success.json and each step's heightmap to OUT/observations/ "
+                      "(what form2fit inspect --eval OUT shows)");
+  success->add_flag("--no-observations", f->no_observations, "With --out: do not write the steps' heightmaps");
   success->add_flag("--json", f->json, "Print JSON");
   success->callback([f] { SuccessCommand(*f); });
 

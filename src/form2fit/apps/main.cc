@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   form2fit::apps::AddTrainCommands(app);
   form2fit::apps::AddEvalCommands(app);
   form2fit::apps::AddLearnCommand(app);
+  form2fit::apps::AddInspectCommand(app);
   form2fit::apps::AddDemoCommand(app);
   form2fit::nn::SetThreads();  // every core for inference; train --threads overrides
   try {

@@ -68,6 +68,12 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
   for (; out.actions < o.actions_per_object * n; ++out.actions) {
     if (std::count(out.placed.begin(), out.placed.end(), -1) == 0) break;
     Observation obs = Observe(camera, ws);
+    std::string heightmap_files;
+    if (!o.observations.empty()) {
+      const std::string prefix = fmt::format("step_{:02d}", out.steps.size());
+      perception::WriteHeightmap(o.observations, prefix, obs.heightmap);
+      heightmap_files = (o.observations.parent_path().filename() / o.observations.filename() / prefix).string();
+    }
     std::vector<geometry::RigidTransform> pose_before(n);
     for (int i = 0; i < n; ++i) pose_before[i] = world.ObjectPose(i);
     Decision d = policy.Decide(obs, rng);
@@ -76,6 +82,7 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
     step.plan_seconds = d.plan_seconds;
     step.action = d.action;
     step.planner_failure = d.planner_failure;
+    step.heightmap = heightmap_files;
     out.plan_seconds += d.plan_seconds;
     if (!d.action) {
       out.planner_failures += d.planner_failure;
@@ -136,7 +143,10 @@ TrialReport RunTrials(const std::vector<kits::KitModel>& kits, const PolicyFacto
     if (cell.trial() != t) cell.Reset(t);  // the constructor started episode 0
     const std::unique_ptr<Policy> policy = make_policy(cell.world(), t);
     if (report.policy.empty()) report.policy = policy->name();
-    TrialRecord record = RunTrial(cell.world(), *policy, cell.camera(), cell.tool(), [&] { return cell.tool().last_object(); }, o, cell.rng());
+    RunOptions trial_options = o;
+    if (!o.observations.empty()) trial_options.observations = o.observations / fmt::format("trial_{:03d}", t);
+    TrialRecord record =
+        RunTrial(cell.world(), *policy, cell.camera(), cell.tool(), [&] { return cell.tool().last_object(); }, trial_options, cell.rng());
     record.trial = t;
     successes += record.successes();
     placements += int(record.placed.size());

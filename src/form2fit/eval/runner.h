@@ -43,6 +43,10 @@ struct RunOptions {
   sim::PhysicsOptions physics;
   sim::SuctionOptions suction;
   geometry::WorkspaceConfig workspace;
+  /// When not empty: every observation's heightmap is written here, trial t's step s as
+  /// `trial_TTT/step_SS_{gray,depth}.png` + `_depth.json` (perception::WriteHeightmap), and each
+  /// StepRecord names its files (`eval success --out`, for `form2fit inspect`).
+  std::filesystem::path observations;
 };
 
 /// Makes the policy of one trial on its freshly built world (trial index given).

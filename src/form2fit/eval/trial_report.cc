@@ -29,10 +29,23 @@ Json StepJson(const StepRecord& s) {
   if (s.place_error_slot) j["place_error_slot_mm"] = {s.place_error_slot->x() * kMm, s.place_error_slot->y() * kMm};
   if (s.first_placement) j["first_placement"] = true;
   if (s.intervention) j["intervention"] = true;
+  if (!s.heightmap.empty()) j["heightmap"] = s.heightmap;
+  if (s.first_placement) j["failure_mode"] = FailureModeOf(j);
   return j;
 }
 
 }  // namespace
+
+std::string FailureModeOf(const Json& step) {
+  const Json verdict = step.value("verdict", Json::object());
+  if (verdict.value("success", false)) return "ok";
+  if (!step.contains("action") || !step.contains("needed_turn_deg") || !verdict.contains("xy_error_mm")) return "unknown";
+  const double error = std::abs(geometry::WrapAngle((step["action"]["theta_deg"].get<double>() - step["needed_turn_deg"].get<double>()) / kDeg)) * kDeg;
+  if (error > 150) return "half_turn";
+  if (error > 27) return "other_turn";
+  if (error > 10) return "one_bin";
+  return verdict["xy_error_mm"].get<double>() >= 5 ? "place" : "seat";
+}
 
 Json ToJson(const sim::ObjectVerdict& v) {
   return {{"success", v.success},           {"kit", v.kit},
@@ -122,6 +135,7 @@ Json TrialReport::ToJson(bool steps) const {
     Json tj = {{"trial", t.trial},
                {"success_rate", t.placed.empty() ? 0.0 : double(t.successes()) / t.placed.size()},
                {"placed", t.placed},
+               {"labels", t.labels},
                {"actions", t.actions},
                {"interventions", t.interventions},
                {"kit_poses_mm_deg", poses}};

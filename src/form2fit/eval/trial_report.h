@@ -33,6 +33,9 @@ struct StepRecord {
   std::optional<Eigen::Vector2d> needed_place, place_error_slot;
   bool first_placement = false;    ///< this action was the object's first placement (it counts).
   bool intervention = false;       ///< the object was then seated by hand.
+  /// The observation's heightmap (RunOptions::observations): folder and prefix relative to that
+  /// folder's parent, "observations/trial_000/step_00"; empty when not written.
+  std::string heightmap;
 };
 
 /// One trial: objects, how each one's first placement went, and every step.
@@ -75,6 +78,14 @@ struct TrialReport {
   /// The whole report; `steps` false leaves out per-step records (shorter output).
   Json ToJson(bool steps = true) const;
 };
+
+/// Why a first placement failed, from a step's JSON (StepJson's keys: verdict, action, needed_turn_deg),
+/// the rule of scripts/failure_modes.py: "ok"; the turn error (action minus needed, wrapped) above
+/// 150 deg "half_turn", above 27 "other_turn", above 10 "one_bin" (a neighbouring bin of 20);
+/// else "place" when the object is 5 mm or more off its slot, "seat" otherwise; "unknown"
+/// without an action or the simulator's diagnostics. Every first placement's JSON carries it
+/// ("failure_mode").
+std::string FailureModeOf(const Json& step);
 
 /// The ObjectVerdict in millimetres and degrees.
 Json ToJson(const sim::ObjectVerdict& verdict);

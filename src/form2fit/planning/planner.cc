@@ -40,7 +40,42 @@ Eigen::Vector2d CellOfPixel(const Eigen::Vector2i& px, int ds, int col0) {
   return Eigen::Vector2d(px.x() * ds + ds / 2.0, col0 + px.y() * ds + ds / 2.0);
 }
 
+/// Per pick its best place and rotation, the kTopPairs best of those.
+std::vector<PairScore> TopPairs(const MatchResult& m, const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int ds,
+                                int half_cols) {
+  std::vector<PairScore> best;
+  for (size_t i = 0; i < picks.size(); ++i) {
+    PairScore s;
+    s.distance = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < m.distances.size(); ++k) {
+      Eigen::Index j = 0;
+      const float d = m.distances[k].row(static_cast<Eigen::Index>(i)).minCoeff(&j);
+      if (d < s.distance) {
+        s.distance = d;
+        s.rotation = static_cast<int>(k);
+        s.place_rc = CellOfPixel(places[static_cast<size_t>(j)].pixel, ds, 0);
+      }
+    }
+    if (!std::isfinite(s.distance)) continue;
+    s.pick_rc = CellOfPixel(picks[i].pixel, ds, half_cols);
+    best.push_back(s);
+  }
+  std::stable_sort(best.begin(), best.end(), [](const PairScore& a, const PairScore& b) { return a.distance < b.distance; });
+  best.resize(std::min<size_t>(best.size(), kTopPairs));
+  return best;
+}
+
 }  // namespace
+
+cv::Mat PickMaskAt(const Eigen::Vector2d& pick_rc, const geometry::Workspace& ws, int ds) {
+  const int r = static_cast<int>(std::floor(pick_rc.x())), c = static_cast<int>(std::floor(pick_rc.y())) - ws.half_cols();
+  if (!(pick_rc.allFinite() && r >= 0 && r < ws.rows() && c >= 0 && c < ws.cols() - ws.half_cols()))
+    throw InputError(fmt::format("--pick: ({}, {}) is not a cell of the object half (rows 0-{}, columns {}-{})", pick_rc.x(), pick_rc.y(),
+                                 ws.rows() - 1, ws.half_cols(), ws.cols() - 1));
+  cv::Mat mask = cv::Mat::zeros((ws.rows() + ds - 1) / ds, (ws.cols() - ws.half_cols() + ds - 1) / ds, CV_8UC1);
+  mask.at<uint8_t>(std::min(r / ds, mask.rows - 1), std::min(c / ds, mask.cols - 1)) = 255;
+  return mask;
+}
 
 std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOptions& o, const cv::Mat& mask, int top_k) {
   if (top_k <= 0) top_k = o.top_k;
@@ -349,18 +384,43 @@ void PlannerOptions::Validate() const {
   if (shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", shape.turns));
 }
 
-Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o) {
-  o.Validate();
+namespace {
+
+void CheckGrids(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws) {
   if (full.rows() != ws.rows() || full.cols() != ws.cols())
     throw InputError(fmt::format("planner: heightmap is {}x{}, the workspace grid {}x{}", full.rows(), full.cols(), ws.rows(), ws.cols()));
   if (!geometry::SameGrid(model.info().workspace, ws.config()))
     throw InputError(fmt::format("planner: the model was trained on {}, the heightmap is on {}", geometry::DescribeGrid(model.info().workspace),
                                  geometry::DescribeGrid(ws.config())));
+}
+
+}  // namespace
+
+NetworkOutputs RunNetworks(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws) {
+  CheckGrids(model, full, ws);
+  const perception::Heightmap kit = perception::KitHalf(full, ws), object = perception::ObjectHalf(full, ws);
+  NetworkOutputs out;
+  out.suction_logits = model.SuctionLogits(object);
+  out.place_logits = model.PlaceLogits(kit);
+  out.object = model.ObjectDescriptors(object);
+  out.kit = model.KitDescriptors(kit);
+  return out;
+}
+
+Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o) {
+  o.Validate();
+  return PlanStep(model, full, ws, o, RunNetworks(model, full, ws));
+}
+
+Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& o,
+              const NetworkOutputs& net) {
+  o.Validate();
+  CheckGrids(model, full, ws);
   const perception::Heightmap kit = perception::KitHalf(full, ws), object = perception::ObjectHalf(full, ws);
   const int ds = model.info().network.downsample;
   Plan plan;
-  plan.suction_logits = model.SuctionLogits(object);
-  plan.place_logits = model.PlaceLogits(kit);
+  plan.suction_logits = net.suction_logits;
+  plan.place_logits = net.place_logits;
   // The object half's heights at network resolution (the network input's height channel), for the
   // heightmap cues below.
   cv::Mat object_input[2];
@@ -381,8 +441,8 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   }
   plan.picks = SelectCandidates(plan.suction_logits, o, pick_mask, o.pick_top_k);
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
-  const nn::DescriptorMap obj_desc = model.ObjectDescriptors(object);
-  const nn::KitDescriptorSet kit_set = model.KitDescriptors(kit);
+  const nn::DescriptorMap& obj_desc = net.object;
+  const nn::KitDescriptorSet& kit_set = net.kit;
   PatchWeights patch;
   if (o.object_patch_radius > 0) {
     // The object's regions at network resolution (a heightmap cue, the rule of the pose fit's
@@ -397,6 +457,7 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   const MatchResult m = MatchCandidates(obj_desc, kit_set, plan.picks, plan.places, patch);
   if (m.pick < 0) return plan;
   plan.valid = true;
+  plan.top_pairs = TopPairs(m, plan.picks, plan.places, ds, ws.half_cols());
   plan.rotation = plan.pair_rotation = m.rotation;
   plan.distance = m.distance;
   const int R = model.info().network.rotations;
@@ -457,6 +518,11 @@ Json Plan::ToJson() const {
   if (std::isfinite(half_turn_distance)) j["half_turn_distance"] = half_turn_distance;
   j["pick_probability"] = picks.empty() ? 0.0 : picks.front().probability;
   j["place_probability"] = places.empty() ? 0.0 : places.front().probability;
+  Json pairs = Json::array();
+  for (const PairScore& s : top_pairs)
+    pairs.push_back({{"p_rc", {s.pick_rc.x(), s.pick_rc.y()}}, {"q_rc", {s.place_rc.x(), s.place_rc.y()}}, {"rotation_index", s.rotation},
+                     {"distance", s.distance}});
+  j["top_pairs"] = pairs;
   return j;
 }
 

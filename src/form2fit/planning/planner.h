@@ -155,6 +155,21 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
 /// `min_height` (the pick cue of PlannerOptions::pick_flat_radius).
 cv::Mat FlatPickPixels(const perception::Heightmap& half, int downsample, double pixel_size, double radius, double flatness, double min_height);
 
+/// One pick x place x rotation of the search with its pair distance (the lower, the better).
+struct PairScore {
+  Eigen::Vector2d pick_rc, place_rc;  ///< full grid, continuous (row, col): the network pixels' centres.
+  int rotation = -1;
+  double distance = 0;
+};
+
+/// The number of pairs Plan::top_pairs keeps.
+inline constexpr int kTopPairs = 10;
+
+/// The pick mask (network resolution of the object half, CV_8UC1, 255 at the one pixel) that keeps
+/// the planner's picks to the network pixel under full-grid cell `pick_rc` (`plan --pick`, the
+/// inspector's correspondences). @throws InputError "--pick: ..." when it is not on the object half.
+cv::Mat PickMaskAt(const Eigen::Vector2d& pick_rc, const geometry::Workspace& ws, int downsample);
+
 struct Plan {
   bool valid = false;                 ///< false when a map had no candidate.
   Eigen::Vector2d pick_rc, place_rc;  ///< full heightmap grid, continuous (row, col): object half, kit half.
@@ -177,14 +192,31 @@ struct Plan {
   /// an odd number of rotations): how sure the descriptors are of which way round the object goes.
   double half_turn_distance = std::numeric_limits<double>::quiet_NaN();
   std::vector<Candidate> picks, places;
+  /// The best pairs of the descriptor search, best first (ties in pick order), at most one per
+  /// pick and kTopPairs in all; the first has the distance of the pair the plan started from
+  /// (another pick on the same object can tie with it: the object patch scores the whole object).
+  std::vector<PairScore> top_pairs;
   cv::Mat suction_logits, place_logits;  ///< network resolution, object half and kit half.
   Json ToJson() const;
 };
+
+/// What the three networks make of one full heightmap, which the search then reads; computed once
+/// for a heightmap, it serves any number of searches (both planners, other options, one pick).
+struct NetworkOutputs {
+  cv::Mat suction_logits, place_logits;  ///< network resolution: object half, kit half.
+  nn::DescriptorMap object;              ///< the object half's descriptors.
+  nn::KitDescriptorSet kit;              ///< the kit window's, at each rotation.
+};
+/// Runs the networks on `full`'s halves. @throws InputError as PlanStep.
+NetworkOutputs RunNetworks(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws);
 
 /// Plans one assembly step on a full heightmap (kit half and object half).
 /// @throws InputError if the heightmap does not match the workspace, the model was trained on
 /// another grid (ModelInfo::workspace) or the model lacks a network.
 Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& options = {});
+/// The same on the networks' outputs for `full` (RunNetworks), without running them again.
+Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const geometry::Workspace& ws, const PlannerOptions& options,
+              const NetworkOutputs& outputs);
 
 /// A picture of a plan: the full gray heightmap with the candidates, the pick (circle), the place
 /// (cross), the turn's direction and where the object's footprint lands (green), BGR 8-bit.

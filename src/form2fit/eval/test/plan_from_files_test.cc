@@ -183,5 +183,30 @@ TEST(PlanFromFiles, TheDefaultPlannerPicksAndTurnsTheSameFromWrittenFiles) {
   }
 }
 
+TEST(PlanFromFiles, NetworkOutputsComputedOnceGiveThePlanAndTheTopPairsRankTheSearch) {
+  const geometry::Workspace ws;
+  const nn::Model model = nn::Model::Load(std::filesystem::path(FORM2FIT_SOURCE_DIR) / "models" / "fruits");
+  const std::vector<kits::KitModel> kits = kits::LoadKits("fruits", ws);
+  Rng rng = MakeRng(17);
+  sim::World world(sim::SampleScene(kits, ws, {}, rng));
+  world.Settle();
+  sim::SimCamera camera(world, {}, 17);
+  const Heightmap hm = perception::ComputeHeightmap(camera.Capture(), ws);
+  const planning::NetworkOutputs net = planning::RunNetworks(model, hm, ws);
+  for (const std::string name : {"paper", "full"}) {
+    const planning::PlannerOptions o = planning::PlannerPreset(name);
+    const planning::Plan a = planning::PlanStep(model, hm, ws, o), b = planning::PlanStep(model, hm, ws, o, net);
+    ASSERT_TRUE(a.valid) << name;
+    EXPECT_EQ(a.ToJson(), b.ToJson()) << name;
+    ASSERT_FALSE(a.top_pairs.empty());
+    EXPECT_LE(a.top_pairs.size(), static_cast<size_t>(planning::kTopPairs));
+    EXPECT_FLOAT_EQ(static_cast<float>(a.top_pairs[0].distance), static_cast<float>(a.distance)) << name;
+    for (size_t i = 1; i < a.top_pairs.size(); ++i) {
+      EXPECT_LE(a.top_pairs[i - 1].distance, a.top_pairs[i].distance);
+      EXPECT_NE(a.top_pairs[i].pick_rc, a.top_pairs[0].pick_rc) << "one pair per pick";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace form2fit::eval

@@ -3,14 +3,18 @@
 #include <algorithm>
 #include <functional>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "form2fit/common/error.h"
+#include "form2fit/perception/heightmap.h"
 #include "form2fit/perception/sensor_profile.h"
+#include "form2fit/perception/test/test_util.h"
 
 namespace form2fit::eval {
 namespace {
 
+namespace fs = std::filesystem;
 const std::filesystem::path kModels = std::filesystem::path(FORM2FIT_SOURCE_DIR) / "models";
 
 /// The protocol with a realistic sensor, few trials, a development seed.
@@ -171,6 +175,46 @@ TEST(Runner, TheSameSeedGivesTheSameReportStepForStep) {
   const Json a = WithoutTimes(run()), b = WithoutTimes(run());
   ASSERT_FALSE(a.at("per_trial").at(0).at("steps").empty());
   EXPECT_EQ(a, b);
+}
+
+TEST(Runner, ObservationsAreWrittenPerTrialAndStepAndTheReportNamesThem) {
+  const auto kits = kits::LoadKits("tape-runner");
+  perception::testing::TempDir tmp("observations");
+  RunOptions o = Protocol(2, 21);
+  o.observations = tmp.path() / "observations";
+  const TrialReport with = RunTrials(kits, ScriptedPolicyFactory("oracle"), o);
+  o.observations.clear();
+  const Json without = WithoutTimes(RunTrials(kits, ScriptedPolicyFactory("oracle"), o).ToJson(true));
+  const Json j = WithoutTimes(with.ToJson(true));
+  for (int t = 0; t < 2; ++t) {
+    const Json& steps = j["per_trial"][static_cast<size_t>(t)]["steps"];
+    ASSERT_FALSE(steps.empty());
+    EXPECT_EQ(j["per_trial"][static_cast<size_t>(t)]["labels"], Json(with.per_trial[static_cast<size_t>(t)].labels));
+    for (size_t s = 0; s < steps.size(); ++s) {
+      const std::string prefix = fmt::format("observations/trial_{:03d}/step_{:02d}", t, s);
+      EXPECT_EQ(steps[s]["heightmap"], prefix);
+      const perception::Heightmap hm = perception::ReadHeightmap(tmp.path() / fs::path(prefix).parent_path(), fs::path(prefix).filename());
+      EXPECT_EQ(hm.rows(), geometry::Workspace(o.workspace).rows());
+    }
+  }
+  // Writing them changes nothing else.
+  Json stripped = j;
+  for (Json& t : stripped["per_trial"])
+    for (Json& s : t["steps"]) s.erase("heightmap");
+  EXPECT_EQ(stripped, without);
+}
+
+TEST(TrialReport, FailureModesFollowTheTurnErrorThenThePlaceError) {
+  auto step = [](bool success, double theta, double needed, double xy) {
+    return Json{{"verdict", {{"success", success}, {"xy_error_mm", xy}}}, {"action", {{"theta_deg", theta}}}, {"needed_turn_deg", needed}};
+  };
+  EXPECT_EQ(FailureModeOf(step(true, 0, 170, 30)), "ok");
+  EXPECT_EQ(FailureModeOf(step(false, 170, -170, 1)), "one_bin") << "wrapped: 20 degrees apart";
+  EXPECT_EQ(FailureModeOf(step(false, 0, 151, 1)), "half_turn");
+  EXPECT_EQ(FailureModeOf(step(false, 0, 90, 1)), "other_turn");
+  EXPECT_EQ(FailureModeOf(step(false, 0, 9, 5)), "place");
+  EXPECT_EQ(FailureModeOf(step(false, 0, 9, 4.9)), "seat");
+  EXPECT_EQ(FailureModeOf(Json{{"planner_failure", true}}), "unknown");
 }
 
 }  // namespace

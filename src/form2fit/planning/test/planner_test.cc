@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "form2fit/common/error.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/nn/options.h"
 #include "form2fit/planning/test/random_descriptors.h"
@@ -240,6 +241,18 @@ TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
   EXPECT_EQ(flat.at<uint8_t>(25, 5), 0);     // the table
   // The flat cells are the box shrunk by the cup: 2 mm cells, 6 mm radius, 3 cells each side.
   EXPECT_EQ(cv::countNonZero(flat), 7 * 7);
+}
+
+TEST(Planner, PickMaskAtKeepsTheNetworkPixelUnderACellOfTheObjectHalf) {
+  const geometry::Workspace ws;
+  const cv::Mat mask = PickMaskAt({101.7, ws.half_cols() + 37.2}, ws, 2);
+  EXPECT_EQ(mask.rows, ws.rows() / 2);
+  EXPECT_EQ(mask.cols, ws.half_cols() / 2);
+  EXPECT_EQ(cv::countNonZero(mask), 1);
+  EXPECT_EQ(mask.at<uint8_t>(50, 18), 255);
+  EXPECT_THROW(PickMaskAt({10, 5}, ws, 2), InputError) << "the kit half";
+  EXPECT_THROW(PickMaskAt({-1, ws.half_cols() + 1.0}, ws, 2), InputError);
+  EXPECT_THROW(PickMaskAt({10, double(ws.cols())}, ws, 2), InputError);
 }
 
 }  // namespace
