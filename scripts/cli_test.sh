@@ -188,7 +188,22 @@ contains "eval success --no-shape-fit" "$tmp/out" '"planner": "custom"'
 fails_with "unknown planner" "--planner: unknown planner 'best' (known: paper, full)" $bin eval success --model "$tmp/demo/model" --kit tape-runner --planner best
 check "plan, the paper's planner" $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --planner paper --json
 contains "plan --planner paper" "$tmp/out" '"planner": "paper"'
-for cmd in plan "eval success"; do check "--help of '$cmd'" $bin $cmd --help; done
+cp "$tmp/out" "$tmp/paper_plan.json"
+fails_with "plan --pick on the kit half" "--pick: (10, 5) is not a cell of the object half" \
+  $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --pick 10,5
+# The paper plan's own pick alone: the same plan.
+pick=$(/usr/bin/python3 -c "import json,sys; p=json.load(open(sys.argv[1]))['p_rc']; print(f'{int(p[0])},{int(p[1])}')" "$tmp/paper_plan.json")
+check "plan --pick" $bin plan --model "$tmp/demo/model" --heightmap "$tmp/loose" --planner paper --pick "$pick" --json
+contains "plan --pick" "$tmp/out" '"pick_candidates": 1'
+# (Equal up to the float rounding of the search's matrix products, whose shapes differ.)
+/usr/bin/python3 -c "import json,sys; a,b=(json.load(open(f)) for f in sys.argv[1:]); sys.exit(max(abs(x-y) for x,y in zip(a['q_rc'],b['q_rc'])) > 0.05 or abs(a['theta_deg']-b['theta_deg']) > 0.05)" \
+  "$tmp/paper_plan.json" "$tmp/out" || { echo "FAIL: plan --pick at the plan's own pick moved the place or the turn"; failures=$((failures + 1)); }
+for cmd in plan "eval success" inspect; do check "--help of '$cmd'" $bin $cmd --help; done
+# inspect: its sources are checked before it serves.
+fails_with "inspect on a missing dataset" "--data: $tmp/none: not a folder" $bin inspect --data "$tmp/none" --port 0
+fails_with "inspect with a missing model" "$tmp/nomodel/model.json: no such file" $bin inspect --model "$tmp/nomodel" --port 0
+fails_with "inspect with an unknown kit" "unknown kit 'no-such-kit'" $bin inspect --kit no-such-kit --port 0
+fails_with "inspect on a port that is not one" "--port: 70000 is not a port" $bin inspect --port 70000
 
 # Pose accuracy (Table I) and the descriptor pictures, small.
 check "eval add-auc" $bin eval add-auc --model "$tmp/demo/model" --kit tape-runner --sequences 2 --out "$tmp/add" --json

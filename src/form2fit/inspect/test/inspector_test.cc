@@ -119,9 +119,11 @@ TEST_F(InspectorTest, ACorrespondenceIsTheNearestKitDescriptorOverEveryTurnAndTh
   EXPECT_EQ(c["best"]["q_rc"], Json({best_q.x(), best_q.y()}));
   EXPECT_NEAR(c["best"]["distance"].get<double>(), best, 1e-4);
   EXPECT_EQ(c["rotations"].size(), static_cast<size_t>(R));
-  // With that pick alone the paper's planner makes its own plan: the pick was its best.
+  // With that pick alone the paper's planner makes its own plan: the pick was its best (up to the
+  // float rounding of the search's matrix products, whose shapes differ).
   EXPECT_TRUE(c["planner_match"]["valid"].get<bool>());
-  EXPECT_EQ(c["planner_match"]["q_rc"], plan.ToJson()["q_rc"]);
+  EXPECT_NEAR(c["planner_match"]["q_rc"][0].get<double>(), plan.place_rc.x(), 0.05);
+  EXPECT_NEAR(c["planner_match"]["q_rc"][1].get<double>(), plan.place_rc.y(), 0.05);
   EXPECT_EQ(c["planner_match"]["rotation_index"].get<int>(), plan.rotation);
   const Reply strip = inspector.Api("correspond.png", {{"scene", "heightmap"}, {"row", "150"}, {"col", "350"}});
   EXPECT_EQ(strip.status, 200);
