@@ -241,10 +241,16 @@ struct Inspector::Impl {
       if (!s.contains("heightmap") || !s["heightmap"].is_string())
         throw NotFound(fmt::format("trial {} step {}: no heightmap recorded (run eval success --out DIR without --no-observations)", trial, step));
       const std::string prefix = s["heightmap"].get<std::string>();
-      std::string why;
-      const auto gray = ResolveUnder(src.eval, prefix + "_gray.png", &why);
-      if (!gray) throw NotFound(fmt::format("{}: {}", (src.eval / (prefix + "_gray.png")).string(), why));
-      scene->full = perception::ReadHeightmap(gray->parent_path(), fs::path(prefix).filename().string());
+      // Its three files through the one check: a report cannot name files outside its folder.
+      fs::path folder;
+      for (const char* suffix : {"_gray.png", "_depth.png", "_depth.json"}) {
+        std::string why;
+        const auto file = ResolveUnder(src.eval, prefix + suffix, &why);
+        if (!file) throw NotFound(fmt::format("{}: {}", (src.eval / (prefix + suffix)).string(), why));
+        if (!folder.empty() && file->parent_path() != folder) throw NotFound(fmt::format("{}: its files lie in different folders", prefix));
+        folder = file->parent_path();
+      }
+      scene->full = perception::ReadHeightmap(folder, fs::path(prefix).filename().string());
       scene->description = fmt::format("evaluation {}, trial {} step {}", src.eval.string(), trial, step);
     } else {
       throw BadRequest(fmt::format("scene '{}': expected heightmap, sim:SEED, data:SEQ:STEP or eval:TRIAL:STEP", id.substr(0, 60)));
