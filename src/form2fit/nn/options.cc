@@ -50,7 +50,7 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
     t.loss.rotations_per_sample = 4;
     t.loss.flip_non_matches = 512;  // black-floss: flips 13/20 -> 0/20 in closed loop (docs/RESULTS.md)
     t.loss.placement_weight = 1;
-    // 20 network pixels (80 mm, the planner's object patch) on a 16 mm grid, the cost of the old
+    // 20 network pixels (80 mm; the planner's object patch was 80 mm then, now 120) on a 16 mm grid, the cost of the old
     // 40 mm on an 8 mm grid: deodorants, the paper's planner, tuning seeds 11 / 12, 0.32 / 0.37
     // -> 0.44 / 0.46 against the same fine-tuning at 40 mm (docs/RESULTS.md).
     t.loss.placement_radius = 20;

@@ -40,10 +40,12 @@ struct PlannerOptions {
   /// on a grid of `object_patch_stride`) whose object-half pixel belongs to the raised region under
   /// the pick (a heightmap cue, the same connected region the pose fit takes), so the whole
   /// object's descriptors vote for each place and turn, with squared distances: the score the
-  /// placement cross-entropy trains (nn::LossOptions::placement_radius). 80 mm takes in the whole
-  /// of a long object, whose far ends break its near symmetry (the choice and its measurements:
-  /// docs/RESULTS.md, issue 13). 0: the {-r,0,r}^2 patch.
-  double object_patch_radius = 0.080;
+  /// placement cross-entropy trains (nn::LossOptions::placement_radius, 80 mm). 120 mm takes in
+  /// the whole of a long object from a pick at one end (a deodorant, a tape runner, a tool), whose
+  /// far end breaks its near symmetry and fixes where along its length it goes (the choice and its
+  /// measurements: docs/RESULTS.md, issue 13, thirteenth step; it was 80 mm, before that 40).
+  /// 0: the {-r,0,r}^2 patch.
+  double object_patch_radius = 0.120;
   double object_patch_stride = 0.008;
   /// The turn between bins: a parabola through the best pair's distances at its rotation and the
   /// two neighbouring ones gives a fraction of a bin (at most half) to add (false: whole bins).

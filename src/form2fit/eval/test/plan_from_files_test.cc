@@ -50,7 +50,7 @@ constexpr int kEdgeCells = 167;
 constexpr double kPlaceTolerance = 1.0;  // heightmap cells
 constexpr double kThetaTolerance = 1.0 * M_PI / 180;
 /// The pick among the 30 best suction pixels, all on the object: with the object patch the whole
-/// object votes (80 mm takes in all of a tape runner), so picks anywhere on it score within the
+/// object votes (the 120 mm object patch takes in all of a tape runner), so picks anywhere on it score within the
 /// files' rounding of each other, and files moved the pick (and with it the place) by up to 11
 /// cells in these scenes; the action is the same object at the same pose. So the check is where
 /// the object lands: the centroid of the plan's landing footprint, and the footprint's size (the
