@@ -100,7 +100,7 @@ struct MethodStats {
   }
 };
 
-Json ToJson(const MethodAddAuc& m) {
+Json MethodJson(const MethodAddAuc& m) {
   return {{"auc", m.auc}, {"valid", m.valid}, {"add_median_mm", m.add_median_mm ? Json(*m.add_median_mm) : Json()}, {"flips", m.flips},
           {"accuracy", m.accuracy}};
 }
@@ -258,9 +258,9 @@ Json AddAucResult::ToJson() const {
   out["kits"] = Json::object();
   for (const KitAddAuc& k : kits) {
     Json kj;
-    kj["form2fit"] = eval::ToJson(k.form2fit);
-    kj["orb_pe"] = eval::ToJson(k.orb_pe);
-    if (k.form2fit_shape_fit) kj["form2fit_shape_fit"] = eval::ToJson(*k.form2fit_shape_fit);
+    kj["form2fit"] = MethodJson(k.form2fit);
+    kj["orb_pe"] = MethodJson(k.orb_pe);
+    if (k.form2fit_shape_fit) kj["form2fit_shape_fit"] = MethodJson(*k.form2fit_shape_fit);
     kj["steps"] = k.steps;
     kj["model"] = k.model.string();
     kj["data"] = k.data.string();
