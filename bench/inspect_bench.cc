@@ -45,9 +45,13 @@ void BM_InspectClick(benchmark::State& state) {
   s.model = "fruits";
   s.heightmap = FruitsHeightmap();
   Inspector inspector(s);
-  const Params click = {{"scene", "heightmap"}, {"row", "310.5"}, {"col", "400.5"}, {"planner", "paper"}};
-  if (inspector.Api("correspond", click).status != 200) state.SkipWithError("the click failed");
+  // Two pixels in turn: each click is a new one (the strip reuses its click's distances).
+  const Params clicks[2] = {{{"scene", "heightmap"}, {"row", "310.5"}, {"col", "400.5"}, {"planner", "paper"}},
+                            {{"scene", "heightmap"}, {"row", "306.5"}, {"col", "396.5"}, {"planner", "paper"}}};
+  if (inspector.Api("correspond", clicks[0]).status != 200) state.SkipWithError("the click failed");
+  int i = 0;
   for (auto _ : state) {
+    const Params& click = clicks[++i % 2];
     benchmark::DoNotOptimize(inspector.Api("correspond", click).body.size());
     benchmark::DoNotOptimize(inspector.Api("correspond.png", click).body.size());
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include <fmt/format.h>
 
@@ -108,6 +109,28 @@ TsneResult Tsne(const Eigen::MatrixXd& X, const TsneOptions& opt) {
     for (int j = 0; j < n; ++j)
       if (i != j) kl += P(i, j) * std::log(P(i, j) / std::max(W(i, j) / wsum, 1e-300));
   out.kl_divergence = kl;
+  return out;
+}
+
+SubsetEmbedding EmbedThroughSubset(const Eigen::MatrixXd& points, int max_points, TsneOptions options, std::mt19937_64& rng) {
+  const int n = static_cast<int>(points.rows());
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  const int m = std::min(n, max_points);
+  order.resize(static_cast<size_t>(m));
+  Eigen::MatrixXd X(m, points.cols());
+  for (int i = 0; i < m; ++i) X.row(i) = points.row(order[static_cast<size_t>(i)]);
+  options.perplexity = std::min(options.perplexity, (m - 1) / 3.0);
+  SubsetEmbedding out;
+  out.tsne = Tsne(X, options);
+  const Eigen::VectorXd xsq = X.rowwise().squaredNorm();
+  out.nearest.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    Eigen::Index j;
+    (xsq - 2.0 * X * points.row(i).transpose()).minCoeff(&j);
+    out.nearest[static_cast<size_t>(i)] = static_cast<int>(j);
+  }
   return out;
 }
 

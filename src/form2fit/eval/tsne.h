@@ -4,6 +4,7 @@
 /// Exact is fine for the few thousand points a figure holds.
 
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,6 +29,17 @@ struct TsneResult {
 /// Embeds the rows of `points` (N x D). @throws InputError if N <= 3 * perplexity is not met
 /// (too few points for the perplexity) or a value is not finite.
 TsneResult Tsne(const Eigen::MatrixXd& points, const TsneOptions& options = {});
+
+/// t-SNE of many points through a random subset: at most `max_points` rows of `points` (N x D),
+/// drawn with `rng`, are embedded (the perplexity lowered to (m - 1) / 3 when the subset is small),
+/// and every row takes the embedding of its nearest subset row (`nearest`, N indices into the
+/// subset's rows of `tsne.embedding`). `eval tsne` and the inspector's t-SNE colours.
+struct SubsetEmbedding {
+  TsneResult tsne;
+  std::vector<int> nearest;
+};
+/// @throws InputError as Tsne (too few points).
+SubsetEmbedding EmbedThroughSubset(const Eigen::MatrixXd& points, int max_points, TsneOptions options, std::mt19937_64& rng);
 
 /// Each column scaled to [0, 255] (its minimum to 0, maximum to 255), as the paper colours them.
 Eigen::MatrixXd ToColours(const Eigen::MatrixXd& embedding);

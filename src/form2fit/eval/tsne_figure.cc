@@ -77,29 +77,17 @@ Json MakeTsneFigure(const nn::Model& model, const std::string& model_dir, const 
     }
   const int n = static_cast<int>(descriptors.size()), dim = static_cast<int>(descriptors.front().size());
   // t-SNE on a random subset; every pixel takes the embedding of its nearest subset descriptor.
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::shuffle(order.begin(), order.end(), rng);
-  const int m = std::min(n, opt.max_points);
-  order.resize(m);
-  Eigen::MatrixXd X(m, dim);
-  for (int i = 0; i < m; ++i)
-    for (int d = 0; d < dim; ++d) X(i, d) = descriptors[order[i]][d];
-  TsneOptions to = opt.tsne;
-  to.seed = opt.seed;
-  to.perplexity = std::min(to.perplexity, (m - 1) / 3.0);
-  const TsneResult r = Tsne(X, to);
-  const Eigen::MatrixXd colours = ToColours(r.embedding);
   Eigen::MatrixXd all(n, dim);
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < dim; ++d) all(i, d) = descriptors[i][d];
-  const Eigen::VectorXd xsq = X.rowwise().squaredNorm();
-  std::vector<int> nearest(n);
-  for (int i = 0; i < n; ++i) {
-    Eigen::Index j;
-    ((xsq - 2.0 * X * all.row(i).transpose()).minCoeff(&j));
-    nearest[i] = static_cast<int>(j);
-  }
+  const int m = std::min(n, opt.max_points);
+  TsneOptions to = opt.tsne;
+  to.seed = opt.seed;
+  to.perplexity = std::min(to.perplexity, (m - 1) / 3.0);  // what EmbedThroughSubset uses, for tsne.json
+  const SubsetEmbedding embedded = EmbedThroughSubset(all, opt.max_points, to, rng);
+  const TsneResult& r = embedded.tsne;
+  const std::vector<int>& nearest = embedded.nearest;
+  const Eigen::MatrixXd colours = ToColours(r.embedding);
 
   // The picture: one row per object, one column per turn; labels on the left.
   const int side = opt.panel_pixels * opt.zoom, label_w = 170, gap = 4, head = 28;

@@ -48,6 +48,8 @@ constexpr size_t kListedCorrespondences = 60;
 /// t-SNE colouring: descriptors embedded (the others take their nearest's colour) and iterations.
 constexpr int kTsnePoints = 600;
 constexpr int kTsneIterations = 400;
+/// Fewer raised pixels than this: no t-SNE (the scene stays gray).
+constexpr int kTsneMinPoints = 32;
 
 /// A request the inspector answers with an error status.
 struct HttpError : std::runtime_error {
@@ -148,6 +150,15 @@ std::string SensorName(const Json& report) {
   return sensor.is_object() ? sensor.value("name", std::string()) : std::string();
 }
 
+/// The distances of one object pixel's descriptor to every kit-half pixel at every rotation.
+struct Distances {
+  Eigen::Vector2i pick;                      // network pixel of the object half
+  Eigen::Vector2d pick_rc;                   // its centre on the full grid
+  int rows = 0, cols = 0;                    // the kit half at network resolution
+  std::vector<Eigen::VectorXf> by_rotation;  // rows * cols each, +inf off the rotated window
+  float lo = 0, hi = 0;
+};
+
 struct Scene {
   std::string id, description;
   perception::Heightmap full;
@@ -155,6 +166,7 @@ struct Scene {
   std::map<std::string, Json> plans;  // by planner
   cv::Mat tsne;                       // BGR colours at network resolution, full grid
   double network_seconds = 0;         // the networks' time, once for the scene
+  std::shared_ptr<const Distances> clicked;  // the last click's (its JSON, then its strip)
 };
 
 }  // namespace
@@ -391,25 +403,20 @@ struct Inspector::Impl {
     return PngReply(Viridis(ramp));
   }
 
-  /// The distances of one object pixel's descriptor to every kit-half pixel at every rotation.
-  struct Distances {
-    Eigen::Vector2i pick;                 // network pixel of the object half
-    Eigen::Vector2d pick_rc;              // its centre on the full grid
-    int rows = 0, cols = 0;               // the kit half at network resolution
-    std::vector<Eigen::VectorXf> by_rotation;  // rows * cols each, +inf off the rotated window
-    float lo = 0, hi = 0;
-  };
-
-  Distances DistancesAt(Scene& s, const Params& params) {
+  /// The distances at the clicked pixel, kept for the scene's last click (the page asks for its
+  /// JSON and then its strip).
+  const Distances& DistancesAt(Scene& s, const Params& params) {
     const geometry::Workspace ws = workspace();
     const double row = NumberParam(params, "row", 0, ws.rows() - 1e-9), col = NumberParam(params, "col", 0, ws.cols() - 1e-9);
     if (col < ws.half_cols()) throw BadRequest(fmt::format("col: {} is on the kit half; click a pixel of the object half (columns {}-{})", col,
                                                            ws.half_cols(), ws.cols() - 1));
     const planning::NetworkOutputs& net = Networks(s);
     const int ds = Model().info().network.downsample;
+    const Eigen::Vector2i pick(std::min(static_cast<int>(row) / ds, net.object.rows - 1),
+                               std::min((static_cast<int>(col) - ws.half_cols()) / ds, net.object.cols - 1));
+    if (s.clicked && s.clicked->pick == pick) return *s.clicked;
     Distances d;
-    d.pick = Eigen::Vector2i(std::min(static_cast<int>(row) / ds, net.object.rows - 1),
-                             std::min((static_cast<int>(col) - ws.half_cols()) / ds, net.object.cols - 1));
+    d.pick = pick;
     d.pick_rc = Eigen::Vector2d(d.pick.x() * ds + ds / 2.0, ws.half_cols() + d.pick.y() * ds + ds / 2.0);
     d.rows = net.place_logits.rows;
     d.cols = net.place_logits.cols;
@@ -428,14 +435,15 @@ struct Inspector::Impl {
           d.hi = std::max(d.hi, k(0, i));
         }
     }
-    return d;
+    s.clicked = std::make_shared<const Distances>(std::move(d));
+    return *s.clicked;
   }
 
   Json Correspond(const Params& params) {
     const auto t0 = std::chrono::steady_clock::now();
     Scene& s = GetScene(params);
     const std::string planner = PlannerParam(params, "paper");
-    const Distances d = DistancesAt(s, params);
+    const Distances& d = DistancesAt(s, params);
     const int ds = Model().info().network.downsample;
     const int R = static_cast<int>(d.by_rotation.size());
     Json per = Json::array();
@@ -487,7 +495,7 @@ struct Inspector::Impl {
 
   Reply CorrespondPng(const Params& params) {
     Scene& s = GetScene(params);
-    const Distances d = DistancesAt(s, params);
+    const Distances& d = DistancesAt(s, params);
     const int R = static_cast<int>(d.by_rotation.size());
     cv::Mat strip(d.rows, d.cols * R, CV_8UC3);
     const float span = std::max(d.hi - d.lo, 1e-6f);
@@ -536,35 +544,21 @@ struct Inspector::Impl {
       cv::resize(s.full.gray, gray, colours.size(), 0, 0, cv::INTER_AREA);
       cv::cvtColor(gray / 3, colours, cv::COLOR_GRAY2BGR);
       const int n = static_cast<int>(pixels.size());
-      if (n > 3 * 10 + 1) {
-        Rng rng = MakeRng(0);
-        std::vector<int> order(static_cast<size_t>(n));
-        for (int i = 0; i < n; ++i) order[static_cast<size_t>(i)] = i;
-        std::shuffle(order.begin(), order.end(), rng);
-        const int m = std::min(n, kTsnePoints);
-        Eigen::MatrixXd X(m, dim);
-        for (int i = 0; i < m; ++i)
-          for (int k = 0; k < dim; ++k) X(i, k) = pixels[static_cast<size_t>(order[static_cast<size_t>(i)])].second[k];
+      if (n >= kTsneMinPoints) {
+        Eigen::MatrixXd X(n, dim);
+        for (int i = 0; i < n; ++i)
+          for (int k = 0; k < dim; ++k) X(i, k) = pixels[static_cast<size_t>(i)].second[k];
         eval::TsneOptions to;
-        to.perplexity = std::min(30.0, (m - 1) / 3.0 - 1);
         to.iterations = kTsneIterations;
         to.exaggeration_iterations = kTsneIterations / 4;
-        const Eigen::MatrixXd rgb = eval::ToColours(eval::Tsne(X, to).embedding);
+        Rng rng = MakeRng(0);
+        const eval::SubsetEmbedding e = eval::EmbedThroughSubset(X, kTsnePoints, to, rng);
+        const Eigen::MatrixXd rgb = eval::ToColours(e.tsne.embedding);
         for (int i = 0; i < n; ++i) {
-          const float* f = pixels[static_cast<size_t>(i)].second;
-          int nearest = 0;
-          double best = std::numeric_limits<double>::infinity();
-          for (int j = 0; j < m; ++j) {
-            double d2 = 0;
-            for (int k = 0; k < dim; ++k) d2 += (X(j, k) - f[k]) * (X(j, k) - f[k]);
-            if (d2 < best) {
-              best = d2;
-              nearest = j;
-            }
-          }
+          const int j = e.nearest[static_cast<size_t>(i)];
           const Eigen::Vector2i& p = pixels[static_cast<size_t>(i)].first;
-          colours.at<cv::Vec3b>(p.x(), p.y()) = cv::Vec3b(static_cast<uint8_t>(rgb(nearest, 2)), static_cast<uint8_t>(rgb(nearest, 1)),
-                                                          static_cast<uint8_t>(rgb(nearest, 0)));
+          colours.at<cv::Vec3b>(p.x(), p.y()) =
+              cv::Vec3b(static_cast<uint8_t>(rgb(j, 2)), static_cast<uint8_t>(rgb(j, 1)), static_cast<uint8_t>(rgb(j, 0)));
         }
       }
       s.tsne = colours;
