@@ -139,7 +139,11 @@ target_sources(form2fit_inspect PRIVATE ${inspect_assets_cc})
 file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/form2fit/apps/*.cc)
 add_executable(form2fit ${app_srcs})
 target_link_libraries(form2fit PRIVATE form2fit_collect form2fit_eval form2fit_learn form2fit_inspect CLI11::CLI11)
-set_target_properties(form2fit PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# The CLI, the benchmarks and the Python extension as one translation unit each: CLI11's,
+# pybind11's and libtorch's headers are parsed once per program instead of once per file
+# (docs/BENCHMARKS.md, "A full fresh build").
+set_target_properties(form2fit PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+                      UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 install(TARGETS form2fit RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Public headers (the CLI's and the tests' stay out), the CMake package and the Debian package.
@@ -243,5 +247,6 @@ if(bench_srcs)
   add_executable(form2fit_bench ${bench_srcs})
   target_link_libraries(form2fit_bench PRIVATE form2fit_sim form2fit_planning form2fit_inspect benchmark::benchmark_main ${TORCH_LIBRARIES} mujoco::mujoco)
   target_compile_definitions(form2fit_bench PRIVATE FORM2FIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  set_target_properties(form2fit_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  set_target_properties(form2fit_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+                        UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)  # one unit, as the CLI
 endif()

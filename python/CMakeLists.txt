@@ -11,7 +11,9 @@ find_package(pybind11 2.10 CONFIG REQUIRED)
 set(package_dir ${CMAKE_CURRENT_BINARY_DIR}/form2fit)
 file(GLOB py_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 pybind11_add_module(form2fit_python MODULE NO_EXTRAS ${py_srcs})
-set_target_properties(form2fit_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${package_dir})
+# One translation unit: pybind11's headers parsed once (docs/BENCHMARKS.md, "A full fresh build").
+set_target_properties(form2fit_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${package_dir}
+                      UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_link_libraries(form2fit_python PRIVATE form2fit_eval form2fit_learn)
 
 # The package's own files, linked so that edits show without a build.
