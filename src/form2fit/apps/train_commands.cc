@@ -36,6 +36,7 @@ struct TrainFlags {
   double learning_rate = 0;
   std::string lr_schedule = "constant";
   bool skip_connections = false;
+  bool fine_input = false;
   bool resume = false, json = false, balance_kits = false;
   int nprocs = 0;
   double rank_timeout_s = 300;
@@ -103,6 +104,7 @@ void TrainCommand(const TrainFlags& f) {
   if (f.learning_rate > 0) cfg.train.learning_rate = f.learning_rate;
   cfg.train.lr_schedule = f.lr_schedule;
   if (f.skip_connections) cfg.network.skip_connections = true;
+  if (f.fine_input) cfg.network.fine_input = true;
   if (f.valid_every > 0) cfg.train.valid_every = f.valid_every;
   if (f.checkpoint_every < 0) throw InputError(fmt::format("--checkpoint-every: must be >= 1, got {}", f.checkpoint_every));
   if (f.checkpoint_every > 0) cfg.train.checkpoint_every = f.checkpoint_every;
@@ -121,8 +123,12 @@ void TrainCommand(const TrainFlags& f) {
   if (f.neighbour_turns_flag && f.neighbour_turns_flag->count() > 0) cfg.train.loss.neighbour_turns = f.neighbour_turns;
   cfg.resume = f.resume;
   cfg.init = f.init.empty() ? std::filesystem::path() : nn::ResolveModelDir(f.init);
-  // A fine-tune keeps the skip connections its --init model has.
-  if (!cfg.init.empty() && nn::ReadModelInfo(cfg.init).network.skip_connections) cfg.network.skip_connections = true;
+  // A fine-tune keeps the skip connections and fine inputs its --init model has.
+  if (!cfg.init.empty()) {
+    const nn::NetworkOptions init = nn::ReadModelInfo(cfg.init).network;
+    cfg.network.skip_connections = cfg.network.skip_connections || init.skip_connections;
+    cfg.network.fine_input = cfg.network.fine_input || init.fine_input;
+  }
   InstallTestFault(cfg);
   nn::TrainResult result;
   try {
@@ -230,6 +236,9 @@ void AddTrainCommands(CLI::App& app) {
   train->add_flag("--skip-connections", f->skip_connections,
                    "Networks with skip connections from the encoder at full and half resolution (zero at first: with --init, a model "
                    "without them grows into one that computes the same and then learns them)");
+  train->add_flag("--fine-input", f->fine_input,
+                  "Matching: the network also sees the heightmap's own cells through a learned stride-2 input layer (cpu profile; with "
+                  "--init, a model without it grows into one that computes the same and then learns it)");
   train->add_option("--init", f->init, "Fine-tune: start from this model's weights (same profile): a model directory or a shipped model's name");
   train->add_flag("--resume", f->resume, "Continue the checkpoint in --out");
   train->add_option("--nprocs", f->nprocs,

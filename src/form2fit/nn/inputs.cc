@@ -75,4 +75,11 @@ cv::Mat CropKitWindow(const cv::Mat& kit_input, const KitWindow& w) {
   return out;
 }
 
+KitWindow ScaledWindow(const KitWindow& window, int factor) {
+  KitWindow w;
+  w.centre = window.centre * factor;
+  w.size = window.size * factor;
+  return w;
+}
+
 }  // namespace form2fit::nn

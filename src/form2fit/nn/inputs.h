@@ -57,6 +57,10 @@ inline constexpr int kKitWindowMargin = 4;
 KitWindow FindKitWindow(const cv::Mat& kit_input);
 /// The window's pixels (size x size CV_32FC2), zero outside the half.
 cv::Mat CropKitWindow(const cv::Mat& kit_input, const KitWindow& window);
+/// The same window on an input `factor` times finer (NetworkOptions::fine_input): centre and
+/// size times `factor`, so that its pixel blocks are the window's pixels and both turn about the
+/// same point.
+KitWindow ScaledWindow(const KitWindow& window, int factor);
 
 /// Where the kit stream's rotation (networks.h RotateImages: counter-clockwise in (x = col,
 /// y = row) by `angle` about the image centre (rows / 2, cols / 2)) moves the continuous point

@@ -124,18 +124,22 @@ cv::Mat Model::PlaceLogits(const perception::Heightmap& kit_half) const {
 }
 
 DescriptorMap Model::ObjectDescriptors(const perception::Heightmap& object_half) const {
-  return ToDescriptorMap(impl_->Forward("matching", InputTensor({NetworkInput(object_half, impl_->info.network.downsample)}))[0]);
+  const NetworkOptions& o = impl_->info.network;
+  return ToDescriptorMap(impl_->Forward("matching", InputTensor({NetworkInput(object_half, o.fine_input ? 1 : o.downsample)}))[0]);
 }
 
 KitDescriptorSet Model::KitDescriptors(const perception::Heightmap& kit_half) const {
   const int R = impl_->info.network.rotations;
   std::vector<double> angles(R);
   for (int k = 0; k < R; ++k) angles[k] = RotationAngle(k, R);
-  const cv::Mat input = NetworkInput(kit_half, impl_->info.network.downsample);
+  const NetworkOptions& o = impl_->info.network;
+  const cv::Mat input = NetworkInput(kit_half, o.downsample);
   KitDescriptorSet out;
   out.window = FindKitWindow(input);
-  const torch::Tensor desc =
-      impl_->Forward("matching", RotateImages(InputTensor(std::vector<cv::Mat>(R, CropKitWindow(input, out.window))), angles));
+  // With fine inputs the same window on the heightmap's cells, turned there.
+  const cv::Mat window = o.fine_input ? CropKitWindow(NetworkInput(kit_half, 1), ScaledWindow(out.window, o.downsample))
+                                      : CropKitWindow(input, out.window);
+  const torch::Tensor desc = impl_->Forward("matching", RotateImages(InputTensor(std::vector<cv::Mat>(R, window)), angles));
   for (int k = 0; k < R; ++k) out.rotations.push_back(ToDescriptorMap(desc[k]));
   return out;
 }

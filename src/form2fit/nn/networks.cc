@@ -50,7 +50,20 @@ torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
 
 FcnImpl::FcnImpl(int in_channels, int out_channels, const NetworkOptions& o) : channels_last(o.channels_last) {
   const int c = o.base_channels, d = o.dilation;
-  stem = register_module("stem", Conv3x3(in_channels, c, 1));
+  if (o.fine_input) {
+    if (o.downsample < 2 || o.downsample % 2 != 0)
+      throw InputError(fmt::format("network options: fine_input needs an even downsample, not {}", o.downsample));
+    fine = o.downsample;
+    // Output pixel i sees input cells [fine i - fine / 2, fine i + 3 fine / 2): centred on the
+    // fine x fine block it stands for, as the means are.
+    fine_stem = register_module(
+        "fine_stem", torch::nn::Conv2d(torch::nn::Conv2dOptions(in_channels, kFineChannels, 2 * fine).stride(fine).padding(fine / 2)));
+  }
+  stem = register_module("stem", Conv3x3(fine_stem ? in_channels + kFineChannels : in_channels, c, 1));
+  if (fine_stem) {
+    torch::NoGradGuard no_grad;
+    stem->weight.narrow(1, in_channels, kFineChannels).zero_();
+  }
   stem_bn = register_module("stem_bn", torch::nn::BatchNorm2d(c));
   down1 = register_module("down1", ResidualBlock(c, 2 * c, 1));
   mid1 = register_module("mid1", ResidualBlock(2 * c, 4 * c, d));
@@ -68,7 +81,8 @@ FcnImpl::FcnImpl(int in_channels, int out_channels, const NetworkOptions& o) : c
   }
 }
 
-torch::Tensor FcnImpl::forward(const torch::Tensor& x) {
+torch::Tensor FcnImpl::forward(const torch::Tensor& input) {
+  const torch::Tensor x = fine_stem ? torch::cat({torch::avg_pool2d(input, fine), torch::relu(fine_stem(input))}, 1) : input;
   const int64_t h0 = x.size(2), w0 = x.size(3);
   const torch::Tensor full = torch::relu(sync && is_training() ? SyncBatchNorm(stem_bn, stem(x), *sync) : stem_bn(stem(x)));
   torch::Tensor y = torch::max_pool2d(full, 2, 2, 0, 1, /*ceil_mode=*/true);
@@ -154,7 +168,9 @@ void SynchroniseBatchNorm(Fcn& net, BatchStatsReducer* reducer) {
 }
 
 Fcn MakeMapNetwork(const NetworkOptions& options) {
-  Fcn net(kInputChannels, 1, options);
+  NetworkOptions map_options = options;
+  map_options.fine_input = false;  // the matching network's alone
+  Fcn net(kInputChannels, 1, map_options);
   ApplyMemoryFormat(net);
   return net;
 }
@@ -286,8 +302,13 @@ bool CanGrow(const NetworkOptions& from, const NetworkOptions& to, std::string* 
     if (why) *why = "it has skip connections, this run's network has none";
     return false;
   }
+  if (from.fine_input && !to.fine_input) {
+    if (why) *why = "it has fine inputs, this run's network has none";
+    return false;
+  }
   NetworkOptions same = from;
   same.skip_connections = to.skip_connections;
+  same.fine_input = to.fine_input;
   if (ToJson(same) != ToJson(to)) {
     if (why) *why = fmt::format("its network options ({} profile) differ from this run's ({} profile)", from.profile, to.profile);
     return false;
@@ -298,15 +319,22 @@ bool CanGrow(const NetworkOptions& from, const NetworkOptions& to, std::string* 
 void GrowFrom(Fcn& net, const NetworkOptions& net_options, const std::filesystem::path& path, const NetworkOptions& from) {
   std::string why;
   if (!CanGrow(from, net_options, &why)) throw InputError(fmt::format("{}: cannot start from these weights: {}", path.string(), why));
-  if (from.skip_connections == net_options.skip_connections) {
+  NetworkOptions saved_options = from;
+  if (!net->fine_stem) saved_options.fine_input = false;  // a map network: fine inputs are the matching network's
+  if (from.skip_connections == net_options.skip_connections && saved_options.fine_input == static_cast<bool>(net->fine_stem)) {
     LoadNetwork(net, path);
     return;
   }
-  Fcn saved(kInputChannels, static_cast<int>(net->head->options.out_channels()), from);
+  Fcn saved(kInputChannels, static_cast<int>(net->head->options.out_channels()), saved_options);
   LoadNetwork(saved, path);
   torch::NoGradGuard no_grad;
   const auto params = net->named_parameters(), buffers = net->named_buffers();
-  for (const auto& p : saved->named_parameters()) params[p.key()].copy_(p.value());
+  for (const auto& p : saved->named_parameters()) {
+    torch::Tensor to = params[p.key()];
+    // The stem of a network grown a fine stem takes more input channels: the saved ones first.
+    if (to.dim() == 4 && p.value().dim() == 4 && to.size(1) > p.value().size(1)) to = to.narrow(1, 0, p.value().size(1));
+    to.copy_(p.value());
+  }
   for (const auto& b : saved->named_buffers()) buffers[b.key()].copy_(b.value());
   ApplyMemoryFormat(net);
 }

@@ -51,12 +51,17 @@ TORCH_MODULE(ResidualBlock);
 /// residual block to c, bilinear x2, 1x1 conv to the outputs. Any input size (the upsamplings go
 /// back to the sizes before each pooling), so the output has one value per input pixel. With
 /// NetworkOptions::skip_connections, 1x1 convolutions of the stem's output (full resolution) and of
-/// down1's (half) are added to the upsampled features before up1 and before the head.
+/// down1's (half) are added to the upsampled features before up1 and before the head. With
+/// NetworkOptions::fine_input (`fine_stem`), the input is at `fine` = downsample times the network's
+/// resolution: its `fine` x `fine` means and kFineChannels learned channels (fine_stem, stride
+/// `fine`, ReLU) go into the stem, whose weights on the learned ones start at zero.
 struct FcnImpl : torch::nn::Module {
   FcnImpl(int in_channels, int out_channels, const NetworkOptions& options);
-  /// x: [B, in, H, W] normalised input -> [B, out, H, W].
+  /// x: [B, in, H, W] normalised input -> [B, out, H, W]; with a fine stem x is
+  /// [B, in, fine H, fine W].
   torch::Tensor forward(const torch::Tensor& x);
-  torch::nn::Conv2d stem{nullptr}, head{nullptr}, skip_full{nullptr}, skip_half{nullptr};
+  torch::nn::Conv2d stem{nullptr}, head{nullptr}, skip_full{nullptr}, skip_half{nullptr}, fine_stem{nullptr};
+  int fine = 1;  ///< input cells per network pixel along each axis (1: no fine stem).
   torch::nn::BatchNorm2d stem_bn{nullptr};
   ResidualBlock down1{nullptr}, mid1{nullptr}, mid2{nullptr}, mid3{nullptr}, mid4{nullptr}, up1{nullptr};
   bool channels_last = true;
@@ -71,6 +76,8 @@ void SynchroniseBatchNorm(Fcn& net, BatchStatsReducer* reducer);
 
 /// Number of input channels: gray and height.
 inline constexpr int kInputChannels = 2;
+/// Learned detail channels of a fine stem (NetworkOptions::fine_input).
+inline constexpr int kFineChannels = 6;
 
 /// A suction or place network (one logit per pixel).
 Fcn MakeMapNetwork(const NetworkOptions& options);
@@ -115,12 +122,13 @@ std::string TorchErrorLine(const std::exception& e);
 void LoadNetwork(Fcn& net, const std::filesystem::path& path);
 /// Loads the weights at `path`, saved by a network of options `from`, into `net`, which may have
 /// grown from those options: every parameter and buffer of the saved network is copied by name;
-/// those `net` has in addition (the skip connections) keep their construction (zero, so that `net`
-/// computes what the saved network did). @throws InputError as LoadNetwork, or naming the option
+/// those `net` has in addition (the skip connections, a fine stem) keep their construction, and a
+/// stem that grew input channels gets the saved weights on the first ones and zero on the others,
+/// so that `net` computes what the saved network did (on the fine input's means). @throws InputError as LoadNetwork, or naming the option
 /// when `net` is not a growth of `from` (CanGrow).
 void GrowFrom(Fcn& net, const NetworkOptions& net_options, const std::filesystem::path& path, const NetworkOptions& from);
 /// Whether a network of options `to` can start from one of `from` (GrowFrom): equal options, or
-/// equal but for skip connections added. On false, `why` names the difference.
+/// equal but for skip connections or fine inputs added. On false, `why` names the difference.
 bool CanGrow(const NetworkOptions& from, const NetworkOptions& to, std::string* why = nullptr);
 
 }  // namespace form2fit::nn

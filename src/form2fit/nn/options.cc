@@ -72,7 +72,8 @@ double LearningRateAt(const TrainOptions& o, int step, int steps) {
 Json ToJson(const NetworkOptions& o) {
   return {{"profile", o.profile},         {"downsample", o.downsample}, {"base_channels", o.base_channels},
           {"descriptor_dim", o.descriptor_dim}, {"dilation", o.dilation},     {"rotations", o.rotations},
-          {"channels_last", o.channels_last}, {"skip_connections", o.skip_connections}};
+          {"channels_last", o.channels_last}, {"skip_connections", o.skip_connections},
+          {"fine_input", o.fine_input}};
 }
 
 Json ToJson(const LossOptions& o) {
@@ -135,6 +136,8 @@ NetworkOptions NetworkOptionsFromJson(const JsonField& f) {
   if (o.rotations < 1 || o.rotations > 360) f.At("rotations").Fail("must be 1 to 360");
   o.channels_last = f.At("channels_last").Bool();
   o.skip_connections = f.Has("skip_connections") && f.At("skip_connections").Bool();
+  o.fine_input = f.Has("fine_input") && f.At("fine_input").Bool();
+  if (o.fine_input && (o.downsample < 2 || o.downsample % 2 != 0)) f.At("fine_input").Fail("needs an even downsample (2, 4, ...)");
   return o;
 }
 

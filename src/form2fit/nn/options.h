@@ -27,6 +27,16 @@ struct NetworkOptions {
   /// grown from one without them computes the same at first (GrowFrom). false: the original
   /// backbone, what model.json files without the field mean.
   bool skip_connections = false;
+  /// The matching network sees the heightmap's own cells, not only their `downsample` x
+  /// `downsample` means: a learned input layer (FcnImpl::fine_stem: a convolution of stride
+  /// `downsample` over 2 x `downsample` cells to kFineChannels channels, then ReLU) adds detail
+  /// channels to the means the network takes otherwise, at the same network pixel, so that
+  /// features one or two heightmap cells wide (a cap, a bevel) reach the descriptors without
+  /// paying for the finer pixel in every layer. The stem's weights on the new channels start at
+  /// zero: a network grown from one without them computes the same at first (GrowFrom). Needs an
+  /// even downsample (the cpu profile's 2); the suction and place networks ignore it. false:
+  /// what model.json files without the field mean.
+  bool fine_input = false;
 };
 
 /// The per-pixel losses.

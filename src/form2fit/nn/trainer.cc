@@ -158,8 +158,10 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
     const int h = s->object.rows, w = s->object.cols;
     const KitWindow win = FindKitWindow(s->kit);
     const int S = win.size;
-    const torch::Tensor obj_rows = DescriptorRows(net(Prepare(InputTensor({s->object}), norm, o, device))).to(torch::kCPU).contiguous();
-    const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, CropKitWindow(s->kit, win)));
+    const torch::Tensor obj_rows =
+        DescriptorRows(net(Prepare(InputTensor({o.fine_input ? s->object_fine : s->object}), norm, o, device))).to(torch::kCPU).contiguous();
+    const cv::Mat kit = o.fine_input ? CropKitWindow(s->kit_fine, ScaledWindow(win, o.downsample)) : CropKitWindow(s->kit, win);
+    const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, kit));
     const torch::Tensor kit_rows = DescriptorRows(net(Prepare(RotateImages(raw_kit, angles), norm, o, device))).to(torch::kCPU).contiguous();
     const int truth = NearestRotation(s->theta, R), flip = (truth + R / 2) % R;
     const Eigen::Vector2d hole_centre = HoleCentre(*s);
@@ -384,7 +386,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
     batch.push_back(RandomAugment(DrawSample(train, cfg.train.balance_kits, slot_rngs[b]), ws, o.downsample, cfg.train, slot_rngs[b]));
     const int truth = NearestRotation(batch.back().theta, R);
     subsets.push_back(ForwardedRotations(truth, R, K, lo.neighbour_turns, slot_rngs[b]));
-    objects.push_back(batch.back().object);
+    objects.push_back(o.fine_input ? batch.back().object_fine : batch.back().object);
     for (int k : subsets.back()) angles.push_back(RotationAngle(k, R));
   }
   // The kit windows of the global batch share one size (the largest), each centred on its own kits.
@@ -397,13 +399,16 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   S = ranks.Max(S);
   for (size_t b = 0; b < batch.size(); ++b) {
     windows[b].size = S;
-    for (int j = 0; j < K; ++j) kits.push_back(CropKitWindow(batch[b].kit, windows[b]));
+    const cv::Mat kit = o.fine_input ? CropKitWindow(batch[b].kit_fine, ScaledWindow(windows[b], o.downsample)) : CropKitWindow(batch[b].kit, windows[b]);
+    for (int j = 0; j < K; ++j) kits.push_back(kit);
   }
   // One forward for both streams, padded (with table) to a common canvas: batch normalisation
-  // then sees the same mix in training as its running statistics describe at evaluation.
-  const int h = std::max(objects[0].rows, S), w = std::max(objects[0].cols, S);
+  // then sees the same mix in training as its running statistics describe at evaluation. The
+  // canvas is h x w network pixels (`fine` input cells each with fine inputs).
+  const int fine = o.fine_input ? o.downsample : 1;
+  const int h = std::max(batch[0].object.rows, S), w = std::max(batch[0].object.cols, S);
   namespace F = torch::nn::functional;
-  auto pad = [&](const torch::Tensor& x) { return F::pad(x, F::PadFuncOptions({0, w - x.size(3), 0, h - x.size(2)})); };
+  auto pad = [&](const torch::Tensor& x) { return F::pad(x, F::PadFuncOptions({0, fine * w - x.size(3), 0, fine * h - x.size(2)})); };
   const torch::Tensor desc = net(Prepare(torch::cat({pad(InputTensor(objects)), pad(RotateImages(InputTensor(kits), angles))}), norm, o, device));
   const torch::Tensor rows = DescriptorRows(desc);
   const torch::Tensor& obj_rows = rows;
@@ -962,6 +967,9 @@ TrainResult Train(const TrainConfig& cfg) {
   for (const auto& n : cfg.train.nets) NetIndex(n);
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
+  if (cfg.network.fine_input && (cfg.network.downsample < 2 || cfg.network.downsample % 2 != 0))
+    throw InputError(fmt::format("--fine-input: needs a network pixel of an even number of heightmap cells (the cpu profile), not {}",
+                                 cfg.network.downsample));
   LearningRateAt(cfg.train, 0, cfg.train.steps);  // an unknown schedule fails here, before any work
   if (cfg.train.loss.mined_winners < 0 || cfg.train.loss.mined_winners > kMaxMinedWinners)
     throw InputError(fmt::format("--mined-winners: must be 0 to {}, got {}", kMaxMinedWinners, cfg.train.loss.mined_winners));
@@ -998,7 +1006,9 @@ TrainResult Train(const TrainConfig& cfg) {
     if (ec) throw InputError(fmt::format("{}: cannot create directory: {}", cfg.out.string(), ec.message()));
   }
 
-  const TrainingSet set = LoadTrainingSet(cfg.data, cfg.network.downsample, 2000, cfg.progress);
+  const bool fine_matching =
+      cfg.network.fine_input && std::find(cfg.train.nets.begin(), cfg.train.nets.end(), "matching") != cfg.train.nets.end();
+  const TrainingSet set = LoadTrainingSet(cfg.data, cfg.network.downsample, 2000, cfg.progress, fine_matching);
   const geometry::Workspace ws(set.workspace);
   std::vector<std::string> data_dirs;
   for (const auto& d : cfg.data) data_dirs.push_back(d.string());
@@ -1040,7 +1050,7 @@ Json EvaluateModel(const fs::path& model_dir, const std::vector<fs::path>& data,
   else if (split_name == "test") split = data::Split::kTest;
   else if (split_name == "train") split = data::Split::kTrain;
   else throw InputError(fmt::format("--split: unknown split \"{}\" (train, valid or test)", split_name));
-  const TrainingSet set = LoadTrainingSet(data, o.downsample, 2000, false);
+  const TrainingSet set = LoadTrainingSet(data, o.downsample, 2000, false, o.fine_input);
   if (!geometry::SameGrid(info.workspace, set.workspace))
     throw InputError(fmt::format("{}/manifest.json: workspace: {} differs from the model's {} ({})", data.front().string(),
                                  geometry::DescribeGrid(set.workspace), geometry::DescribeGrid(info.workspace), model_dir.string()));

@@ -49,7 +49,7 @@ bool InsideHalf(const Eigen::Vector2d& rc, const geometry::Workspace& ws) {
 
 }  // namespace
 
-TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, int max_correspondences, bool progress) {
+TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, int max_correspondences, bool progress, bool fine_matching) {
   if (dirs.empty()) throw InputError("--data: no dataset given");
   TrainingSet set;
   set.downsample = downsample;
@@ -141,6 +141,10 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
         match.split = split;
         match.kit = kit_after;
         match.object = NetworkInput(perception::ObjectHalf(st.after, ws), downsample);
+        if (fine_matching) {
+          match.kit_fine = NetworkInput(perception::KitHalf(st.after, ws), 1);
+          match.object_fine = NetworkInput(perception::ObjectHalf(st.after, ws), 1);
+        }
         match.theta = s.labels.theta;
         match.other_holes = DownsampleMask(emptied_before, downsample);
         const auto& corr = s.labels.correspondences;
@@ -202,6 +206,7 @@ MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& 
   MatchSample out = s;
   const cv::Mat affine = NetworkAffine(ws, downsample, angle, shift_rc);
   out.kit = Warp(s.kit, affine, cv::INTER_LINEAR);
+  if (!s.kit_fine.empty()) out.kit_fine = Warp(s.kit_fine, NetworkAffine(ws, 1, angle, shift_rc), cv::INTER_LINEAR);
   out.other_holes = Warp(s.other_holes, affine, cv::INTER_NEAREST);
   out.theta = s.theta - angle;
   out.correspondences.clear();

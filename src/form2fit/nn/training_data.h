@@ -51,6 +51,9 @@ struct MatchSample {
   int source = 0, sequence = 0, step = 0;
   data::Split split = data::Split::kTrain;
   cv::Mat kit, object;                         ///< network inputs: kit half after the pick, object half after the place.
+  /// With fine inputs (NetworkOptions::fine_input): the same two halves at the heightmap's own
+  /// cells (NetworkInput at downsample 1), what the matching network then sees; else empty.
+  cv::Mat kit_fine, object_fine;
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> correspondences;  ///< (kit-half rc, object-half rc).
   double theta = 0;                            ///< turn from kit to object, radians.
   cv::Mat other_holes;                         ///< CV_8UC1 network resolution: holes emptied by earlier steps (hard non-matches).
@@ -66,10 +69,11 @@ struct TrainingSet {
 };
 
 /// Reads every complete step of the datasets (all splits). Correspondences are subsampled to at
-/// most `max_correspondences` per step (deterministic). @throws InputError naming the file on a
-/// missing or corrupt dataset, or when the datasets' grids differ.
+/// most `max_correspondences` per step (deterministic). With `fine_matching` the matching
+/// samples also keep their halves at the heightmap's cells (MatchSample::kit_fine). @throws
+/// InputError naming the file on a missing or corrupt dataset, or when the datasets' grids differ.
 TrainingSet LoadTrainingSet(const std::vector<std::filesystem::path>& dirs, int downsample, int max_correspondences = 2000,
-                            bool progress = false);
+                            bool progress = false, bool fine_matching = false);
 
 /// Mean and standard deviation of gray and height over the training split's images.
 Normalisation ComputeNormalisation(const TrainingSet& set);
@@ -79,7 +83,8 @@ Normalisation ComputeNormalisation(const TrainingSet& set);
 /// masks nearest; positives and negatives that leave the half are dropped. Object-half samples
 /// are returned unchanged.
 MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, int downsample, double angle, const Eigen::Vector2d& shift_rc);
-/// The kit image and the kit ends of the correspondences turned and shifted; theta becomes theta -
+/// The kit image (and its fine image, on the heightmap's cells) and the kit ends of the
+/// correspondences turned and shifted; theta becomes theta -
 /// angle; correspondences whose kit end leaves the half are dropped.
 MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& ws, int downsample, double angle,
                                const Eigen::Vector2d& shift_rc);

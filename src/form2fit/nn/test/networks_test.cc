@@ -99,6 +99,87 @@ TEST(Networks, AGrownNetworkComputesTheSameUntilItsSkipConnectionsLearn) {
             std::string::npos);
 }
 
+/// A heightmap half with detail finer than the cpu profile's 4 mm pixel: a ramp of gray and a
+/// few raised cells, some of them single cells.
+perception::Heightmap DetailedHalf(int rows, int cols) {
+  perception::Heightmap h;
+  h.gray = cv::Mat(rows, cols, CV_8UC1);
+  h.height = cv::Mat::zeros(rows, cols, CV_32FC1);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) h.gray.at<uint8_t>(r, c) = static_cast<uint8_t>((r * 13 + c * 7) % 251);
+  h.height(cv::Rect(20, 30, 24, 18)) = 0.02f;
+  h.height.at<float>(35, 27) = 0.03f;
+  h.height.at<float>(36, 27) = 0.01f;
+  h.height.at<float>(50, 41) = 0.025f;
+  return h;
+}
+
+TEST(Networks, AGrownFineInputNetworkComputesOnTheHeightmapCellsWhatTheOldOneDidOnTheirMeans) {
+  perception::testing::TempDir dir("nn_grow_fine");
+  NetworkOptions plain = ProfileNetworkOptions("cpu");
+  plain.base_channels = 4;
+  plain.descriptor_dim = 6;
+  NetworkOptions fine = plain;
+  fine.fine_input = true;
+  const perception::Heightmap half = DetailedHalf(72, 64);
+  const cv::Mat coarse = NetworkInput(half, 2), cells = NetworkInput(half, 1);
+  const torch::Tensor x = Normalise(InputTensor({coarse}), Normalisation{}, true);
+  const torch::Tensor xf = Normalise(InputTensor({cells}), Normalisation{}, true);
+  torch::manual_seed(5);
+  Fcn old_net = MakeMatchingNetwork(plain);
+  old_net(x);  // batch-norm statistics to carry over
+  SaveNetwork(old_net, dir.path() / "m.pt");
+  Fcn grown = MakeMatchingNetwork(fine);
+  ASSERT_TRUE(grown->fine_stem);
+  GrowFrom(grown, fine, dir.path() / "m.pt", plain);
+  {
+    torch::NoGradGuard no_grad;
+    old_net->eval();
+    grown->eval();
+    // The network pixel stays the profile's: 36 x 32 descriptors from 72 x 64 cells.
+    EXPECT_EQ(grown(xf).sizes(), (std::vector<int64_t>{1, 6, 36, 32}));
+    EXPECT_TRUE(torch::allclose(old_net(x), grown(xf), 1e-5, 1e-5));
+  }
+  // The stem's weights on the learned channels get gradients, and after a step the fine stem does.
+  grown->train();
+  const torch::Tensor target = torch::randn({1, 6, 36, 32});
+  torch::optim::SGD opt(grown->parameters(), 0.1);
+  for (int step = 0; step < 2; ++step) {
+    opt.zero_grad();
+    (grown(xf) - target).pow(2).mean().backward();
+    const torch::Tensor grad = step == 0 ? grown->stem->weight.grad().narrow(1, kInputChannels, kFineChannels) : grown->fine_stem->weight.grad();
+    EXPECT_GT(grad.abs().sum().item<double>(), 0) << (step == 0 ? "the stem's weights on the learned channels" : "the fine stem");
+    opt.step();
+  }
+  // The map networks have no fine stem whatever the options say.
+  EXPECT_FALSE(MakeMapNetwork(fine)->fine_stem);
+  std::string why;
+  EXPECT_TRUE(CanGrow(plain, fine));
+  EXPECT_FALSE(CanGrow(fine, plain, &why));
+  EXPECT_EQ(why, "it has fine inputs, this run's network has none");
+  NetworkOptions odd = fine;
+  odd.downsample = 3;
+  EXPECT_NE(MessageOf([&] { MakeMatchingNetwork(odd); }).find("fine_input needs an even downsample"), std::string::npos);
+}
+
+TEST(KitWindow, TheScaledWindowOnTheHeightmapCellsAveragesToTheWindow) {
+  // The window on the cells, averaged over 2 x 2 blocks, is exactly the window on the network
+  // pixels: the same pixels, turned about the same point.
+  const perception::Heightmap half = DetailedHalf(72, 64);
+  const cv::Mat coarse = NetworkInput(half, 2), cells = NetworkInput(half, 1);
+  const KitWindow w = FindKitWindow(coarse);
+  const cv::Mat fine_window = CropKitWindow(cells, ScaledWindow(w, 2));
+  ASSERT_EQ(fine_window.rows, 2 * w.size);
+  cv::Mat averaged;
+  cv::resize(fine_window, averaged, cv::Size(w.size, w.size), 0, 0, cv::INTER_AREA);
+  EXPECT_LT(cv::norm(averaged, CropKitWindow(coarse, w), cv::NORM_INF), 1e-6);
+  // And a window reaching past the half (zero there) stays aligned.
+  KitWindow edge = w;
+  edge.centre = Eigen::Vector2d(4, 6);
+  cv::resize(CropKitWindow(cells, ScaledWindow(edge, 2)), averaged, cv::Size(edge.size, edge.size), 0, 0, cv::INTER_AREA);
+  EXPECT_LT(cv::norm(averaged, CropKitWindow(coarse, edge), cv::NORM_INF), 1e-6);
+}
+
 TEST(Rotation, ABrightPixelLandsWhereRotatePointSays) {
   const int rows = 40, cols = 30;
   for (const double angle : {M_PI / 2, -M_PI / 2, M_PI, 3 * 2 * M_PI / 20, 0.7}) {

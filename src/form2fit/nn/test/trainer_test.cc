@@ -253,6 +253,37 @@ TEST_F(SyntheticData, AFineTuneGrowsSkipConnectionsAndTheCarriedNetworksComputeT
   EXPECT_TRUE(Contains(MessageOf([&] { Train(shrink); }), "it has skip connections, this run's network has none"));
 }
 
+TEST_F(SyntheticData, AFineTuneGrowsFineInputsAndTheModelDescribesTheHeightmapCellsAtItsOwnPixel) {
+  TempDir dir("nn_grow_fine_train");
+  Train(TinyConfig(data(), dir.path() / "base"));
+  TrainConfig tune = MatchingFineTune(data(), dir.path() / "base", dir.path() / "fine", 2);
+  tune.network.fine_input = true;
+  const Json model = Train(tune).model;
+  EXPECT_EQ(model["network"]["fine_input"], true);
+  EXPECT_TRUE(model["training"]["per_net"]["matching"]["valid"]["plan_rotation_within_one"].is_number());
+  const Model base = Model::Load(dir.path() / "base"), fine = Model::Load(dir.path() / "fine");
+  perception::Heightmap half = data::testing::Empty(geometry::Workspace(testing::SmallWorkspace())).Columns(0, 64);
+  half.height(cv::Rect(10, 12, 20, 14)) = 0.02f;
+  half.height(cv::Rect(17, 15, 1, 3)) = 0.03f;  // a one-cell ridge
+  // Descriptors at the model's network pixel, the kit window the same as without fine inputs.
+  const DescriptorMap a = base.ObjectDescriptors(half), b = fine.ObjectDescriptors(half);
+  EXPECT_EQ(std::make_tuple(a.rows, a.cols, a.dim), std::make_tuple(b.rows, b.cols, b.dim));
+  const KitDescriptorSet ka = base.KitDescriptors(half), kb = fine.KitDescriptors(half);
+  EXPECT_EQ(ka.window.size, kb.window.size);
+  EXPECT_EQ(ka.window.centre, kb.window.centre);
+  ASSERT_EQ(kb.rotations.size(), ka.rotations.size());
+  EXPECT_EQ(kb.rotations[3].rows, ka.rotations[3].rows);
+  // The carried networks compute what they did; back the other way is refused, naming the option.
+  EXPECT_LT(cv::norm(base.SuctionLogits(half), fine.SuctionLogits(half), cv::NORM_INF), 1e-5);
+  TrainConfig shrink = TinyConfig(data(), dir.path() / "shrunk");
+  shrink.init = dir.path() / "fine";
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(shrink); }), "it has fine inputs, this run's network has none"));
+  TrainConfig odd = TinyConfig(data(), dir.path() / "odd");
+  odd.network.fine_input = true;
+  odd.network.downsample = 1;
+  EXPECT_TRUE(Contains(MessageOf([&] { Train(odd); }), "--fine-input: needs a network pixel of an even number of heightmap cells"));
+}
+
 TEST(Training, TheTurnsForwardedPerPairAreTheTruthItsHalfTurnItsNeighboursAndDistinctOthers) {
   Rng rng(3);
   for (const int truth : {0, 7, 19}) {
