@@ -124,8 +124,9 @@ void LoadNetwork(Fcn& net, const std::filesystem::path& path);
 /// grown from those options: every parameter and buffer of the saved network is copied by name;
 /// those `net` has in addition (the skip connections, a fine stem) keep their construction, and a
 /// stem that grew input channels gets the saved weights on the first ones and zero on the others,
-/// so that `net` computes what the saved network did (on the fine input's means). @throws InputError as LoadNetwork, or naming the option
-/// when `net` is not a growth of `from` (CanGrow).
+/// so that `net` computes what the saved network did (with a fine stem: on the input's means).
+/// @throws InputError as LoadNetwork, or naming the option when `net` is not a growth of `from`
+/// (CanGrow).
 void GrowFrom(Fcn& net, const NetworkOptions& net_options, const std::filesystem::path& path, const NetworkOptions& from);
 /// Whether a network of options `to` can start from one of `from` (GrowFrom): equal options, or
 /// equal but for skip connections or fine inputs added. On false, `why` names the difference.
