@@ -50,11 +50,17 @@ TEST(Networks, PaperBackboneHasTheOriginalSize) {
   EXPECT_LT(n, 7.6e6);
 }
 
+/// The cpu profile, narrower: what the growth tests start from.
+NetworkOptions SmallCpuOptions() {
+  NetworkOptions o = ProfileNetworkOptions("cpu");
+  o.base_channels = 4;
+  o.descriptor_dim = 6;
+  return o;
+}
+
 TEST(Networks, AGrownNetworkComputesTheSameUntilItsSkipConnectionsLearn) {
   perception::testing::TempDir dir("nn_grow");
-  NetworkOptions plain = ProfileNetworkOptions("cpu");
-  plain.base_channels = 4;
-  plain.descriptor_dim = 6;
+  const NetworkOptions plain = SmallCpuOptions();
   NetworkOptions skips = plain;
   skips.skip_connections = true;
   torch::manual_seed(3);
@@ -116,9 +122,7 @@ perception::Heightmap DetailedHalf(int rows, int cols) {
 
 TEST(Networks, AGrownFineInputNetworkComputesOnTheHeightmapCellsWhatTheOldOneDidOnTheirMeans) {
   perception::testing::TempDir dir("nn_grow_fine");
-  NetworkOptions plain = ProfileNetworkOptions("cpu");
-  plain.base_channels = 4;
-  plain.descriptor_dim = 6;
+  const NetworkOptions plain = SmallCpuOptions();
   NetworkOptions fine = plain;
   fine.fine_input = true;
   const perception::Heightmap half = DetailedHalf(72, 64);
