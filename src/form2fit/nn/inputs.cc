@@ -82,4 +82,8 @@ KitWindow ScaledWindow(const KitWindow& window, int factor) {
   return w;
 }
 
+cv::Mat KitWindowImage(const cv::Mat& kit_input, const cv::Mat& kit_cells, const KitWindow& window, int factor) {
+  return kit_cells.empty() ? CropKitWindow(kit_input, window) : CropKitWindow(kit_cells, ScaledWindow(window, factor));
+}
+
 }  // namespace form2fit::nn

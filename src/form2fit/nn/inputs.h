@@ -61,6 +61,9 @@ cv::Mat CropKitWindow(const cv::Mat& kit_input, const KitWindow& window);
 /// size times `factor`, so that its pixel blocks are the window's pixels and both turn about the
 /// same point.
 KitWindow ScaledWindow(const KitWindow& window, int factor);
+/// The kit stream's image of `window`: cut from `kit_cells` (the half on the heightmap's cells,
+/// `factor` times finer: NetworkOptions::fine_input) when it is not empty, else from `kit_input`.
+cv::Mat KitWindowImage(const cv::Mat& kit_input, const cv::Mat& kit_cells, const KitWindow& window, int factor);
 
 /// Where the kit stream's rotation (networks.h RotateImages: counter-clockwise in (x = col,
 /// y = row) by `angle` about the image centre (rows / 2, cols / 2)) moves the continuous point

@@ -137,8 +137,7 @@ KitDescriptorSet Model::KitDescriptors(const perception::Heightmap& kit_half) co
   KitDescriptorSet out;
   out.window = FindKitWindow(input);
   // With fine inputs the same window on the heightmap's cells, turned there.
-  const cv::Mat window = o.fine_input ? CropKitWindow(NetworkInput(kit_half, 1), ScaledWindow(out.window, o.downsample))
-                                      : CropKitWindow(input, out.window);
+  const cv::Mat window = KitWindowImage(input, o.fine_input ? NetworkInput(kit_half, 1) : cv::Mat(), out.window, o.downsample);
   const torch::Tensor desc = impl_->Forward("matching", RotateImages(InputTensor(std::vector<cv::Mat>(R, window)), angles));
   for (int k = 0; k < R; ++k) out.rotations.push_back(ToDescriptorMap(desc[k]));
   return out;

@@ -160,7 +160,7 @@ Json ValidateMatching(Fcn& net, const std::vector<const MatchSample*>& samples, 
     const int S = win.size;
     const torch::Tensor obj_rows =
         DescriptorRows(net(Prepare(InputTensor({o.fine_input ? s->object_fine : s->object}), norm, o, device))).to(torch::kCPU).contiguous();
-    const cv::Mat kit = o.fine_input ? CropKitWindow(s->kit_fine, ScaledWindow(win, o.downsample)) : CropKitWindow(s->kit, win);
+    const cv::Mat kit = KitWindowImage(s->kit, o.fine_input ? s->kit_fine : cv::Mat(), win, o.downsample);
     const torch::Tensor raw_kit = InputTensor(std::vector<cv::Mat>(R, kit));
     const torch::Tensor kit_rows = DescriptorRows(net(Prepare(RotateImages(raw_kit, angles), norm, o, device))).to(torch::kCPU).contiguous();
     const int truth = NearestRotation(s->theta, R), flip = (truth + R / 2) % R;
@@ -399,7 +399,7 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   S = ranks.Max(S);
   for (size_t b = 0; b < batch.size(); ++b) {
     windows[b].size = S;
-    const cv::Mat kit = o.fine_input ? CropKitWindow(batch[b].kit_fine, ScaledWindow(windows[b], o.downsample)) : CropKitWindow(batch[b].kit, windows[b]);
+    const cv::Mat kit = KitWindowImage(batch[b].kit, o.fine_input ? batch[b].kit_fine : cv::Mat(), windows[b], o.downsample);
     for (int j = 0; j < K; ++j) kits.push_back(kit);
   }
   // One forward for both streams, padded (with table) to a common canvas: batch normalisation
