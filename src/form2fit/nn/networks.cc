@@ -19,9 +19,16 @@ torch::nn::Conv2d Conv3x3(int in, int out, int dilation) {
   return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).padding(dilation).dilation(dilation).bias(false));
 }
 
+/// Back to the size before a 2 x 2 max-pooling of ceil mode: twice the size, bilinear, then cut
+/// to h x w. Pooled pixel i covers pixels 2i and 2i + 1, so doubling is where every feature
+/// belongs; when h or w was odd the pooling added a half-empty last pixel, whose second half is
+/// cut off (interpolating to h x w instead would stretch the features by 2 x ceil(h / 2) / h,
+/// shifting them by up to a pooled pixel across the image).
 torch::Tensor UpsampleTo(const torch::Tensor& x, int64_t h, int64_t w) {
   namespace F = torch::nn::functional;
-  return F::interpolate(x, F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(false));
+  const torch::Tensor up =
+      F::interpolate(x, F::InterpolateFuncOptions().scale_factor(std::vector<double>{2.0, 2.0}).mode(torch::kBilinear).align_corners(false));
+  return up.size(2) == h && up.size(3) == w ? up : up.narrow(2, 0, h).narrow(3, 0, w);
 }
 
 }  // namespace

@@ -42,13 +42,15 @@ constexpr double kTwoHalfCounts = 2 * kHalfCount;
 /// scenes, 37 in the 8th (an edge along column 456).
 constexpr int kEdgeCells = 167;
 /// The default planner's continuous finish (pose fit, shape fit) moves with heights: its hole is
-/// the cells within 3 mm of a floor that is a median of heights, and turns are told apart by 0.01
-/// mm of fit. Over these scenes files moved the place by up to 0.42 cells and theta by up to 0.3
-/// degrees (heights rounded to whole millimetres, as files were before, moved one pick by 7 mm and
-/// theta by up to 1.1 degrees). Allowed: a cell (2 mm) and a degree, a fifth and a fifteenth of
-/// what the success judge allows.
+/// the cells within 3 mm of a floor that is a median of heights, and its finest turns are a third
+/// of a degree apart. Over these scenes files moved the landing by up to 0.13 cells and theta by
+/// up to 0.41 degrees in 15 of the 16 plans, and by 1.23 degrees in one (the frame path's heightmap
+/// of scene 4, whose edge cells moved the fit; since the networks' upsampling was made exact, the
+/// 2026-12-24 fix; 0.3 degrees before it, 1.1 degrees with heights rounded to whole millimetres, as
+/// files were once). Allowed: a cell (2 mm) and 1.5 degrees, a fifth and a tenth of what the success
+/// judge allows.
 constexpr double kPlaceTolerance = 1.0;  // heightmap cells
-constexpr double kThetaTolerance = 1.0 * M_PI / 180;
+constexpr double kThetaTolerance = 1.5 * M_PI / 180;
 /// The pick among the 30 best suction pixels, all on the object: with the object patch the whole
 /// object votes (the 120 mm object patch takes in all of a tape runner), so picks anywhere on it score within the
 /// files' rounding of each other, and files moved the pick (and with it the place) by up to 11

@@ -58,6 +58,29 @@ NetworkOptions SmallCpuOptions() {
   return o;
 }
 
+TEST(Networks, APixelsDescriptorDoesNotDependOnHowFarTheImageExtends) {
+  // A fully convolutional network must describe a pixel by what is around it, not by the size of
+  // the image it sits in: the kit window is forwarded alone at planning time (any even size) and
+  // inside the larger training canvas in training. 122 pixels halve to an odd 61, which pools to
+  // 31 (ceil mode), the same as 124 does: interpolating 31 back to 61 stretched every feature by
+  // 62 / 61 about the image's corner (by about one network pixel in the middle), so the same
+  // window gave other descriptors than in training. Away from the right and bottom edges (beyond
+  // the receptive field's reach of about 50 pixels) both sizes must agree.
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(5);
+  Fcn net = MakeMatchingNetwork(SmallCpuOptions());
+  net->eval();
+  const torch::Tensor big = torch::randn({1, kInputChannels, 124, 124});
+  const torch::Tensor alone = net(big.narrow(2, 0, 122).narrow(3, 0, 122).contiguous());
+  const torch::Tensor inside = net(big);
+  const auto interior = [](const torch::Tensor& t) { return t.narrow(2, 0, 60).narrow(3, 0, 60); };
+  // The same arithmetic on the same values: equal to float precision (the stretched upsampling
+  // was 4e-4 off here, with descriptors spread over 0.3).
+  EXPECT_LT((interior(alone) - interior(inside)).abs().max().item<float>(), 1e-6f);
+  // And the descriptors do vary over the region (the comparison is not of constants).
+  EXPECT_GT((interior(inside) - interior(inside).mean()).abs().max().item<float>(), 1e-2f);
+}
+
 TEST(Networks, AGrownNetworkComputesTheSameUntilItsSkipConnectionsLearn) {
   perception::testing::TempDir dir("nn_grow");
   const NetworkOptions plain = SmallCpuOptions();
