@@ -39,6 +39,10 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   add(app->add_flag("--sub-pixel-place,!--no-sub-pixel-place", given_.sub_pixel_place,
                     "Planner: the place between network pixels from the neighbouring pixels' distances (default: on)"),
       [this](planning::PlannerOptions& o) { o.sub_pixel_place = given_.sub_pixel_place; });
+  add(app->add_flag("--fine-search,!--no-fine-search", given_.fine_search,
+                    "Planner: the best pair refined on interpolated descriptors: its place on a continuous grid, its turn from the "
+                    "neighbouring rotations refined alike (default: off)"),
+      [this](planning::PlannerOptions& o) { o.fine_search = given_.fine_search; });
   add(app->add_flag("--pose-fit,!--no-pose-fit", given_.pose_fit, "Planner: a whole-object pose fit against the hole decides theta and q (full: on)"),
       [this](planning::PlannerOptions& o) { o.pose_fit = given_.pose_fit; });
   add(app->add_flag("--shape-fit,!--no-shape-fit", given_.shape_fit, "Planner finish: the footprint nudged to sit deepest in the kit's recess (full: on)"),

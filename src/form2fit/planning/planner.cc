@@ -202,6 +202,92 @@ Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDesc
   return kit_set.window.FromWindow(nn::RotatePoint(refined, -angle, kit.rows, kit.cols));
 }
 
+double InterpolatedPairDistance(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick,
+                                const PatchWeights& patch, size_t row, const Eigen::Vector2d& centre) {
+  if (!(centre.x() >= 0 && centre.x() < kit.rows && centre.y() >= 0 && centre.y() < kit.cols)) return std::numeric_limits<double>::infinity();
+  const int dim = object.dim;
+  std::vector<float> b(static_cast<size_t>(dim));
+  double sum = 0, total = 0;
+  for (size_t o = 0; o < patch.offsets.size(); ++o) {
+    const double w = patch.weights(static_cast<Eigen::Index>(row), static_cast<Eigen::Index>(o));
+    if (!(w > 0)) continue;
+    const Eigen::Vector2i a = pick + patch.offsets[o];
+    const float* fa = a.x() >= 0 && a.x() < object.rows && a.y() >= 0 && a.y() < object.cols ? object.at(a.x(), a.y()) : nullptr;
+    // Bilinear weights of the four pixels about the point (their centres at +0.5).
+    const Eigen::Vector2d p = centre + patch.offsets[o].cast<double>() - Eigen::Vector2d(0.5, 0.5);
+    const int r0 = static_cast<int>(std::floor(p.x())), c0 = static_cast<int>(std::floor(p.y()));
+    const float fr = static_cast<float>(p.x() - r0), fc = static_cast<float>(p.y() - c0);
+    std::fill(b.begin(), b.end(), 0.f);
+    for (int dr = 0; dr <= 1; ++dr)
+      for (int dc = 0; dc <= 1; ++dc) {
+        const int r = r0 + dr, c = c0 + dc;
+        if (r < 0 || r >= kit.rows || c < 0 || c >= kit.cols) continue;
+        const float wk = (dr ? fr : 1.f - fr) * (dc ? fc : 1.f - fc);
+        const float* fk = kit.at(r, c);
+        for (int k = 0; k < dim; ++k) b[static_cast<size_t>(k)] += wk * fk[k];
+      }
+    double d2 = 0;
+    for (int k = 0; k < dim; ++k) {
+      const double x = (fa ? fa[k] : 0.f) - b[static_cast<size_t>(k)];
+      d2 += x * x;
+    }
+    sum += w * (patch.squared ? d2 : std::sqrt(d2));
+    total += w;
+  }
+  return total > 0 ? sum / total : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+
+/// The least InterpolatedPairDistance about `start` in one rotation's image: over a grid of half
+/// a pixel within 1.5 pixels of it, then of an eighth of a pixel within 3/8 of a pixel of the best
+/// so far; the point and its distance.
+std::pair<Eigen::Vector2d, double> SearchAbout(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick,
+                                               const PatchWeights& patch, size_t row, const Eigen::Vector2d& start) {
+  Eigen::Vector2d best = start;
+  double best_d = InterpolatedPairDistance(object, kit, pick, patch, row, start);
+  for (const auto& [step, n] : {std::pair{0.5, 3}, std::pair{0.125, 3}}) {
+    const Eigen::Vector2d about = best;
+    for (int i = -n; i <= n; ++i)
+      for (int j = -n; j <= n; ++j) {
+        const Eigen::Vector2d u = about + step * Eigen::Vector2d(i, j);
+        if (const double d = InterpolatedPairDistance(object, kit, pick, patch, row, u); d < best_d) best_d = d, best = u;
+      }
+  }
+  return {best, best_d};
+}
+
+}  // namespace
+
+RefinedPair RefinePair(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
+                       const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation) {
+  const int R = static_cast<int>(kit_set.rotations.size());
+  const nn::KitWindow& window = kit_set.window;
+  // Rotation k's refined place (kit half) and distance, searched about where `half` maps to.
+  auto refine = [&](int k, const Eigen::Vector2d& half) {
+    const nn::DescriptorMap& kit = kit_set.rotations.at(static_cast<size_t>((k + R) % R));
+    const double angle = nn::RotationAngle((k + R) % R, R);
+    const auto [u, d] = SearchAbout(object, kit, pick, patch, row, nn::RotatePoint(window.ToWindow(half), angle, kit.rows, kit.cols));
+    return std::pair{window.FromWindow(nn::RotatePoint(u, -angle, kit.rows, kit.cols)), d};
+  };
+  RefinedPair out;
+  out.rotation = rotation;
+  auto [q, d] = refine(rotation, place.cast<double>() + Eigen::Vector2d(0.5, 0.5));
+  double before = 0, after = 0;
+  for (int move = 0;; ++move) {
+    before = refine(out.rotation - 1, q).second;
+    after = refine(out.rotation + 1, q).second;
+    if (move == kMaxRotationMoves || !(std::min(before, after) < d)) break;
+    const int k = before < after ? out.rotation - 1 : out.rotation + 1;
+    std::tie(q, d) = refine(k, q);
+    out.rotation = (k + R) % R;
+  }
+  out.place = q;
+  out.distance = d;
+  out.rotation_offset = SubBinOffset(before, d, after);
+  return out;
+}
+
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius) {
   return MatchCandidates(object, kit_set, picks, places, GridPatch(picks.size(), patch_radius));
@@ -462,7 +548,12 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.distance = m.distance;
   const int R = model.info().network.rotations;
   if (R % 2 == 0) plan.half_turn_distance = m.distances[(m.rotation + R / 2) % R].row(m.pick).minCoeff();
-  if (o.sub_bin_turn) {
+  RefinedPair refined;
+  if (o.fine_search) {
+    refined = RefinePair(obj_desc, kit_set, plan.picks[m.pick].pixel, patch, static_cast<size_t>(m.pick), plan.places[m.place].pixel, m.rotation);
+    plan.rotation = refined.rotation;
+    if (o.sub_bin_turn) plan.rotation_offset = refined.rotation_offset;
+  } else if (o.sub_bin_turn) {
     auto at = [&](int k) { return static_cast<double>(m.distances[(k + R) % R](m.pick, m.place)); };
     plan.rotation_offset = SubBinOffset(at(m.rotation - 1), at(m.rotation), at(m.rotation + 1));
   }
@@ -470,7 +561,10 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
   plan.theta = geometry::WrapAngle(plan.theta);
   plan.pick_rc = CellOfPixel(plan.picks[m.pick].pixel, ds, ws.half_cols());
   plan.place_rc = CellOfPixel(plan.places[m.place].pixel, ds, 0);
-  if (o.sub_pixel_place) {
+  if (o.fine_search && o.sub_pixel_place) {
+    plan.place_offset = refined.place - (plan.places[m.place].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5));
+    plan.place_rc = OnKitHalf(refined.place * ds, ws);
+  } else if (o.sub_pixel_place) {
     const Eigen::Vector2d centre = plan.places[m.place].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5);
     const Eigen::Vector2d half_px = SubPixelPlace(obj_desc, kit_set, plan.picks[m.pick].pixel, patch, static_cast<size_t>(m.pick),
                                                   plan.places[m.place].pixel, m.rotation);

@@ -54,6 +54,13 @@ struct PlannerOptions {
   /// chosen rotation's kit image, through the pair's distances about the best of the matched
   /// pixel and its neighbours (false: the network pixel's centre).
   bool sub_pixel_place = true;
+  /// The best pair refined on interpolated descriptors (RefinePair) instead: its place searched on
+  /// a continuous grid of the rotation's image (kit descriptors sampled bilinearly), the
+  /// neighbouring rotations refined alike at the same place, the best of them kept and the
+  /// parabola drawn through their refined distances (the flags above still say whether the
+  /// place and the sub-bin turn are used). Off: measured mixed (docs/NETWORKS.md, "The fine
+  /// search").
+  bool fine_search = false;
   /// Then the whole object decides (EstimatePose): the raised region under the pick against the
   /// kit cells within the object's reach (+ pose_fit_margin cells) of the chosen place that are
   /// place candidates and lie pose_fit_recess below the kit's top (the hole, not its rim); the
@@ -147,6 +154,29 @@ double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& 
 /// back to the kit half (network pixels, continuous (row, col)).
 Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
                               const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation);
+
+/// The pair distance of PairDistanceAt at a continuous point `centre` of rotation image `kit`
+/// ((row, col), a pixel's centre at +0.5): the kit descriptors at centre + each offset sampled
+/// bilinearly (zeros off the image); +inf when `centre` is off the image.
+double InterpolatedPairDistance(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick,
+                                const PatchWeights& patch, size_t row, const Eigen::Vector2d& centre);
+
+/// The best pair of the search, refined (PlannerOptions::fine_search).
+struct RefinedPair {
+  Eigen::Vector2d place = Eigen::Vector2d::Zero();  ///< kit half, network pixels, continuous (row, col).
+  int rotation = -1;
+  double rotation_offset = 0;  ///< bins, in [-0.5, 0.5] (SubBinOffset of the refined distances).
+  double distance = 0;         ///< the refined distance at `place` and `rotation`.
+};
+/// Pick `row` (pixel `pick`) and kit-half pixel `place` at rotation `rotation`, refined on
+/// interpolated descriptors (InterpolatedPairDistance): in the rotation's image the least
+/// distance over a grid of half a pixel within 1.5 pixels of where the place maps to, then of an
+/// eighth of a pixel about that; the same search at the neighbouring rotations about where the
+/// refined place maps to in their images; a neighbour with a lower distance becomes the rotation
+/// (at most kMaxRotationMoves times); the turn's fraction from the three refined distances.
+RefinedPair RefinePair(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
+                       const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation);
+inline constexpr int kMaxRotationMoves = 2;
 
 /// Candidates of a logit map (sigmoid probabilities), by the options' rule, in decreasing order.
 /// `top_k` > 0 overrides options.top_k.

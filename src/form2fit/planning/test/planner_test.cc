@@ -189,6 +189,52 @@ TEST(Planner, SubPixelPlaceRecoversAKnownPointBetweenPixels) {
   }
 }
 
+TEST(Planner, RefinePairFindsAPlaceBetweenPixelsAndATurnBetweenBinsFromANeighbouringBin) {
+  // Each rotation's image describes a pixel by the kit-half point it shows (a linear field, which
+  // bilinear sampling reproduces exactly) and by its rotation (a third component, s k), so the
+  // squared distance to an object descriptor (truth, s k*) is |point - truth|^2 + s^2 (k - k*)^2:
+  // least at the true place in every image, and a parabola over the bins. Started one bin off and
+  // from the wrong pixel, the refinement must come to the nearest bin, the place within its grid
+  // (an eighth of a pixel) and the turn's fraction.
+  const int R = 20, S = 24, dim = 3;
+  const double s = 0.5;
+  const Eigen::Vector2d truth(12.8, 9.35);  // kit half, network pixels
+  const double k_star = 7.3;
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {13, 10};
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) {
+    nn::DescriptorMap m;
+    m.rows = m.cols = S;
+    m.dim = dim;
+    const double angle = nn::RotationAngle(k, R);
+    for (int r = 0; r < S; ++r)
+      for (int c = 0; c < S; ++c) {
+        const Eigen::Vector2d shown = kit.window.FromWindow(nn::RotatePoint(Eigen::Vector2d(r + 0.5, c + 0.5), -angle, S, S));
+        m.data.insert(m.data.end(), {static_cast<float>(shown.x()), static_cast<float>(shown.y()), static_cast<float>(s * k)});
+      }
+    kit.rotations.push_back(m);
+  }
+  nn::DescriptorMap object;
+  object.rows = object.cols = 8;
+  object.dim = dim;
+  object.data.assign(static_cast<size_t>(8 * 8 * dim), 0.f);
+  const Eigen::Vector2i pick(3, 4);
+  const float at_truth[3] = {static_cast<float>(truth.x()), static_cast<float>(truth.y()), static_cast<float>(s * k_star)};
+  Set(object, pick.x(), pick.y(), at_truth);
+  PatchWeights patch = GridPatch(1, 0);
+  patch.squared = true;
+  // The linear field is what the sampling reads.
+  const Eigen::Vector2d u7 = nn::RotatePoint(kit.window.ToWindow(truth), nn::RotationAngle(7, R), S, S);
+  EXPECT_NEAR(InterpolatedPairDistance(object, kit.rotations[7], pick, patch, 0, u7), std::pow(s * 0.3, 2), 1e-4);
+  const RefinedPair got = RefinePair(object, kit, pick, patch, 0, Eigen::Vector2i(11, 10), 8);
+  EXPECT_EQ(got.rotation, 7);
+  EXPECT_LT((got.place - truth).norm(), 0.1);
+  EXPECT_NEAR(got.rotation + got.rotation_offset, k_star, 0.02);
+  // Off the image: no distance.
+  EXPECT_TRUE(std::isinf(InterpolatedPairDistance(object, kit.rotations[0], pick, patch, 0, Eigen::Vector2d(-1, 3))));
+}
+
 TEST(Planner, CandidatesFollowTheThresholdTopKAndMask) {
   cv::Mat logits(4, 4, CV_32FC1, cv::Scalar(-20.0f));  // probability ~0
   logits.at<float>(1, 1) = 5;                            // ~0.993
