@@ -1,6 +1,7 @@
 #include "form2fit/planning/planner.h"
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 
@@ -17,6 +18,26 @@ namespace {
 using testing::RandomMap;
 
 void Set(nn::DescriptorMap& m, int r, int c, const float* v) { std::copy(v, v + m.dim, m.data.begin() + (static_cast<size_t>(r) * m.cols + c) * m.dim); }
+
+/// A kit stream of R rotation images of S x S pixels, its window centred at `centre`, whose pixel
+/// (r, c) in rotation k's image is described by field(k, r, c) (dim values).
+nn::KitDescriptorSet FieldKit(int R, int S, const Eigen::Vector2d& centre, int dim, const std::function<std::vector<float>(int, int, int)>& field) {
+  nn::KitDescriptorSet kit;
+  kit.window.centre = centre;
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) {
+    nn::DescriptorMap m;
+    m.rows = m.cols = S;
+    m.dim = dim;
+    for (int r = 0; r < S; ++r)
+      for (int c = 0; c < S; ++c) {
+        const std::vector<float> v = field(k, r, c);
+        m.data.insert(m.data.end(), v.begin(), v.end());
+      }
+    kit.rotations.push_back(m);
+  }
+  return kit;
+}
 
 TEST(Planner, TheMatchingPairAndRotationWin) {
   std::mt19937 gen(4);
@@ -146,17 +167,7 @@ TEST(Planner, SubPixelPlaceRecoversAKnownPointBetweenPixels) {
   // point where the object's pick pixel truly lands, between pixels. The refinement must find it
   // in the rotation's image and turn it back into the kit half.
   const int R = 20, S = 24, dim = 2;
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {13, 10};
-  kit.window.size = S;
-  for (int k = 0; k < R; ++k) {
-    nn::DescriptorMap m;
-    m.rows = m.cols = S;
-    m.dim = dim;
-    for (int r = 0; r < S; ++r)
-      for (int c = 0; c < S; ++c) m.data.insert(m.data.end(), {r + 0.5f, c + 0.5f});
-    kit.rotations.push_back(m);
-  }
+  const nn::KitDescriptorSet kit = FieldKit(R, S, {13, 10}, dim, [](int, int r, int c) { return std::vector<float>{r + 0.5f, c + 0.5f}; });
   const Eigen::Vector2i pick(3, 4);
   const PatchWeights patch = GridPatch(1, 0);
   for (const int k : {0, 7, 13}) {
@@ -200,21 +211,13 @@ TEST(Planner, RefinePairFindsAPlaceBetweenPixelsAndATurnBetweenBinsFromANeighbou
   const double s = 0.5;
   const Eigen::Vector2d truth(12.8, 9.35);  // kit half, network pixels
   const double k_star = 7.3;
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {13, 10};
-  kit.window.size = S;
-  for (int k = 0; k < R; ++k) {
-    nn::DescriptorMap m;
-    m.rows = m.cols = S;
-    m.dim = dim;
-    const double angle = nn::RotationAngle(k, R);
-    for (int r = 0; r < S; ++r)
-      for (int c = 0; c < S; ++c) {
-        const Eigen::Vector2d shown = kit.window.FromWindow(nn::RotatePoint(Eigen::Vector2d(r + 0.5, c + 0.5), -angle, S, S));
-        m.data.insert(m.data.end(), {static_cast<float>(shown.x()), static_cast<float>(shown.y()), static_cast<float>(s * k)});
-      }
-    kit.rotations.push_back(m);
-  }
+  nn::KitWindow window;
+  window.centre = {13, 10};
+  window.size = S;
+  const nn::KitDescriptorSet kit = FieldKit(R, S, window.centre, dim, [&](int k, int r, int c) {
+    const Eigen::Vector2d shown = window.FromWindow(nn::RotatePoint(Eigen::Vector2d(r + 0.5, c + 0.5), -nn::RotationAngle(k, R), S, S));
+    return std::vector<float>{static_cast<float>(shown.x()), static_cast<float>(shown.y()), static_cast<float>(s * k)};
+  });
   nn::DescriptorMap object;
   object.rows = object.cols = 8;
   object.dim = dim;
