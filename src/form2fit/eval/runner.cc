@@ -199,6 +199,7 @@ Json PlannerOptionsJson(const planning::PlannerOptions& p) {
           {"object_patch_stride_mm", p.object_patch_stride * 1e3},
           {"sub_bin_turn", p.sub_bin_turn},
           {"sub_pixel_place", p.sub_pixel_place},
+          {"fine_search", p.fine_search},
           {"pose_fit", p.pose_fit},
           {"pose_fit_margin", p.pose_fit_margin},
           {"pose_fit_recess_mm", p.pose_fit_recess * 1e3},
