@@ -157,51 +157,6 @@ double SubBinOffset(double before, double at, double after) {
   return std::clamp(0.5 * (before - after) / curvature, -0.5, 0.5);
 }
 
-double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick, const PatchWeights& patch,
-                      size_t row, const Eigen::Vector2i& centre) {
-  auto inside = [](const nn::DescriptorMap& m, const Eigen::Vector2i& p) { return p.x() >= 0 && p.x() < m.rows && p.y() >= 0 && p.y() < m.cols; };
-  if (!inside(kit, centre)) return std::numeric_limits<double>::infinity();
-  double sum = 0, total = 0;
-  for (size_t o = 0; o < patch.offsets.size(); ++o) {
-    const double w = patch.weights(static_cast<Eigen::Index>(row), static_cast<Eigen::Index>(o));
-    if (!(w > 0)) continue;
-    const Eigen::Vector2i a = pick + patch.offsets[o], b = centre + patch.offsets[o];
-    const float* fa = inside(object, a) ? object.at(a.x(), a.y()) : nullptr;
-    const float* fb = inside(kit, b) ? kit.at(b.x(), b.y()) : nullptr;
-    double d2 = 0;
-    for (int k = 0; k < object.dim; ++k) {
-      const double x = (fa ? fa[k] : 0.f) - (fb ? fb[k] : 0.f);
-      d2 += x * x;
-    }
-    sum += w * (patch.squared ? d2 : std::sqrt(d2));
-    total += w;
-  }
-  return total > 0 ? sum / total : std::numeric_limits<double>::infinity();
-}
-
-Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
-                              const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation) {
-  // In the rotation's image: the pixel the place maps to and its eight neighbours; the refined
-  // point is turned back into the kit window, then the half.
-  const nn::DescriptorMap& kit = kit_set.rotations.at(static_cast<size_t>(rotation));
-  const double angle = nn::RotationAngle(rotation, static_cast<int>(kit_set.rotations.size()));
-  const Eigen::Vector2d centre = place.cast<double>() + Eigen::Vector2d(0.5, 0.5);
-  const Eigen::Vector2d u = nn::RotatePoint(kit_set.window.ToWindow(centre), angle, kit.rows, kit.cols);
-  Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
-  auto at = [&](int dr, int dc) { return PairDistanceAt(object, kit, pick, patch, row, c + Eigen::Vector2i(dr, dc)); };
-  // The image's pixels do not line up with the turned kit's: first the nearest of them with the
-  // least distance (one step down from the mapped pixel), then the parabola about it.
-  Eigen::Vector2i step(0, 0);
-  double d0 = at(0, 0);
-  for (int dr = -1; dr <= 1; ++dr)
-    for (int dc = -1; dc <= 1; ++dc)
-      if (const double d = at(dr, dc); d < d0) d0 = d, step = {dr, dc};
-  c += step;
-  const Eigen::Vector2d refined =
-      c.cast<double>() + Eigen::Vector2d(0.5 + SubBinOffset(at(-1, 0), d0, at(1, 0)), 0.5 + SubBinOffset(at(0, -1), d0, at(0, 1)));
-  return kit_set.window.FromWindow(nn::RotatePoint(refined, -angle, kit.rows, kit.cols));
-}
-
 double InterpolatedPairDistance(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick,
                                 const PatchWeights& patch, size_t row, const Eigen::Vector2d& centre) {
   if (!(centre.x() >= 0 && centre.x() < kit.rows && centre.y() >= 0 && centre.y() < kit.cols)) return std::numeric_limits<double>::infinity();
@@ -235,6 +190,35 @@ double InterpolatedPairDistance(const nn::DescriptorMap& object, const nn::Descr
     total += w;
   }
   return total > 0 ? sum / total : std::numeric_limits<double>::infinity();
+}
+
+double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick, const PatchWeights& patch,
+                      size_t row, const Eigen::Vector2i& centre) {
+  // At a pixel's centre the bilinear weights are 1 on that pixel and 0 elsewhere.
+  return InterpolatedPairDistance(object, kit, pick, patch, row, centre.cast<double>() + Eigen::Vector2d(0.5, 0.5));
+}
+
+Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
+                              const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation) {
+  // In the rotation's image: the pixel the place maps to and its eight neighbours; the refined
+  // point is turned back into the kit window, then the half.
+  const nn::DescriptorMap& kit = kit_set.rotations.at(static_cast<size_t>(rotation));
+  const double angle = nn::RotationAngle(rotation, static_cast<int>(kit_set.rotations.size()));
+  const Eigen::Vector2d centre = place.cast<double>() + Eigen::Vector2d(0.5, 0.5);
+  const Eigen::Vector2d u = nn::RotatePoint(kit_set.window.ToWindow(centre), angle, kit.rows, kit.cols);
+  Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+  auto at = [&](int dr, int dc) { return PairDistanceAt(object, kit, pick, patch, row, c + Eigen::Vector2i(dr, dc)); };
+  // The image's pixels do not line up with the turned kit's: first the nearest of them with the
+  // least distance (one step down from the mapped pixel), then the parabola about it.
+  Eigen::Vector2i step(0, 0);
+  double d0 = at(0, 0);
+  for (int dr = -1; dr <= 1; ++dr)
+    for (int dc = -1; dc <= 1; ++dc)
+      if (const double d = at(dr, dc); d < d0) d0 = d, step = {dr, dc};
+  c += step;
+  const Eigen::Vector2d refined =
+      c.cast<double>() + Eigen::Vector2d(0.5 + SubBinOffset(at(-1, 0), d0, at(1, 0)), 0.5 + SubBinOffset(at(0, -1), d0, at(0, 1)));
+  return kit_set.window.FromWindow(nn::RotatePoint(refined, -angle, kit.rows, kit.cols));
 }
 
 namespace {
@@ -275,12 +259,13 @@ RefinedPair RefinePair(const nn::DescriptorMap& object, const nn::KitDescriptorS
   auto [q, d] = refine(rotation, place.cast<double>() + Eigen::Vector2d(0.5, 0.5));
   double before = 0, after = 0;
   for (int move = 0;; ++move) {
-    before = refine(out.rotation - 1, q).second;
-    after = refine(out.rotation + 1, q).second;
+    const auto lower = refine(out.rotation - 1, q), upper = refine(out.rotation + 1, q);
+    before = lower.second;
+    after = upper.second;
     if (move == kMaxRotationMoves || !(std::min(before, after) < d)) break;
-    const int k = before < after ? out.rotation - 1 : out.rotation + 1;
-    std::tie(q, d) = refine(k, q);
-    out.rotation = (k + R) % R;
+    // The better neighbour, already refined about this place, becomes the rotation.
+    std::tie(q, d) = before < after ? lower : upper;
+    out.rotation = (out.rotation + (before < after ? -1 : 1) + R) % R;
   }
   out.place = q;
   out.distance = d;

@@ -155,9 +155,11 @@ double PairDistanceAt(const nn::DescriptorMap& object, const nn::DescriptorMap& 
 Eigen::Vector2d SubPixelPlace(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit_set, const Eigen::Vector2i& pick,
                               const PatchWeights& patch, size_t row, const Eigen::Vector2i& place, int rotation);
 
-/// The pair distance of PairDistanceAt at a continuous point `centre` of rotation image `kit`
-/// ((row, col), a pixel's centre at +0.5): the kit descriptors at centre + each offset sampled
-/// bilinearly (zeros off the image); +inf when `centre` is off the image.
+/// The pair distance at a continuous point `centre` of rotation image `kit` ((row, col), a
+/// pixel's centre at +0.5): the patch's weighted mean over offsets of the distance between the
+/// object descriptor at pick + offset and the kit descriptors sampled bilinearly at centre +
+/// offset (zeros off either image); +inf when `centre` is off the image. PairDistanceAt is this
+/// at a pixel's centre.
 double InterpolatedPairDistance(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick,
                                 const PatchWeights& patch, size_t row, const Eigen::Vector2d& centre);
 
