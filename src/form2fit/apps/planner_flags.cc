@@ -45,6 +45,12 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
       [this](planning::PlannerOptions& o) { o.fine_search = given_.fine_search; });
   add(app->add_flag("--pose-fit,!--no-pose-fit", given_.pose_fit, "Planner: a whole-object pose fit against the hole decides theta and q (full: on)"),
       [this](planning::PlannerOptions& o) { o.pose_fit = given_.pose_fit; });
+  pose_fit_max_turn_deg_ = d.pose_fit_max_turn * 180 / M_PI;
+  add(app->add_option("--pose-fit-max-turn-deg", pose_fit_max_turn_deg_,
+                      fmt::format("Planner: the pose fit is taken only when it turns the object at most this far from the descriptors' "
+                                  "turn (default {:g}; 180: always)",
+                                  pose_fit_max_turn_deg_)),
+      [this](planning::PlannerOptions& o) { o.pose_fit_max_turn = pose_fit_max_turn_deg_ * M_PI / 180; });
   add(app->add_flag("--shape-fit,!--no-shape-fit", given_.shape_fit, "Planner finish: the footprint nudged to sit deepest in the kit's recess (full: on)"),
       [this](planning::PlannerOptions& o) { o.shape_fit = given_.shape_fit; });
   add(app->add_option("--pick-flat-radius-mm", flat_radius_mm_,

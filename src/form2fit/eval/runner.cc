@@ -201,6 +201,7 @@ Json PlannerOptionsJson(const planning::PlannerOptions& p) {
           {"sub_pixel_place", p.sub_pixel_place},
           {"fine_search", p.fine_search},
           {"pose_fit", p.pose_fit},
+          {"pose_fit_max_turn_deg", p.pose_fit_max_turn * 180 / M_PI},
           {"pose_fit_margin", p.pose_fit_margin},
           {"pose_fit_recess_mm", p.pose_fit_recess * 1e3},
           {"pose_fit_min_height_mm", p.pose_fit_min_height * 1e3},

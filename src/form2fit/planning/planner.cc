@@ -431,6 +431,8 @@ void RefineByPoseFit(Plan& plan, const nn::DescriptorMap& obj_desc, const nn::Ki
   plan.pose_fit_inliers = e.fit.inliers;
   plan.pose_fit_matches = e.matches;
   if (!e.valid) return;
+  plan.pose_fit_turn_change = std::abs(geometry::WrapAngle(e.fit.angle - plan.theta));
+  if (plan.pose_fit_turn_change > o.pose_fit_max_turn) return;
   plan.rotation = e.rotation;
   plan.theta = geometry::WrapAngle(e.fit.angle);
   plan.place_rc = OnKitHalf(ws.CellOf(e.fit.Apply(plan.p_W.head<2>())), ws);
@@ -447,6 +449,8 @@ void PlannerOptions::Validate() const {
   if (patch_radius < 0) throw InputError(fmt::format("--patch-radius: must be >= 0, got {}", patch_radius));
   if (!(object_patch_radius >= 0)) throw InputError(fmt::format("--object-patch-radius-mm: must be >= 0, got {}", object_patch_radius * 1e3));
   if (!(object_patch_stride > 0)) throw InputError(fmt::format("object_patch_stride: must be > 0, got {}", object_patch_stride));
+  if (!(pose_fit_max_turn >= 0 && pose_fit_max_turn <= M_PI))
+    throw InputError(fmt::format("--pose-fit-max-turn-deg: must be in [0, 180], got {}", pose_fit_max_turn * 180 / M_PI));
   if (!(pick_flat_radius >= 0)) throw InputError(fmt::format("--pick-flat-radius-mm: must be >= 0, got {}", pick_flat_radius * 1e3));
   if (!(shape.turn_margin >= 0)) throw InputError(fmt::format("--shape-margin-mm: must be >= 0, got {}", shape.turn_margin * 1e3));
   if (!(shape.half_turn_margin >= 0))
@@ -592,6 +596,7 @@ Json Plan::ToJson() const {
   j["rotation_offset_bins"] = rotation_offset;
   j["place_offset_px"] = {place_offset.x(), place_offset.y()};
   j["pose_fit"] = {{"applied", pose_fitted}, {"matches", pose_fit_matches}, {"inliers", pose_fit_inliers}};
+  if (std::isfinite(pose_fit_turn_change)) j["pose_fit"]["turn_change_deg"] = pose_fit_turn_change * 180 / M_PI;
   j["shape_fit"] = shape_fit.ToJson();
   j["distance"] = distance;
   if (std::isfinite(half_turn_distance)) j["half_turn_distance"] = half_turn_distance;

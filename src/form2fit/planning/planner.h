@@ -6,6 +6,7 @@
 /// the turn theta. Vectorised as one matrix product per rotation. Works on the outputs of
 /// nn::Model, so it runs the same on simulated and real heightmaps.
 
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -68,6 +69,14 @@ struct PlannerOptions {
   /// (measured: docs/RESULTS.md, "Flips"). false: the best pair alone decides, as in the paper
   /// (`--no-pose-fit`).
   bool pose_fit = true;
+  /// The pose fit is taken only when it turns the object at most this far from the best pair's
+  /// turn (radians; pi: always): a fit that turns it further round (a half turn) is overruled by
+  /// the descriptors, and the plan keeps the pair's turn and place. Since the kit stream's
+  /// upsampling was made exact the pair's half-turn choice is the better one on the training kits
+  /// (full planner, tuning seeds 11-14: fruits 292 -> 300 of 320, deodorants 318 -> 340 of 400,
+  /// the others within one placement; 40 degrees lost 6 of 80 on the novel hexagon):
+  /// docs/RESULTS.md, issue 13, sixteenth step.
+  double pose_fit_max_turn = 150 * M_PI / 180;
   double pose_fit_margin = 4;          ///< cells.
   double pose_fit_recess = 0.003;      ///< metres below the kit's top that count as hole.
   double pose_fit_min_height = 0.003;  ///< metres: object cells for the fit.
@@ -217,6 +226,9 @@ struct Plan {
   int pair_rotation = -1;             ///< the rotation of the best pair, before the pose fit.
   bool pose_fitted = false;           ///< the pose fit decided theta and q.
   int pose_fit_matches = 0, pose_fit_inliers = 0;
+  /// How far the pose fit turns the object from the pair's turn (radians, in [0, pi]; NaN when it
+  /// did not fit): above PlannerOptions::pose_fit_max_turn, the fit was not taken.
+  double pose_fit_turn_change = std::numeric_limits<double>::quiet_NaN();
   ShapeFit shape_fit;                 ///< the geometric finish (valid when applied).
   /// Where the object's footprint (its raised cells under the pick) lands under the final action:
   /// full-grid (row, col) cell centres on the kit half; drawn by DrawPlan.

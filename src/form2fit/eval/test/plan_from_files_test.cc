@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "form2fit/common/random.h"
+#include "form2fit/geometry/transform.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/perception/heightmap.h"
 #include "form2fit/perception/image_io.h"
@@ -183,6 +184,44 @@ TEST(PlanFromFiles, TheDefaultPlannerPicksAndTurnsTheSameFromWrittenFiles) {
       EXPECT_LE(std::abs(from_files.theta - plan.theta), kThetaTolerance);
     }
   }
+}
+
+// The pose fit's gate (PlannerOptions::pose_fit_max_turn): a fit that turns the object further from
+// the pair's turn than the limit is refused, and the plan is the one without a pose fit; within
+// the limit it is the ungated plan.
+TEST(PlanFromFiles, APoseFitTurningFurtherThanTheLimitIsRefused) {
+  const geometry::Workspace ws;
+  planning::PlannerOptions ungated = planning::PlannerPreset("full");
+  ungated.shape_fit = false;  // what the pose fit decided, unfinished
+  planning::PlannerOptions no_fit = ungated;
+  no_fit.pose_fit = false;
+  int fitted = 0;
+  for (uint64_t seed = 0; seed < kScenes; ++seed) {
+    SCOPED_TRACE(fmt::format("scene seed {}", seed));
+    const Heightmap& hm = Scenes()[seed].in_memory;
+    const planning::NetworkOutputs net = planning::RunNetworks(TapeRunnerModel(), hm, ws);
+    const planning::Plan unlimited = planning::PlanStep(TapeRunnerModel(), hm, ws, ungated, net);
+    const planning::Plan none = planning::PlanStep(TapeRunnerModel(), hm, ws, no_fit, net);
+    ASSERT_TRUE(unlimited.valid && none.valid);
+    if (!unlimited.pose_fitted) continue;
+    ++fitted;
+    const double change = unlimited.pose_fit_turn_change;
+    ASSERT_TRUE(std::isfinite(change));
+    EXPECT_NEAR(change, std::abs(geometry::WrapAngle(unlimited.theta - none.theta)), 1e-9);
+    if (change < 1e-6) continue;  // the fit kept the turn: no limit refuses it
+    planning::PlannerOptions gated = ungated;
+    gated.pose_fit_max_turn = change * 0.99;
+    const planning::Plan refused = planning::PlanStep(TapeRunnerModel(), hm, ws, gated, net);
+    EXPECT_FALSE(refused.pose_fitted);
+    EXPECT_EQ(refused.theta, none.theta);
+    EXPECT_EQ(refused.place_rc, none.place_rc);
+    gated.pose_fit_max_turn = std::min(M_PI, change * 1.01 + 1e-9);
+    const planning::Plan taken = planning::PlanStep(TapeRunnerModel(), hm, ws, gated, net);
+    EXPECT_TRUE(taken.pose_fitted);
+    EXPECT_EQ(taken.theta, unlimited.theta);
+    EXPECT_EQ(taken.place_rc, unlimited.place_rc);
+  }
+  EXPECT_GE(fitted, kScenes / 2) << "the pose fit should fit most of these scenes";
 }
 
 TEST(PlanFromFiles, NetworkOutputsComputedOnceGiveThePlanAndTheTopPairsRankTheSearch) {
