@@ -61,7 +61,8 @@ void AddLearnCommand(CLI::App& app) {
   cmd->add_option("--out", f->out, "Folder for the data, the model and the reports (the model directory)")->required();
   cmd->add_option("--sequences", f->options.sequences, "Disassembly sequences to collect")->capture_default_str();
   cmd->add_option("--minutes", f->options.minutes,
-                  "Budget for the whole run; training ends each network at a checkpoint once its share is used (0: none)")
+                  "Budget for the whole run; training ends each network at a checkpoint once its share is used, and without --steps the "
+                  "matching network trains until the budget ends (0: none)")
       ->capture_default_str();
   cmd->add_option("--steps", f->options.steps, "Optimiser steps per network (default: the profile's)");
   cmd->add_option("--seed", f->options.seed, "Collection and training seed (development seeds, below 1000)")->capture_default_str();

@@ -24,7 +24,7 @@ namespace {
 struct TrainFlags {
   std::string init;
   std::string data, out, profile = "cpu", nets = "suction,place,matching", device = "cpu";
-  int steps = 0, batch = 0, threads = 0, valid_every = 0, checkpoint_every = 0, flip_non_matches = -1, mined_winners = 0;
+  int steps = 0, matching_steps = 0, batch = 0, threads = 0, valid_every = 0, checkpoint_every = 0, flip_non_matches = -1, mined_winners = 0;
   double placement_weight = -1;
   int placement_radius = -1, placement_stride = 0, placement_anchors = 0;
   double placement_temperature = 0;
@@ -100,6 +100,7 @@ void TrainCommand(const TrainFlags& f) {
   cfg.train = nn::ProfileTrainOptions(f.profile);
   cfg.train.nets = SplitCommaList(f.nets);
   if (f.steps > 0) cfg.train.steps = f.steps;
+  cfg.train.matching_steps = f.matching_steps;
   if (f.batch > 0) cfg.train.batch = f.batch;
   if (f.learning_rate > 0) cfg.train.learning_rate = f.learning_rate;
   cfg.train.lr_schedule = f.lr_schedule;
@@ -187,6 +188,7 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--out", f->out, "Model directory to write")->required();
   train->add_option("--profile", f->profile, "Network sizes: cpu (2-core machines) or paper (GPU)")->capture_default_str();
   train->add_option("--steps", f->steps, "Optimiser steps per network (default: the profile's)");
+  train->add_option("--matching-steps", f->matching_steps, "The matching network's optimiser steps (default: --steps)");
   train->add_option("--nets", f->nets, "Networks to train, comma-separated")->capture_default_str();
   train->add_option("--batch", f->batch, "Images (suction, place) or pairs (matching) per step (default: the profile's)");
   train->add_option("--lr", f->learning_rate, "Adam learning rate (default 1e-3)");

@@ -102,6 +102,7 @@ Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::pat
     cfg.network = nn::ProfileNetworkOptions(o.profile);
     cfg.train = nn::ProfileTrainOptions(o.profile);
     if (o.steps > 0) cfg.train.steps = o.steps;
+    if (o.minutes > 0 && o.steps == 0) cfg.train.matching_steps = kBudgetMatchingStepsFactor * cfg.train.steps;
     cfg.train.seed = o.seed;
     cfg.train.threads = o.threads;
     cfg.train.checkpoint_every = o.checkpoint_every;
@@ -110,7 +111,8 @@ Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::pat
     cfg.abort_after_steps = o.abort_after_train_steps;
     if (o.minutes > 0) {
       // Each network's share of what is left of the budget when training starts (or resumes).
-      const double left = std::max(0.0, o.minutes - minutes_used());
+      const double evaluation = o.eval_trials * 2 * kEvalMinutesPerTrial;
+      const double left = std::max(0.0, o.minutes - minutes_used() - evaluation);
       const auto train_start = Clock::now();
       cfg.stop_early = [left, train_start](const std::string& net, int) {
         // A network ends once training has used its share and the shares of those before it.
@@ -122,8 +124,10 @@ Json Learn(const kits::KitModel& kit, const std::string& kit_spec, const fs::pat
         return std::chrono::duration<double>(Clock::now() - train_start).count() / 60 > share_end;
       };
     }
-    say(fmt::format("[2/3] train: suction, place and matching networks ({} profile{}){}", o.profile,
-                    o.steps > 0 ? fmt::format(", {} steps each", o.steps) : "", cfg.resume ? ", from the checkpoint" : ""));
+    say(fmt::format("[2/3] train: suction, place and matching networks ({} profile{}{}){}", o.profile,
+                    o.steps > 0 ? fmt::format(", {} steps each", o.steps) : "",
+                    cfg.train.matching_steps > 0 ? fmt::format(", matching until the budget ends ({} steps at most)", cfg.train.matching_steps) : "",
+                    cfg.resume ? ", from the checkpoint" : ""));
     // A run killed after training wrote the model but before learn.json recorded it: the model
     // stands (Train removes its checkpoint once the model is written).
     const bool trained = fs::exists(out / "model.json", ec) && !cfg.resume;

@@ -33,8 +33,11 @@ struct LearnOptions {
   geometry::WorkspaceConfig workspace;      ///< the heightmap grid of the data and the model.
   int steps = 0;              ///< optimiser steps per network (0: the profile's).
   /// A budget for the whole run in minutes (0: none). Training then gives each network a share of
-  /// what collection left (suction 15%, place 10%, matching 75%) and ends a network at its first
-  /// checkpoint past its share. A run that hits the budget depends on the machine's speed.
+  /// what collection left, less the evaluation's estimate (kEvalMinutesPerTrial per trial and
+  /// planner): suction 15%, place 10%, matching what the two before it did not use, and ends a
+  /// network at its first checkpoint past its share. Without `steps`, the matching network then
+  /// has no step count of its own (kBudgetMatchingStepsFactor times the profile's at most): the
+  /// budget decides. A run that hits the budget depends on the machine's speed.
   double minutes = 0;
   int eval_trials = 10;       ///< held-out test trials per planner at the end (0: no evaluation).
   int threads = 0;            ///< libtorch threads for training (0: every core).
@@ -44,6 +47,13 @@ struct LearnOptions {
   /// optimiser steps in this run (nn::TrainConfig::abort_after_steps); -1 never.
   int abort_after_train_steps = -1;
 };
+
+/// The matching network's steps under a budget without `steps`: at most this many times the
+/// profile's (LearnOptions::minutes).
+inline constexpr int kBudgetMatchingStepsFactor = 10;
+/// The evaluation's share of a budget: minutes per test trial and planner (fruits on this
+/// project's 2-core machine: 1 to 2.5 s a trial, docs/BENCHMARKS.md).
+inline constexpr double kEvalMinutesPerTrial = 0.05;
 
 /// One line per stage as it starts and ends ("learn: collect: ...").
 using StageLog = std::function<void(const std::string& line)>;

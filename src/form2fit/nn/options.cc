@@ -100,6 +100,7 @@ Json ToJson(const TrainOptions& o) {
   return {{"profile", o.profile},
           {"nets", o.nets},
           {"steps", o.steps},
+          {"matching_steps", o.matching_steps},
           {"batch", o.batch},
           {"learning_rate", o.learning_rate},
           {"lr_schedule", o.lr_schedule},

@@ -96,6 +96,7 @@ struct TrainOptions {
   std::string profile = "cpu";
   std::vector<std::string> nets = {"suction", "place", "matching"};
   int steps = 0;                  ///< optimiser steps per network (0: the profile's default).
+  int matching_steps = 0;         ///< the matching network's steps, when > 0 (else `steps`).
   int batch = 4;                  ///< images per suction/place step; pairs per matching step.
   double learning_rate = 1e-3;
   /// How the learning rate moves over a network's steps (LearningRateAt): "constant", or

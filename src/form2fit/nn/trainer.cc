@@ -735,7 +735,7 @@ void TrainNetwork(const std::string& name, const RunContext& run, CheckpointStat
     buckets = std::make_unique<GradientBuckets>(net->parameters(), kGradientBucketBytes);
     ranks = {run.group, buckets.get(), run.group->rank(), run.group->size()};
   }
-  const int steps = cfg.train.steps;
+  const int steps = name == "matching" && cfg.train.matching_steps > 0 ? cfg.train.matching_steps : cfg.train.steps;
   const int valid_every = cfg.train.valid_every > 0 ? cfg.train.valid_every : std::max(1, steps / 10);
   const auto net_start = Clock::now();
   auto elapsed = [&] { return seconds_before + Seconds(net_start); };
@@ -966,6 +966,7 @@ TrainResult Train(const TrainConfig& cfg) {
   if (cfg.train.nets.empty()) throw InputError("--nets: no network to train");
   for (const auto& n : cfg.train.nets) NetIndex(n);
   if (cfg.train.steps < 1) throw InputError("--steps: must be at least 1");
+  if (cfg.train.matching_steps < 0) throw InputError(fmt::format("--matching-steps: must be >= 0, got {}", cfg.train.matching_steps));
   if (cfg.train.batch < 1) throw InputError("--batch: must be at least 1");
   if (cfg.network.fine_input && (cfg.network.downsample < 2 || cfg.network.downsample % 2 != 0))
     throw InputError(fmt::format("--fine-input: needs a network pixel of an even number of heightmap cells (the cpu profile), not {}",

@@ -124,6 +124,27 @@ TEST(Learn, AKitRunsEndToEndAtAnotherPixelSize) {
   EXPECT_EQ(plan.suction_logits.cols * model.info().network.downsample, coarse.half_cols());
 }
 
+// A budget without --steps: the matching network's step count is the budget's (the profile's
+// times kBudgetMatchingStepsFactor at most), and a budget spent before training starts ends every
+// network at its first checkpoint.
+TEST(Learn, ABudgetWithoutStepsLeavesTheMatchingNetworksStepsToTheBudget) {
+  nn::SetThreads(1);
+  const auto kit = kits::LoadKits("tape-runner").at(0);
+  const fs::path out = FreshDir("budget");
+  LearnOptions o = Tiny();
+  o.steps = 0;
+  o.minutes = 1e-6;
+  const Json state = Learn(kit, "tape-runner", out, o);
+  for (const char* net : {"suction", "place", "matching"}) {
+    EXPECT_EQ(state["stages"]["train"]["per_net"][net]["steps"], o.checkpoint_every) << net;
+    EXPECT_TRUE(state["stages"]["train"]["per_net"][net]["stopped_early"].get<bool>()) << net;
+  }
+  const Json model = ReadJsonFile(out / "model.json");
+  const int profile_steps = model["training"]["options"]["steps"].get<int>();
+  EXPECT_EQ(profile_steps, 600);
+  EXPECT_EQ(model["training"]["options"]["matching_steps"], kBudgetMatchingStepsFactor * profile_steps);
+}
+
 TEST(Learn, TestSeedsAreRefusedForTraining) {
   LearnOptions o = Tiny();
   o.seed = 1000;
