@@ -56,6 +56,11 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   add(app->add_option("--pick-flat-radius-mm", flat_radius_mm_,
                       fmt::format("Planner: picks only where the top is flat over this radius (full: {} mm; 0: off)", d.pick_flat_radius * 1e3)),
       [this](planning::PlannerOptions& o) { o.pick_flat_radius = flat_radius_mm_ * 1e-3; });
+  flat_fallback_radius_mm_ = d.pick_flat_fallback_radius * 1e3;
+  add(app->add_option("--pick-flat-fallback-radius-mm", flat_fallback_radius_mm_,
+                      fmt::format("Planner: when no pick is flat over --pick-flat-radius-mm, over this smaller radius (full: {:g} mm; 0: none)",
+                                  flat_fallback_radius_mm_)),
+      [this](planning::PlannerOptions& o) { o.pick_flat_fallback_radius = flat_fallback_radius_mm_ * 1e-3; });
   add(app->add_option("--shape-margin-mm", shape_margin_mm_, fmt::format("Planner finish: another turn must fit better by this much (default {} mm)", shape_margin_mm_)),
       [this](planning::PlannerOptions& o) { o.shape.turn_margin = shape_margin_mm_ * 1e-3; });
   add(app->add_option("--shape-half-turn-margin-mm", half_turn_margin_mm_,

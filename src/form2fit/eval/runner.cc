@@ -212,6 +212,7 @@ Json PlannerOptionsJson(const planning::PlannerOptions& p) {
           {"shape_min_hole", p.shape.min_hole},
           {"pick_min_height_mm", p.pick_min_height * 1e3},
           {"pick_flat_radius_mm", p.pick_flat_radius * 1e3},
+          {"pick_flat_fallback_radius_mm", p.pick_flat_fallback_radius * 1e3},
           {"pick_flatness_mm", p.pick_flatness * 1e3}};
 }
 

@@ -115,6 +115,17 @@ cv::Mat FlatPickPixels(const perception::Heightmap& object, int ds, double pixel
   return out;
 }
 
+cv::Mat FlatPickMask(const perception::Heightmap& half, int downsample, double pixel_size, const PlannerOptions& o, const cv::Mat& mask) {
+  if (o.pick_flat_radius <= 0) return mask;
+  for (const double radius : {o.pick_flat_radius, o.pick_flat_fallback_radius}) {
+    if (radius <= 0) continue;
+    const cv::Mat flat = FlatPickPixels(half, downsample, pixel_size, radius, o.pick_flatness, o.pick_min_height);
+    const cv::Mat both = mask.empty() ? flat : (mask & flat);
+    if (cv::countNonZero(both) > 0) return both;
+  }
+  return mask;
+}
+
 PatchWeights GridPatch(size_t picks, int radius) {
   PatchWeights out;
   out.offsets = {{0, 0}};
@@ -452,6 +463,8 @@ void PlannerOptions::Validate() const {
   if (!(pose_fit_max_turn >= 0 && pose_fit_max_turn <= M_PI))
     throw InputError(fmt::format("--pose-fit-max-turn-deg: must be in [0, 180], got {}", pose_fit_max_turn * 180 / M_PI));
   if (!(pick_flat_radius >= 0)) throw InputError(fmt::format("--pick-flat-radius-mm: must be >= 0, got {}", pick_flat_radius * 1e3));
+  if (!(pick_flat_fallback_radius >= 0))
+    throw InputError(fmt::format("--pick-flat-fallback-radius-mm: must be >= 0, got {}", pick_flat_fallback_radius * 1e3));
   if (!(shape.turn_margin >= 0)) throw InputError(fmt::format("--shape-margin-mm: must be >= 0, got {}", shape.turn_margin * 1e3));
   if (!(shape.half_turn_margin >= 0))
     throw InputError(fmt::format("--shape-half-turn-margin-mm: must be >= 0, got {}", shape.half_turn_margin * 1e3));
@@ -508,12 +521,8 @@ Plan PlanStep(const nn::Model& model, const perception::Heightmap& full, const g
     const cv::Mat raised = object_heights > o.pick_min_height;
     pick_mask = pick_mask.empty() ? raised : (pick_mask & raised);
   }
-  if (o.pick_flat_radius > 0) {
-    // Only where a cup can seal (a heightmap cue), unless that leaves nothing.
-    const cv::Mat flat = FlatPickPixels(object, ds, ws.pixel_size(), o.pick_flat_radius, o.pick_flatness, o.pick_min_height);
-    const cv::Mat both = pick_mask.empty() ? flat : (pick_mask & flat);
-    if (cv::countNonZero(both) > 0) pick_mask = both;
-  }
+  // Only where a cup can seal (a heightmap cue), unless that leaves nothing.
+  pick_mask = FlatPickMask(object, ds, ws.pixel_size(), o, pick_mask);
   plan.picks = SelectCandidates(plan.suction_logits, o, pick_mask, o.pick_top_k);
   plan.places = SelectCandidates(plan.place_logits, o, o.place_mask);
   const nn::DescriptorMap& obj_desc = net.object;
@@ -668,7 +677,7 @@ PlannerOptions PlannerPreset(const std::string& name) {
   if (name == "paper") {
     o.pose_fit = false;
     o.shape_fit = false;
-    o.pick_flat_radius = 0;
+    o.pick_flat_radius = o.pick_flat_fallback_radius = 0;
     return o;
   }
   throw InputError(fmt::format("--planner: unknown planner '{}' (known: paper, full)", name));

@@ -92,6 +92,10 @@ struct PlannerOptions {
   /// (the cell's cup: 4 mm radius, 2 mm). Ignored when no candidate would be left.
   double pick_flat_radius = 0.006;
   double pick_flatness = 0.0015;
+  /// When no pick is flat over pick_flat_radius, the same rule over this smaller disc (metres;
+  /// 0: none) before the rule is ignored: the cup's own radius, for tops too narrow for the wider
+  /// disc (a nut's ring: 9 mm wide at its flats, every pick on it failed to seal without it).
+  double pick_flat_fallback_radius = 0.004;
   /// Optional masks (CV_8UC1 at network resolution, empty: everywhere): where picks and places
   /// may be.
   cv::Mat pick_mask, place_mask;
@@ -197,6 +201,10 @@ std::vector<Candidate> SelectCandidates(const cv::Mat& logits, const PlannerOpti
 /// a disc of `radius` metres around it the heights span less than `flatness`, and all are above
 /// `min_height` (the pick cue of PlannerOptions::pick_flat_radius).
 cv::Mat FlatPickPixels(const perception::Heightmap& half, int downsample, double pixel_size, double radius, double flatness, double min_height);
+/// `mask` (network resolution of the object half, CV_8UC1; empty: everywhere) kept to the pixels
+/// FlatPickPixels finds over options.pick_flat_radius, else over pick_flat_fallback_radius; `mask`
+/// itself when neither leaves a pixel, or when pick_flat_radius is 0 (the flat-pick rule).
+cv::Mat FlatPickMask(const perception::Heightmap& half, int downsample, double pixel_size, const PlannerOptions& options, const cv::Mat& mask);
 
 /// One pick x place x rotation of the search with its pair distance (the lower, the better).
 struct PairScore {

@@ -292,6 +292,44 @@ TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
   EXPECT_EQ(cv::countNonZero(flat), 7 * 7);
 }
 
+TEST(Planner, FlatPicksFallBackToTheCupsRadiusOnATopTooNarrowForTheDisc) {
+  // A square nut on the table: 30 x 30 mm, 10 mm tall, a 10 x 10 mm hole, so its ring is 10 mm
+  // wide: no 6 mm disc fits on it, a 4 mm one (the cup's) does, along the ring's middle.
+  perception::Heightmap nut;
+  nut.gray = cv::Mat::zeros(60, 60, CV_8UC1);
+  nut.height = cv::Mat::zeros(60, 60, CV_32FC1);
+  nut.height(cv::Rect(15, 15, 15, 15)).setTo(0.01);
+  nut.height(cv::Rect(20, 20, 5, 5)).setTo(0);
+  PlannerOptions o = PlannerPreset("full");
+  ASSERT_DOUBLE_EQ(o.pick_flat_radius, 0.006);
+  ASSERT_DOUBLE_EQ(o.pick_flat_fallback_radius, 0.004);
+  EXPECT_EQ(cv::countNonZero(FlatPickPixels(nut, 2, 0.002, o.pick_flat_radius, o.pick_flatness, o.pick_min_height)), 0);
+  const cv::Mat on_ring = FlatPickMask(nut, 2, 0.002, o, cv::Mat());
+  ASSERT_FALSE(on_ring.empty());
+  EXPECT_GT(cv::countNonZero(on_ring), 0);
+  for (int r = 0; r < on_ring.rows; ++r)
+    for (int c = 0; c < on_ring.cols; ++c)
+      if (on_ring.at<uint8_t>(r, c)) {
+        EXPECT_GT(nut.height.at<float>(2 * r, 2 * c), 0.005) << "a pick off the ring at pixel " << r << ", " << c;
+        EXPECT_GT(nut.height.at<float>(2 * r + 1, 2 * c + 1), 0.005) << "a pick off the ring at pixel " << r << ", " << c;
+      }
+  // A given mask is kept to its own flat pixels.
+  cv::Mat left_half = cv::Mat::zeros(30, 30, CV_8UC1);
+  left_half(cv::Rect(0, 0, 11, 30)).setTo(255);
+  EXPECT_EQ(cv::countNonZero(FlatPickMask(nut, 2, 0.002, o, left_half) & ~left_half), 0);
+  EXPECT_LT(cv::countNonZero(FlatPickMask(nut, 2, 0.002, o, left_half)), cv::countNonZero(on_ring));
+  // Without the fallback the rule finds nothing and is ignored: the mask comes back as it was.
+  o.pick_flat_fallback_radius = 0;
+  EXPECT_TRUE(FlatPickMask(nut, 2, 0.002, o, cv::Mat()).empty());
+  // Where the disc fits, the fallback is not used: the box of the test above keeps its 7 x 7.
+  perception::Heightmap box;
+  box.gray = cv::Mat::zeros(60, 60, CV_8UC1);
+  box.height = cv::Mat::zeros(60, 60, CV_32FC1);
+  box.height(cv::Rect(10, 10, 20, 20)).setTo(0.02);
+  o.pick_flat_fallback_radius = 0.004;
+  EXPECT_EQ(cv::countNonZero(FlatPickMask(box, 2, 0.002, o, cv::Mat())), 7 * 7);
+}
+
 TEST(Planner, PickMaskAtKeepsTheNetworkPixelUnderACellOfTheObjectHalf) {
   const geometry::Workspace ws;
   const cv::Mat mask = PickMaskAt({101.7, ws.half_cols() + 37.2}, ws, 2);
