@@ -274,13 +274,19 @@ TEST(Planner, ConfidentMapsAreRankedByLogitNotBySaturatedProbability) {
   EXPECT_EQ(c[0].pixel, Eigen::Vector2i(0, 2));
 }
 
-TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
-  // A 40 x 40 mm box (20 mm tall) and a 4 mm wide ridge (20 mm tall) on the table, 2 mm cells,
-  // network pixels of 2 cells: a cup of 6 mm radius seals on the box's middle only.
+/// A 60 x 60-cell half (2 mm cells) with a 40 x 40 mm box 20 mm tall on the table.
+perception::Heightmap HalfWithABox() {
   perception::Heightmap half;
   half.gray = cv::Mat::zeros(60, 60, CV_8UC1);
   half.height = cv::Mat::zeros(60, 60, CV_32FC1);
   half.height(cv::Rect(10, 10, 20, 20)).setTo(0.02);
+  return half;
+}
+
+TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
+  // The box and a 4 mm wide ridge (20 mm tall) on the table, 2 mm cells, network pixels of 2
+  // cells: a cup of 6 mm radius seals on the box's middle only.
+  perception::Heightmap half = HalfWithABox();
   half.height(cv::Rect(44, 5, 2, 50)).setTo(0.02);
   const cv::Mat flat = FlatPickPixels(half, 2, 0.002, 0.006, 0.0015, 0.003);
   ASSERT_EQ(flat.rows, 30);
@@ -295,9 +301,8 @@ TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
 TEST(Planner, FlatPicksFallBackToTheCupsRadiusOnATopTooNarrowForTheDisc) {
   // A square nut on the table: 30 x 30 mm, 10 mm tall, a 10 x 10 mm hole, so its ring is 10 mm
   // wide: no 6 mm disc fits on it, a 4 mm one (the cup's) does, along the ring's middle.
-  perception::Heightmap nut;
-  nut.gray = cv::Mat::zeros(60, 60, CV_8UC1);
-  nut.height = cv::Mat::zeros(60, 60, CV_32FC1);
+  perception::Heightmap nut = HalfWithABox();
+  nut.height.setTo(0);
   nut.height(cv::Rect(15, 15, 15, 15)).setTo(0.01);
   nut.height(cv::Rect(20, 20, 5, 5)).setTo(0);
   PlannerOptions o = PlannerPreset("full");
@@ -321,13 +326,9 @@ TEST(Planner, FlatPicksFallBackToTheCupsRadiusOnATopTooNarrowForTheDisc) {
   // Without the fallback the rule finds nothing and is ignored: the mask comes back as it was.
   o.pick_flat_fallback_radius = 0;
   EXPECT_TRUE(FlatPickMask(nut, 2, 0.002, o, cv::Mat()).empty());
-  // Where the disc fits, the fallback is not used: the box of the test above keeps its 7 x 7.
-  perception::Heightmap box;
-  box.gray = cv::Mat::zeros(60, 60, CV_8UC1);
-  box.height = cv::Mat::zeros(60, 60, CV_32FC1);
-  box.height(cv::Rect(10, 10, 20, 20)).setTo(0.02);
+  // Where the disc fits, the fallback is not used: the box keeps its 7 x 7 pixels of the test above.
   o.pick_flat_fallback_radius = 0.004;
-  EXPECT_EQ(cv::countNonZero(FlatPickMask(box, 2, 0.002, o, cv::Mat())), 7 * 7);
+  EXPECT_EQ(cv::countNonZero(FlatPickMask(HalfWithABox(), 2, 0.002, o, cv::Mat())), 7 * 7);
 }
 
 TEST(Planner, PickMaskAtKeepsTheNetworkPixelUnderACellOfTheObjectHalf) {
