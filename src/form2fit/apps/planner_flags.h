@@ -25,7 +25,7 @@ class PlannerFlags {
  private:
   std::string planner_ = "full";
   planning::PlannerOptions given_ = planning::PlannerPreset("full");  // flag targets
-  double flat_radius_mm_ = 0, shape_margin_mm_ = 0, half_turn_margin_mm_ = 0, patch_radius_mm_ = 0, pose_fit_max_turn_deg_ = 180, flat_fallback_radius_mm_ = 0;
+  double flat_radius_mm_ = 0, shape_margin_mm_ = 0, half_turn_margin_mm_ = 0, patch_radius_mm_ = 0, pose_fit_max_turn_deg_ = 0, flat_fallback_radius_mm_ = 0;
   /// Each override flag and how it changes the preset when given.
   std::vector<std::pair<CLI::Option*, std::function<void(planning::PlannerOptions&)>>> overrides_;
 };
