@@ -42,7 +42,7 @@ struct Pose {
 class Scorer {
  public:
   Scorer(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const cv::Mat& recess, const geometry::Workspace& ws,
-         const ShapeFitOptions& o)
+         const ShapeFitOptions& o, double turn_move_cost)
       : recess_(recess), ws_(ws), saturation_(o.saturation), outside_weight_(o.outside_weight), shift_cost_(o.move_cost) {
     for (const auto& w : footprint) arms_.push_back(w - p);
     // A turn moves the footprint's points by their distance from its centroid times the angle:
@@ -50,7 +50,7 @@ class Scorer {
     const Eigen::Vector2d c = Centroid();
     double sum = 0;
     for (const auto& a : arms_) sum += (a - c).squaredNorm();
-    turn_cost_ = o.move_cost * std::sqrt(sum / static_cast<double>(std::max<size_t>(1, arms_.size())));
+    turn_cost_ = turn_move_cost * std::sqrt(sum / static_cast<double>(std::max<size_t>(1, arms_.size())));
     for (const auto& [n, thinned] : {std::pair{kSparsePoints, &sparse_}, std::pair{kMediumPoints, &medium_}}) {
       const size_t stride = std::max<size_t>(1, arms_.size() / n);
       for (size_t i = 0; i < arms_.size(); i += stride) thinned->push_back(arms_[i]);
@@ -182,8 +182,10 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   double deepest = 0;
   cv::minMaxLoc(recess, nullptr, &deepest);
   if (deepest <= 0) return out;
-  const Scorer scorer(footprint, p, recess, ws, o);
   const Pose planned{theta, q};
+  const double planned_hole = HoleToFootprint(recess, footprint, p, planned, ws);
+  out.tight = planned_hole >= 1 && planned_hole < o.tight_hole;
+  const Scorer scorer(footprint, p, recess, ws, o, out.tight ? o.tight_turn_cost : o.move_cost);
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
   out.fitted_score = best.score;
@@ -242,6 +244,7 @@ Json ShapeFit::ToJson() const {
           {"planned_score_mm", planned_score * 1e3},
           {"fitted_score_mm", fitted_score * 1e3},
           {"hole_to_footprint", hole_to_footprint},
+          {"tight", tight},
           {"alternative_turn_deg", alternative_turn * 180 / M_PI},
           {"alternative_score_mm", alternative_score * 1e3},
           {"turned", turned}};

@@ -34,6 +34,15 @@ struct ShapeFitOptions {
   /// upper layer) keeps the plan. It leaves a tight fit a little short of the middle of its
   /// clearance.
   double move_cost = 0.02;
+  /// A hole that holds the planned footprint tightly (at least as many recess cells as footprint
+  /// cells, fewer than tight_hole times as many) tells turns apart by its walls even where the
+  /// outline is nearly symmetric (a hexagon's turns differ at six corners, a tenth of a
+  /// millimetre of score): there a turn costs tight_turn_cost instead of move_cost, so the fit
+  /// can take back the bin or so the descriptors miss such an outline by. Shifts keep
+  /// move_cost (freeing them too cost the deodorants' tight lower holes). Both chosen on tuning
+  /// seeds (docs/RESULTS.md, issue 13, seventeenth step).
+  double tight_hole = 1.6;
+  double tight_turn_cost = 0.002;
   /// The hole: the kit cells at most floor_tolerance above its floor, the floor_quantile of the
   /// kit heights under the planned footprint: what the object will rest on (a layered kit's lower
   /// hole stays apart from the cavity above it; an upper slot's floor is the tops of the objects
@@ -74,6 +83,7 @@ struct ShapeFit {
   double floor = 0;          ///< metres: the floor of the hole aimed at.
   /// Cells of the hole the refined footprint lands in per footprint cell (0: it lands in none).
   double hole_to_footprint = 0;
+  bool tight = false;        ///< the planned footprint's hole was tight: turns cost tight_turn_cost.
   Json ToJson() const;
 };
 

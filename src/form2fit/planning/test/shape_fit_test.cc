@@ -29,6 +29,14 @@ Outline Tee(double g = 0) {
           {0.0075 + g, 0.01 - g},  {0.03 + g, 0.01 - g},     {0.03 + g, 0.025 + g},     {-0.03 - g, 0.025 + g}};
 }
 
+/// A regular hexagon of circumradius 28 mm (the novel hexagon kit's), grown by g on every side.
+Outline Hexagon(double g = 0) {
+  const double r = 0.028 + g / std::cos(30 * kDeg);
+  Outline out;
+  for (int k = 0; k < 6; ++k) out.push_back(r * Eigen::Vector2d(std::cos(k * 60 * kDeg), std::sin(k * 60 * kDeg)));
+  return out;
+}
+
 Outline Place(const Outline& o, double x, double y, double yaw) {
   Outline out;
   for (const auto& p : o) out.push_back(Eigen::Rotation2Dd(yaw) * p + Eigen::Vector2d(x, y));
@@ -162,6 +170,30 @@ TEST(ShapeFit, TakesTheHalfTurnWhenTheOutlineTellsAndOnlyThen) {
   ASSERT_TRUE(g.valid);
   EXPECT_FALSE(g.turned);
   EXPECT_LT(std::abs(geometry::WrapAngle(g.theta - rect.theta() - M_PI)), 2 * kDeg);
+}
+
+TEST(ShapeFit, TurnsANearlySymmetricOutlineBackIntoItsTightHole) {
+  // A hexagon planned 11 degrees off: its corners rest on the rim, yet the walls tell the turn by
+  // little (only the six corners' strips score), so the move's cost decides whether it turns.
+  const OneHole hex([](double g) { return Hexagon(g); });
+  const double planned = hex.theta() + 11 * kDeg;
+  const ShapeFit f = FitShape(hex.Object(), hex.p(), planned, hex.q(), hex.Kit(), hex.ws);
+  ASSERT_TRUE(f.valid);
+  EXPECT_TRUE(f.tight);
+  EXPECT_LT(std::abs(std::remainder(f.theta - hex.theta(), M_PI / 3)), 2 * kDeg);
+  // A turn priced as in a wide hole keeps most of the error.
+  ShapeFitOptions loose;
+  loose.tight_turn_cost = loose.move_cost;
+  const ShapeFit kept = FitShape(hex.Object(), hex.p(), planned, hex.q(), hex.Kit(), hex.ws, loose);
+  ASSERT_TRUE(kept.valid);
+  EXPECT_GT(std::abs(std::remainder(kept.theta - hex.theta(), M_PI / 3)), 5 * kDeg);
+  // The same hexagon in a wide hole is not tight, and pays the full price.
+  Cell wide;
+  wide.Fill(Place(Rectangle(0.16, 0.12), -0.23, 0, 0), 0.020);
+  wide.Fill(Place(Rectangle(0.1, 0.09), -0.23, 0, 0), 0.010);
+  const ShapeFit w = FitShape(hex.Object(), hex.p(), planned, {-0.23, 0}, wide.Kit(), wide.ws);
+  ASSERT_TRUE(w.valid);
+  EXPECT_FALSE(w.tight);
 }
 
 TEST(ShapeFit, AimsAtTheLowerHoleOfALayeredKit) {
