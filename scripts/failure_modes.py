@@ -5,7 +5,8 @@
     /usr/bin/python3 scripts/failure_modes.py REPORT.json [REPORT.json ...] [--json]
 
 The turn error is the action's turn minus the turn that would have seated the object
-(`needed_turn_deg`), wrapped to +-180 degrees. Categories, in this order:
+(`needed_turn_deg`: of the turns equal under the symmetry the judge counts, the nearest the
+action's), wrapped to +-180 degrees. Categories, in this order:
   ok          the placement succeeded
   half_turn   turn error above 150 degrees
   other_turn  turn error 27 to 150 degrees

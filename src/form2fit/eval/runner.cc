@@ -101,11 +101,16 @@ TrialRecord RunTrial(sim::World& world, Policy& policy, perception::Camera& came
       step.verdict = v;
       if (v.slot >= 0) {  // the turn and the place that would have been right (simulator diagnostics)
         const geometry::Pose2 slot = sim::SlotPoseW(world.scene(), v.kit, v.slot);
-        step.needed_turn = geometry::WrapAngle(slot.yaw - geometry::YawOf(pose_before[obj]));
-        // Where the pick point lands when the object sits in the slot: the pick in the object's
-        // frame before the action, carried to the slot's pose.
+        // Of the turns that seat it under the symmetry the judge counts, the one nearest the
+        // action's: a hexagon 20 degrees off is 20 degrees off, not 140.
+        const kits::ObjectModel& type = world.object_type(obj);
+        const double yaw_before = geometry::YawOf(pose_before[obj]);
+        step.needed_turn = geometry::NearestEquivalentTurn(slot.yaw - yaw_before, d.action->theta,
+                                                           judge.outline_symmetry ? type.outline_symmetry : type.symmetry);
+        // Where the pick point lands when the object sits in the slot that way: the pick in the
+        // object's frame before the action, carried to that pose.
         const Eigen::Vector2d pick_O = (pose_before[obj].inverse() * d.action->p_W).head<2>();
-        const Eigen::Rotation2Dd slot_turn(slot.yaw);
+        const Eigen::Rotation2Dd slot_turn(yaw_before + *step.needed_turn);
         step.needed_place = Eigen::Vector2d(slot.x, slot.y) + slot_turn * pick_O;
         step.place_error_slot = slot_turn.inverse() * (d.action->q_W.head<2>() - *step.needed_place);
       }

@@ -26,7 +26,9 @@ struct StepRecord {
   bool sealed = false;
   int object = -1;                 ///< the object the cell moved, -1 none.
   std::optional<sim::ObjectVerdict> verdict;  ///< of the moved object, right after the action.
-  std::optional<double> needed_turn;          ///< radians: the turn that would have seated it (simulator diagnostics).
+  /// Radians: the turn that would have seated it (simulator diagnostics); of those equal under
+  /// the symmetry the judge counts, the one nearest the action's.
+  std::optional<double> needed_turn;
   /// Metres, world (x, y): where the pick point lands when the object sits in the verdict's slot
   /// (simulator diagnostics), and the action's place minus it in the slot's frame (x, y along the
   /// slot's own axes), the place error a turn cannot explain.

@@ -46,6 +46,12 @@ double YawErrorModuloSymmetry(double yaw_a, double yaw_b, int symmetry_order) {
   return std::min(d, period - d);
 }
 
+double NearestEquivalentTurn(double turn, double near, int symmetry_order) {
+  if (symmetry_order <= 0) return WrapAngle(near);
+  const double period = 2 * M_PI / symmetry_order;
+  return WrapAngle(near + std::remainder(turn - near, period));
+}
+
 namespace {
 constexpr double kOrthonormalTol = 1e-6;  // rotation entries from JSON carry ~1e-16 error.
 }  // namespace

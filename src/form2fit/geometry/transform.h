@@ -35,6 +35,10 @@ double YawOf(const RigidTransform& X);
 /// Smallest |yaw difference| modulo 2*pi/symmetry_order; order 0 means fully symmetric (returns 0).
 double YawErrorModuloSymmetry(double yaw_a, double yaw_b, int symmetry_order);
 
+/// Of the turns that are `turn` modulo 2*pi/symmetry_order, the one nearest `near`, wrapped to
+/// (-pi, pi]; order 0 (fully symmetric) returns `near` wrapped, order 1 `turn` wrapped.
+double NearestEquivalentTurn(double turn, double near, int symmetry_order);
+
 /// {"rotation": 3x3 rows, "translation": [x, y, z]} (camera.json's X_WC, docs/SENSORS.md).
 Json ToJson(const RigidTransform& X);
 /// Reads what ToJson writes; checks that the rotation is orthonormal with determinant +1.

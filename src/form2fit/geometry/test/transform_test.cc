@@ -50,6 +50,15 @@ TEST(WrapAngle, MapsIntoHalfOpenInterval) {
   EXPECT_NEAR(WrapAngle(2 * M_PI + 0.1), 0.1, kTol);
 }
 
+TEST(NearestEquivalentTurn, PicksTheSymmetricTurnClosestToTheGivenOne) {
+  // A hexagon (order 6) that needs 100 degrees seats at 40 and -20 too; nearest -30: -20.
+  EXPECT_NEAR(NearestEquivalentTurn(100 * M_PI / 180, -30 * M_PI / 180, 6), -20 * M_PI / 180, kTol);
+  // Across the wrap: needed 170, near -175 under a half-turn symmetry: -10 is 165 away, 170 only 15.
+  EXPECT_NEAR(NearestEquivalentTurn(170 * M_PI / 180, -175 * M_PI / 180, 2), 170 * M_PI / 180, kTol);
+  EXPECT_NEAR(NearestEquivalentTurn(0.3, 2.0, 1), 0.3, kTol);  // no symmetry: the turn itself
+  EXPECT_NEAR(NearestEquivalentTurn(0.3, 2.0, 0), 2.0, kTol);  // any turn seats
+}
+
 TEST(YawErrorModuloSymmetry, Order2TreatsHalfTurnAsZeroError) {
   EXPECT_NEAR(YawErrorModuloSymmetry(0.0, M_PI, 2), 0, kTol);
   EXPECT_NEAR(YawErrorModuloSymmetry(0.1, M_PI, 2), 0.1, kTol);
