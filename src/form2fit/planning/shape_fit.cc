@@ -113,27 +113,36 @@ class Scorer {
   std::vector<Eigen::Vector2d> arms_, sparse_, medium_;  ///< footprint points minus the pick point; thinned.
 };
 
-/// Cells of the recess component (positive cells of `recess`, 4-connected) that most of the
-/// footprint lands in under `pose`, per footprint cell; 0 when it lands in none.
-double HoleToFootprint(const cv::Mat& recess, const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const Pose& pose,
-                       const geometry::Workspace& ws) {
-  cv::Mat labels;
-  const int n = cv::connectedComponents(recess > 0, labels, 4, CV_32S);
-  std::vector<int> landed(n, 0), area(n, 0);
-  const Eigen::Rotation2Dd R(pose.turn);
-  for (const auto& w : footprint) {
-    const Eigen::Vector2d rc = ws.CellOf(pose.q + R * (w - p));
-    const int r = static_cast<int>(std::floor(rc.x())), c = static_cast<int>(std::floor(rc.y()));
-    if (r >= 0 && r < labels.rows && c >= 0 && c < labels.cols) ++landed[labels.at<int32_t>(r, c)];
+/// The recess's holes (its positive cells' 4-connected components), labelled once per fit.
+class Holes {
+ public:
+  explicit Holes(const cv::Mat& recess) : n_(cv::connectedComponents(recess > 0, labels_, 4, CV_32S)), area_(n_, 0) {
+    for (int r = 0; r < labels_.rows; ++r)
+      for (int c = 0; c < labels_.cols; ++c) ++area_[labels_.at<int32_t>(r, c)];
   }
-  int hole = 0, most = 0;
-  for (int l = 1; l < n; ++l)
-    if (landed[l] > most) most = landed[l], hole = l;
-  if (hole == 0) return 0;
-  for (int r = 0; r < labels.rows; ++r)
-    for (int c = 0; c < labels.cols; ++c) ++area[labels.at<int32_t>(r, c)];
-  return static_cast<double>(area[hole]) / static_cast<double>(footprint.size());
-}
+
+  /// Cells of the hole that most of the footprint lands in under `pose`, per footprint cell; 0
+  /// when it lands in none.
+  double PerFootprintCell(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Vector2d& p, const Pose& pose,
+                          const geometry::Workspace& ws) const {
+    std::vector<int> landed(n_, 0);
+    const Eigen::Rotation2Dd R(pose.turn);
+    for (const auto& w : footprint) {
+      const Eigen::Vector2d rc = ws.CellOf(pose.q + R * (w - p));
+      const int r = static_cast<int>(std::floor(rc.x())), c = static_cast<int>(std::floor(rc.y()));
+      if (r >= 0 && r < labels_.rows && c >= 0 && c < labels_.cols) ++landed[labels_.at<int32_t>(r, c)];
+    }
+    int hole = 0, most = 0;
+    for (int l = 1; l < n_; ++l)
+      if (landed[l] > most) most = landed[l], hole = l;
+    return hole == 0 ? 0 : static_cast<double>(area_[hole]) / static_cast<double>(footprint.size());
+  }
+
+ private:
+  cv::Mat labels_;
+  int n_;
+  std::vector<int> area_;
+};
 
 }  // namespace
 
@@ -183,13 +192,14 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   cv::minMaxLoc(recess, nullptr, &deepest);
   if (deepest <= 0) return out;
   const Pose planned{theta, q};
-  const double planned_hole = HoleToFootprint(recess, footprint, p, planned, ws);
+  const Holes holes(recess);
+  const double planned_hole = holes.PerFootprintCell(footprint, p, planned, ws);
   out.tight = planned_hole >= 1 && planned_hole < o.tight_hole;
   const Scorer scorer(footprint, p, recess, ws, o, out.tight ? o.tight_turn_cost : o.move_cost);
   out.planned_score = scorer.Score(planned);
   Pose best = scorer.Fit(planned, o);
   out.fitted_score = best.score;
-  out.hole_to_footprint = HoleToFootprint(recess, footprint, p, best, ws);
+  out.hole_to_footprint = holes.PerFootprintCell(footprint, p, best, ws);
   // A footprint deep inside the hole everywhere (an upper layer's wide cavity), or a hole seen
   // smaller than the object, tells nothing from the walls: the descriptors' turn stands.
   if (o.turns > 1 && best.score < o.informative * o.saturation && (o.min_hole <= 0 || out.hole_to_footprint >= o.min_hole)) {

@@ -274,11 +274,17 @@ TEST(Planner, ConfidentMapsAreRankedByLogitNotBySaturatedProbability) {
   EXPECT_EQ(c[0].pixel, Eigen::Vector2i(0, 2));
 }
 
-/// A 60 x 60-cell half (2 mm cells) with a 40 x 40 mm box 20 mm tall on the table.
-perception::Heightmap HalfWithABox() {
+/// A 60 x 60-cell half (2 mm cells) of bare table.
+perception::Heightmap EmptyHalf() {
   perception::Heightmap half;
   half.gray = cv::Mat::zeros(60, 60, CV_8UC1);
   half.height = cv::Mat::zeros(60, 60, CV_32FC1);
+  return half;
+}
+
+/// The same with a 40 x 40 mm box 20 mm tall on the table.
+perception::Heightmap HalfWithABox() {
+  perception::Heightmap half = EmptyHalf();
   half.height(cv::Rect(10, 10, 20, 20)).setTo(0.02);
   return half;
 }
@@ -301,8 +307,7 @@ TEST(Planner, FlatPicksAreOnFlatTopsAwayFromEdgesAndRidges) {
 TEST(Planner, FlatPicksFallBackToTheCupsRadiusOnATopTooNarrowForTheDisc) {
   // A square nut on the table: 30 x 30 mm, 10 mm tall, a 10 x 10 mm hole, so its ring is 10 mm
   // wide: no 6 mm disc fits on it, a 4 mm one (the cup's) does, along the ring's middle.
-  perception::Heightmap nut = HalfWithABox();
-  nut.height.setTo(0);
+  perception::Heightmap nut = EmptyHalf();
   nut.height(cv::Rect(15, 15, 15, 15)).setTo(0.01);
   nut.height(cv::Rect(20, 20, 5, 5)).setTo(0);
   PlannerOptions o = PlannerPreset("full");
