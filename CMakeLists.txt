@@ -95,7 +95,7 @@ install(DIRECTORY ${form2fit_data_dirs} DESTINATION ${CMAKE_INSTALL_DATADIR}/for
 # The version, and the data folder of the configured prefix for programs of other projects.
 configure_file(${CMAKE_SOURCE_DIR}/cmake/install_dirs.h.in ${CMAKE_BINARY_DIR}/generated/form2fit/common/install_dirs.h @ONLY)
 
-form2fit_module(common DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt)
+form2fit_module(common DEPS Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)
 # The commit a binary was built from, stamped at build time (common/version.h).
 set(commit_stamp ${CMAKE_BINARY_DIR}/generated/form2fit/common/commit_stamp.h)
 add_custom_target(form2fit_commit_stamp

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
-#include <thread>
 
 #include <fmt/format.h>
 
@@ -12,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/random.h"
+#include "form2fit/common/threads.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/nn/losses.h"
 #include "form2fit/nn/networks.h"
@@ -54,7 +53,10 @@ struct Model::Impl {
     const auto it = nets.find(name);
     if (it == nets.end()) throw InputError(fmt::format("model: has no {} network (trained: {})", name, fmt::join(info.nets, ", ")));
     torch::NoGradGuard no_grad;
-    return it->second(Normalise(raw.to(device), info.normalisation, info.network.channels_last)).to(torch::kCPU).contiguous();
+    // In the network's own layout: channels-last keeps each pixel's descriptor together, which
+    // is the layout DescriptorMap copies out (a contiguous NCHW copy here and the transpose back
+    // cost a fruits plan about 3 ms).
+    return it->second(Normalise(raw.to(device), info.normalisation, info.network.channels_last)).to(torch::kCPU);
   }
 };
 
@@ -96,7 +98,8 @@ bool Model::Has(const std::string& net) const { return impl_->nets.count(net) > 
 
 namespace {
 
-cv::Mat LogitsToMat(const torch::Tensor& logits) {
+cv::Mat LogitsToMat(const torch::Tensor& any_layout) {
+  const torch::Tensor logits = any_layout.contiguous();  // one channel: already so in either layout
   const int h = static_cast<int>(logits.size(2)), w = static_cast<int>(logits.size(3));
   cv::Mat out(h, w, CV_32FC1);
   std::memcpy(out.ptr<float>(), logits.data_ptr<float>(), sizeof(float) * h * w);
@@ -176,11 +179,7 @@ double Model::UpdateSuction(const perception::Heightmap& kit_half, const std::ve
 }
 
 int SetThreads(int threads) {
-  if (threads <= 0) {
-    const char* env = std::getenv("OMP_NUM_THREADS");
-    threads = env && std::atoi(env) > 0 ? std::atoi(env) : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  }
-  torch::set_num_threads(threads);
+  torch::set_num_threads(threads > 0 ? threads : InferenceThreads());
   return torch::get_num_threads();
 }
 

@@ -105,8 +105,8 @@ class Model {
 Json CompareModels(const std::filesystem::path& a, const std::filesystem::path& b);
 
 /// Sets libtorch's intra-op threads for everything that follows (process-wide): `threads` > 0
-/// exactly, 0 = OMP_NUM_THREADS when set, else every core (libtorch's own default may use fewer:
-/// docs/BENCHMARKS.md). Returns the number now in use.
+/// exactly, 0 = InferenceThreads() (common/threads.h: OMP_NUM_THREADS when set, else every core;
+/// libtorch's own default may use fewer: docs/BENCHMARKS.md). Returns the number now in use.
 int SetThreads(int threads = 0);
 
 }  // namespace form2fit::nn

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/common/threads.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/planning/pose_estimate.h"
 #include "form2fit/perception/heightmap_cues.h"
@@ -337,11 +338,18 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       weighted_a2 += w.cwiseProduct(a2[o]);
     }
   }
-  float best = inf;
-  out.distances.resize(R);
-  for (int k = 0; k < R; ++k) {
-    const nn::DescriptorMap& kit = kit_rotations[k];
+  for (const nn::DescriptorMap& kit : kit_rotations)
     if (kit.dim != object.dim) throw InputError("planner: object and kit descriptors differ in length");
+  // Each rotation's distances and its least one (pick, place), the rotations spread over the
+  // inference threads; the least over rotations is taken after, in order (the first wins a tie).
+  struct Least {
+    float distance;
+    Eigen::Index pick = -1, place = -1;
+  };
+  std::vector<Least> least(static_cast<size_t>(R), Least{inf});
+  out.distances.resize(R);
+  ParallelFor(R, InferenceThreads(), [&](int k) {
+    const nn::DescriptorMap& kit = kit_rotations[k];
     const double angle = nn::RotationAngle(k, R);
     std::vector<Eigen::Vector2i> centre_px;
     for (const auto& c : places) {
@@ -355,19 +363,25 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       // Squared distances sum over offsets: sum_o w |a_o|^2 + sum_o w |b_o|^2 - 2 sum_o w a_o.b_o,
       // the last one product of the weighted object rows and the kit rows of every used offset
       // laid side by side, the middle one of the weights and the kit rows' squared norms.
-      const auto dim = static_cast<Eigen::Index>(object.dim);
-      RowMatrix B_all(static_cast<Eigen::Index>(places.size()), static_cast<Eigen::Index>(used_offsets.size()) * dim);
-      Eigen::MatrixXf b2(static_cast<Eigen::Index>(used_offsets.size()), static_cast<Eigen::Index>(places.size()));
-      for (size_t u = 0; u < used_offsets.size(); ++u) {
-        const size_t o = used_offsets[u];
-        std::vector<Eigen::Vector2i> px;
-        for (const auto& c : centre_px) px.push_back(c + offsets[o]);
-        std::vector<bool> ok;
-        const RowMatrix B = Gather(kit, px, ok);
-        if (o == 0) place_ok = ok;
-        B_all.middleCols(static_cast<Eigen::Index>(u) * dim, dim) = B;
-        b2.row(static_cast<Eigen::Index>(u)) = B.rowwise().squaredNorm().transpose();
+      // Gathered place by place straight into the side-by-side rows (zero outside the image).
+      const int dim = object.dim;
+      const size_t U = used_offsets.size();
+      RowMatrix B_all = RowMatrix::Zero(static_cast<Eigen::Index>(places.size()), static_cast<Eigen::Index>(U) * dim);
+      Eigen::MatrixXf b2(static_cast<Eigen::Index>(U), static_cast<Eigen::Index>(places.size()));
+      place_ok.assign(places.size(), false);
+      for (size_t j = 0; j < places.size(); ++j) {
+        float* row = B_all.row(static_cast<Eigen::Index>(j)).data();
+        for (size_t u = 0; u < U; ++u) {
+          const Eigen::Vector2i p = centre_px[j] + offsets[used_offsets[u]];
+          if (p.x() < 0 || p.x() >= kit.rows || p.y() < 0 || p.y() >= kit.cols) continue;
+          const float* b = kit.at(p.x(), p.y());
+          std::copy(b, b + dim, row + u * dim);
+          if (u == 0) place_ok[j] = true;  // offset (0, 0), the place itself
+        }
       }
+      for (size_t u = 0; u < U; ++u)
+        b2.row(static_cast<Eigen::Index>(u)) =
+            B_all.middleCols(static_cast<Eigen::Index>(u) * dim, dim).rowwise().squaredNorm().transpose();
       d = (-2.f * (A_weighted * B_all.transpose())).colwise() + weighted_a2;
       d += W_used * b2;
       d = d.cwiseMax(0.f);
@@ -391,14 +405,18 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       if (!pick_ok[i]) d.row(static_cast<Eigen::Index>(i)).setConstant(inf);
     for (size_t j = 0; j < places.size(); ++j)
       if (!place_ok[j]) d.col(static_cast<Eigen::Index>(j)).setConstant(inf);
-    Eigen::Index i, j;
-    const float m = d.minCoeff(&i, &j);
-    if (m < best) {
-      best = m;
-      out.pick = static_cast<int>(i);
-      out.place = static_cast<int>(j);
+    Least& l = least[static_cast<size_t>(k)];
+    l.distance = d.minCoeff(&l.pick, &l.place);
+  });
+  float best = inf;
+  for (int k = 0; k < R; ++k) {
+    const Least& l = least[static_cast<size_t>(k)];
+    if (l.distance < best) {
+      best = l.distance;
+      out.pick = static_cast<int>(l.pick);
+      out.place = static_cast<int>(l.place);
       out.rotation = k;
-      out.distance = m;
+      out.distance = l.distance;
     }
   }
   return out;

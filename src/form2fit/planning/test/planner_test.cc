@@ -1,9 +1,11 @@
 #include "form2fit/planning/planner.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <limits>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -60,6 +62,41 @@ TEST(Planner, TheMatchingPairAndRotationWin) {
   EXPECT_EQ(m.place, j_true);
   EXPECT_EQ(m.rotation, k_true);
   EXPECT_NEAR(m.distance, 0.0, 1e-3);
+}
+
+TEST(Planner, RotationsSpreadOverThreadsGiveWhatOneThreadGivesTiesToTheFirst) {
+  std::mt19937 gen(6);
+  const int rows = 24, cols = 16, dim = 8, R = 7, S = 20;
+  const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {10.5, 10.5};  // the place's centre is the window's: every turn keeps it at pixel (10, 10)
+  kit.window.size = S;
+  // Rotations 2 and 5 hold the pick's descriptor at that pixel: a tie the lower rotation must win
+  // on any number of threads.
+  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  std::vector<Candidate> picks, places;
+  for (int i = 0; i < 6; ++i) picks.push_back({Eigen::Vector2i(3 + i, 2 + i), 0.9f});
+  places.push_back({Eigen::Vector2i(10, 10), 0.8f});
+  for (const int k : {2, 5}) Set(kit.rotations[k], 10, 10, object.at(picks[3].pixel.x(), picks[3].pixel.y()));
+  const char* saved = std::getenv("OMP_NUM_THREADS");
+  const std::string old = saved ? saved : "";
+  std::vector<MatchResult> results;
+  for (const char* threads : {"1", "2", "7"}) {
+    setenv("OMP_NUM_THREADS", threads, 1);
+    results.push_back(MatchCandidates(object, kit, picks, places));
+  }
+  if (saved) {
+    setenv("OMP_NUM_THREADS", old.c_str(), 1);
+  } else {
+    unsetenv("OMP_NUM_THREADS");
+  }
+  for (const MatchResult& m : results) {
+    EXPECT_EQ(m.rotation, 2);
+    EXPECT_EQ(m.pick, 3);
+    EXPECT_EQ(m.place, 0);
+    ASSERT_EQ(m.distances.size(), static_cast<size_t>(R));
+    for (int k = 0; k < R; ++k) EXPECT_TRUE(m.distances[k] == results[0].distances[k]) << "rotation " << k;
+  }
 }
 
 TEST(Planner, VectorisedDistancesEqualThePairByPairDefinition) {
