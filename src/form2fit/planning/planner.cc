@@ -366,14 +366,17 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       // Gathered place by place straight into the side-by-side rows (zero outside the image).
       const int dim = object.dim;
       const size_t U = used_offsets.size();
-      RowMatrix B_all = RowMatrix::Zero(static_cast<Eigen::Index>(places.size()), static_cast<Eigen::Index>(U) * dim);
+      RowMatrix B_all(static_cast<Eigen::Index>(places.size()), static_cast<Eigen::Index>(U) * dim);
       Eigen::MatrixXf b2(static_cast<Eigen::Index>(U), static_cast<Eigen::Index>(places.size()));
       place_ok.assign(places.size(), false);
       for (size_t j = 0; j < places.size(); ++j) {
         float* row = B_all.row(static_cast<Eigen::Index>(j)).data();
         for (size_t u = 0; u < U; ++u) {
           const Eigen::Vector2i p = centre_px[j] + offsets[used_offsets[u]];
-          if (p.x() < 0 || p.x() >= kit.rows || p.y() < 0 || p.y() >= kit.cols) continue;
+          if (p.x() < 0 || p.x() >= kit.rows || p.y() < 0 || p.y() >= kit.cols) {
+            std::fill(row + u * dim, row + (u + 1) * dim, 0.f);
+            continue;
+          }
           const float* b = kit.at(p.x(), p.y());
           std::copy(b, b + dim, row + u * dim);
           if (u == 0) place_ok[j] = true;  // offset (0, 0), the place itself
