@@ -182,6 +182,54 @@ TEST(Planner, ObjectPatchDistanceIsTheWeightedMeanOfSquaredDistances) {
     }
 }
 
+TEST(Planner, ObjectPatchOffsetsOffTheKitImageCountAsZeroDescriptorsOnAnyNumberOfThreads) {
+  // A place one pixel inside the kit image's corner: most of its patch falls off the image, where
+  // the kit's descriptor counts as zero (the place itself is on it, so the pair is valid).
+  std::mt19937 gen(23);
+  const int dim = 4, R = 4, S = 12;
+  const nn::DescriptorMap object = RandomMap(14, 14, dim, gen);
+  nn::KitDescriptorSet kit;
+  kit.window.centre = {6.5, 6.5};
+  kit.window.size = S;  // window pixel = half pixel + (-0.5, -0.5): place (1, 1)'s centre is at (1, 1) of the image
+  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  cv::Mat regions = cv::Mat::zeros(14, 14, CV_32SC1);
+  regions(cv::Rect(2, 2, 9, 9)).setTo(1);
+  const std::vector<Candidate> picks = {{{6, 6}, 1}}, places = {{{1, 1}, 1}, {{6, 6}, 1}};
+  const PatchWeights patch = ObjectPatch(picks, regions, 4, 2);
+  const char* saved = std::getenv("OMP_NUM_THREADS");
+  const std::string old = saved ? saved : "";
+  for (const char* threads : {"1", "3"}) {
+    setenv("OMP_NUM_THREADS", threads, 1);
+    const MatchResult m = MatchCandidates(object, kit, picks, places, patch);
+    for (int k = 0; k < R; ++k)
+      for (size_t j = 0; j < places.size(); ++j) {
+        const Eigen::Vector2d u =
+            nn::RotatePoint(kit.window.ToWindow(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
+        const Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+        ASSERT_TRUE(c.x() >= 0 && c.x() < S && c.y() >= 0 && c.y() < S);
+        double sum = 0, n = 0;
+        int off_image = 0;
+        for (size_t o = 0; o < patch.offsets.size(); ++o) {
+          if (patch.weights(0, static_cast<Eigen::Index>(o)) == 0) continue;
+          const Eigen::Vector2i a = picks[0].pixel + patch.offsets[o], b = c + patch.offsets[o];
+          const bool inside = b.x() >= 0 && b.x() < S && b.y() >= 0 && b.y() < S;
+          off_image += !inside;
+          for (int x = 0; x < dim; ++x) sum += std::pow(object.at(a.x(), a.y())[x] - (inside ? kit.rotations[k].at(b.x(), b.y())[x] : 0.f), 2);
+          n += 1;
+        }
+        if (j == 0) {
+          EXPECT_GT(off_image, 3) << "turn " << k;
+        }
+        EXPECT_NEAR(m.distances[k](0, static_cast<Eigen::Index>(j)), sum / n, 1e-3) << threads << " threads, turn " << k << ", place " << j;
+      }
+  }
+  if (saved) {
+    setenv("OMP_NUM_THREADS", old.c_str(), 1);
+  } else {
+    unsetenv("OMP_NUM_THREADS");
+  }
+}
+
 TEST(Planner, SubBinTurnRecoversAKnownOffsetFromNeighbouringDistances) {
   // Distances that grow with the square of the turn error, as the placement score does near its
   // minimum: the true turn 9 degrees past bin 5 (18-degree bins) and 5 degrees before bin 11.
