@@ -144,6 +144,8 @@ struct MatchResult {
   /// distances[k] is a (picks x places) matrix; +inf where the rotated place leaves the image.
   std::vector<Eigen::MatrixXf> distances;
 };
+/// The rotations are spread over common/threads.h InferenceThreads(); the result does not depend
+/// on how many (the least distance over rotations is taken in rotation order: the first wins a tie).
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius = 0);
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit, const std::vector<Candidate>& picks,
