@@ -215,7 +215,7 @@ seal, as the cell's air-flow sensor tells it.)doc")
       .def("feedback", &Agent::Feedback, py::arg("sealed"), "What the last action's suction reported");
 
   m.def("set_threads", &nn::SetThreads, py::arg("threads") = 0,
-        "libtorch's threads for everything that follows: > 0 exactly, 0 = OMP_NUM_THREADS or every core; returns the number in use");
+        "libtorch's threads for everything that follows: > 0 exactly, 0 = OMP_NUM_THREADS, else every core the process may use; returns the number in use");
 }
 
 }  // namespace form2fit::python
