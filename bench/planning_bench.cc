@@ -107,7 +107,9 @@ void BM_PlanForward(benchmark::State& state) {
     if (stage == 2) benchmark::DoNotOptimize(in.model.ObjectDescriptors(object).data.data());
     if (stage == 3) benchmark::DoNotOptimize(in.model.KitDescriptors(kit).rotations.size());
   }
-  state.SetLabel(fmt::format("{}: {}", in.kit_name, kNames[stage]));
+  const nn::KitDescriptorSet kit_set = in.model.KitDescriptors(kit);
+  const std::string window = fmt::format(" ({} x {} pixels, {} rotations)", kit_set.window.size, kit_set.window.size, kit_set.rotations.size());
+  state.SetLabel(fmt::format("{}: {}{}", in.kit_name, kNames[stage], stage == 3 ? window : ""));
 }
 BENCHMARK(BM_PlanForward)->ArgsProduct({{0, 1}, {0, 1, 2, 3}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
