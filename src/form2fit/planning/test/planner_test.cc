@@ -41,22 +41,78 @@ nn::KitDescriptorSet FieldKit(int R, int S, const Eigen::Vector2d& centre, int d
   return kit;
 }
 
+/// A kit stream of R random rotation images of S x S pixels (RandomMap), its window centred at
+/// `centre`.
+nn::KitDescriptorSet RandomKit(int R, int S, const Eigen::Vector2d& centre, int dim, std::mt19937& gen) {
+  nn::KitDescriptorSet kit;
+  kit.window.centre = centre;
+  kit.window.size = S;
+  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  return kit;
+}
+
+/// The pixel of rotation k's image that kit-half pixel `place` (its centre) maps to.
+Eigen::Vector2i RotatedPixel(const nn::KitDescriptorSet& kit, const Eigen::Vector2i& place, int k) {
+  const int R = static_cast<int>(kit.rotations.size()), S = kit.window.size;
+  const Eigen::Vector2d u = nn::RotatePoint(kit.window.ToWindow(place.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
+  return {static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y()))};
+}
+
+/// The object patch's distance by its definition: the mean over the offsets `pick_row` weighs of
+/// squared descriptor distances between the object at pick + offset and rotation image `kit` at
+/// centre + offset, a kit pixel off the image reading as the zero descriptor (counted in
+/// `off_image`).
+double PatchMeanSquaredDistance(const nn::DescriptorMap& object, const nn::DescriptorMap& kit, const Eigen::Vector2i& pick,
+                                const Eigen::Vector2i& centre, const PatchWeights& patch, Eigen::Index pick_row, int& off_image) {
+  double sum = 0, n = 0;
+  off_image = 0;
+  for (size_t o = 0; o < patch.offsets.size(); ++o) {
+    if (patch.weights(pick_row, static_cast<Eigen::Index>(o)) == 0) continue;
+    const Eigen::Vector2i a = pick + patch.offsets[o], b = centre + patch.offsets[o];
+    const bool inside = b.x() >= 0 && b.x() < kit.rows && b.y() >= 0 && b.y() < kit.cols;
+    off_image += !inside;
+    for (int x = 0; x < object.dim; ++x) sum += std::pow(object.at(a.x(), a.y())[x] - (inside ? kit.at(b.x(), b.y())[x] : 0.f), 2);
+    n += 1;
+  }
+  return sum / n;
+}
+
+/// OMP_NUM_THREADS (the planner's InferenceThreads) set for the scope, restored after.
+class ScopedOmpThreads {
+ public:
+  explicit ScopedOmpThreads(const char* threads) {
+    const char* now = std::getenv("OMP_NUM_THREADS");
+    had_ = now != nullptr;
+    if (had_) saved_ = now;
+    setenv("OMP_NUM_THREADS", threads, 1);
+  }
+  ~ScopedOmpThreads() {
+    if (had_) {
+      setenv("OMP_NUM_THREADS", saved_.c_str(), 1);
+    } else {
+      unsetenv("OMP_NUM_THREADS");
+    }
+  }
+  ScopedOmpThreads(const ScopedOmpThreads&) = delete;
+  ScopedOmpThreads& operator=(const ScopedOmpThreads&) = delete;
+
+ private:
+  bool had_ = false;
+  std::string saved_;
+};
+
 TEST(Planner, TheMatchingPairAndRotationWin) {
   std::mt19937 gen(4);
   const int rows = 24, cols = 16, dim = 8, R = 20, S = 20;
   const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {12, 9};  // a window of the kit half centred off the half's centre
-  kit.window.size = S;
-  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  nn::KitDescriptorSet kit = RandomKit(R, S, {12, 9}, dim, gen);  // a window centred off the half's centre
   std::vector<Candidate> picks, places;
   for (int i = 0; i < 10; ++i) picks.push_back({Eigen::Vector2i(2 + i, 3 + i % 5), 0.9f});
   for (int j = 0; j < 12; ++j) places.push_back({Eigen::Vector2i(8 + j % 6, 5 + j / 6), 0.8f});
   // The object pixel of pick 7 appears in rotation 13's image where place 4 moved.
   const int k_true = 13, i_true = 7, j_true = 4;
-  const Eigen::Vector2d u =
-      nn::RotatePoint(kit.window.ToWindow(places[j_true].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k_true, R), S, S);
-  Set(kit.rotations[k_true], static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())), object.at(picks[i_true].pixel.x(), picks[i_true].pixel.y()));
+  const Eigen::Vector2i u = RotatedPixel(kit, places[j_true].pixel, k_true);
+  Set(kit.rotations[k_true], u.x(), u.y(), object.at(picks[i_true].pixel.x(), picks[i_true].pixel.y()));
   const MatchResult m = MatchCandidates(object, kit, picks, places);
   EXPECT_EQ(m.pick, i_true);
   EXPECT_EQ(m.place, j_true);
@@ -68,27 +124,17 @@ TEST(Planner, RotationsSpreadOverThreadsGiveWhatOneThreadGivesTiesToTheFirst) {
   std::mt19937 gen(6);
   const int rows = 24, cols = 16, dim = 8, R = 7, S = 20;
   const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {10.5, 10.5};  // the place's centre is the window's: every turn keeps it at pixel (10, 10)
-  kit.window.size = S;
-  // Rotations 2 and 5 hold the pick's descriptor at that pixel: a tie the lower rotation must win
-  // on any number of threads.
-  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  // The place's centre is the window's: every turn keeps it at pixel (10, 10). Rotations 2 and 5
+  // hold the pick's descriptor there: a tie the lower rotation must win on any number of threads.
+  nn::KitDescriptorSet kit = RandomKit(R, S, {10.5, 10.5}, dim, gen);
   std::vector<Candidate> picks, places;
   for (int i = 0; i < 6; ++i) picks.push_back({Eigen::Vector2i(3 + i, 2 + i), 0.9f});
   places.push_back({Eigen::Vector2i(10, 10), 0.8f});
   for (const int k : {2, 5}) Set(kit.rotations[k], 10, 10, object.at(picks[3].pixel.x(), picks[3].pixel.y()));
-  const char* saved = std::getenv("OMP_NUM_THREADS");
-  const std::string old = saved ? saved : "";
   std::vector<MatchResult> results;
   for (const char* threads : {"1", "2", "7"}) {
-    setenv("OMP_NUM_THREADS", threads, 1);
+    const ScopedOmpThreads scoped(threads);
     results.push_back(MatchCandidates(object, kit, picks, places));
-  }
-  if (saved) {
-    setenv("OMP_NUM_THREADS", old.c_str(), 1);
-  } else {
-    unsetenv("OMP_NUM_THREADS");
   }
   for (const MatchResult& m : results) {
     EXPECT_EQ(m.rotation, 2);
@@ -103,18 +149,14 @@ TEST(Planner, VectorisedDistancesEqualThePairByPairDefinition) {
   std::mt19937 gen(9);
   const int rows = 20, cols = 14, dim = 5, R = 4, S = 18;
   const nn::DescriptorMap object = RandomMap(rows, cols, dim, gen);
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {10, 6};
-  kit.window.size = S;
-  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  const nn::KitDescriptorSet kit = RandomKit(R, S, {10, 6}, dim, gen);
   std::vector<Candidate> picks = {{{1, 1}, 1}, {{5, 7}, 1}, {{19, 13}, 1}}, places = {{{0, 0}, 1}, {{10, 7}, 1}, {{19, 0}, 1}};
   const MatchResult m = MatchCandidates(object, kit, picks, places);
   for (int k = 0; k < R; ++k)
     for (size_t i = 0; i < picks.size(); ++i)
       for (size_t j = 0; j < places.size(); ++j) {
-        const Eigen::Vector2d u =
-            nn::RotatePoint(kit.window.ToWindow(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
-        const int r = static_cast<int>(std::floor(u.x())), c = static_cast<int>(std::floor(u.y()));
+        const Eigen::Vector2i u = RotatedPixel(kit, places[j].pixel, k);
+        const int r = u.x(), c = u.y();
         const float got = m.distances[k](static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
         if (r < 0 || r >= S || c < 0 || c >= S) {
           EXPECT_TRUE(std::isinf(got));
@@ -155,10 +197,7 @@ TEST(Planner, ObjectPatchDistanceIsTheWeightedMeanOfSquaredDistances) {
   std::mt19937 gen(21);
   const int dim = 4, R = 3, S = 16;
   const nn::DescriptorMap object = RandomMap(14, 14, dim, gen);
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {8, 8};
-  kit.window.size = S;
-  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  const nn::KitDescriptorSet kit = RandomKit(R, S, {8, 8}, dim, gen);
   cv::Mat regions = cv::Mat::zeros(14, 14, CV_32SC1);
   regions(cv::Rect(3, 3, 7, 6)).setTo(1);
   const std::vector<Candidate> picks = {{{5, 5}, 1}}, places = {{{7, 8}, 1}, {{4, 9}, 1}};
@@ -166,19 +205,11 @@ TEST(Planner, ObjectPatchDistanceIsTheWeightedMeanOfSquaredDistances) {
   const MatchResult m = MatchCandidates(object, kit, picks, places, patch);
   for (int k = 0; k < R; ++k)
     for (size_t j = 0; j < places.size(); ++j) {
-      const Eigen::Vector2d u =
-          nn::RotatePoint(kit.window.ToWindow(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
-      const Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
-      double sum = 0, n = 0;
-      for (size_t o = 0; o < patch.offsets.size(); ++o) {
-        if (patch.weights(0, static_cast<Eigen::Index>(o)) == 0) continue;
-        const Eigen::Vector2i a = picks[0].pixel + patch.offsets[o], b = c + patch.offsets[o];
-        ASSERT_TRUE(b.x() >= 0 && b.x() < S && b.y() >= 0 && b.y() < S);
-        for (int x = 0; x < dim; ++x) sum += std::pow(object.at(a.x(), a.y())[x] - kit.rotations[k].at(b.x(), b.y())[x], 2);
-        n += 1;
-      }
-      EXPECT_GT(n, 10);
-      EXPECT_NEAR(m.distances[k](0, static_cast<Eigen::Index>(j)), sum / n, 1e-3) << k << " " << j;
+      int off_image = 0;
+      const double expected = PatchMeanSquaredDistance(object, kit.rotations[k], picks[0].pixel, RotatedPixel(kit, places[j].pixel, k), patch, 0, off_image);
+      ASSERT_EQ(off_image, 0) << "the whole patch on the image";
+      EXPECT_GT(patch.weights.row(0).sum(), 10);
+      EXPECT_NEAR(m.distances[k](0, static_cast<Eigen::Index>(j)), expected, 1e-3) << k << " " << j;
     }
 }
 
@@ -188,45 +219,26 @@ TEST(Planner, ObjectPatchOffsetsOffTheKitImageCountAsZeroDescriptorsOnAnyNumberO
   std::mt19937 gen(23);
   const int dim = 4, R = 4, S = 12;
   const nn::DescriptorMap object = RandomMap(14, 14, dim, gen);
-  nn::KitDescriptorSet kit;
-  kit.window.centre = {6.5, 6.5};
-  kit.window.size = S;  // window pixel = half pixel + (-0.5, -0.5): place (1, 1)'s centre is at (1, 1) of the image
-  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
+  // Window pixel = half pixel + (-0.5, -0.5): place (1, 1)'s centre is at (1, 1) of the image.
+  const nn::KitDescriptorSet kit = RandomKit(R, S, {6.5, 6.5}, dim, gen);
   cv::Mat regions = cv::Mat::zeros(14, 14, CV_32SC1);
   regions(cv::Rect(2, 2, 9, 9)).setTo(1);
   const std::vector<Candidate> picks = {{{6, 6}, 1}}, places = {{{1, 1}, 1}, {{6, 6}, 1}};
   const PatchWeights patch = ObjectPatch(picks, regions, 4, 2);
-  const char* saved = std::getenv("OMP_NUM_THREADS");
-  const std::string old = saved ? saved : "";
   for (const char* threads : {"1", "3"}) {
-    setenv("OMP_NUM_THREADS", threads, 1);
+    const ScopedOmpThreads scoped(threads);
     const MatchResult m = MatchCandidates(object, kit, picks, places, patch);
     for (int k = 0; k < R; ++k)
       for (size_t j = 0; j < places.size(); ++j) {
-        const Eigen::Vector2d u =
-            nn::RotatePoint(kit.window.ToWindow(places[j].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, R), S, S);
-        const Eigen::Vector2i c(static_cast<int>(std::floor(u.x())), static_cast<int>(std::floor(u.y())));
+        const Eigen::Vector2i c = RotatedPixel(kit, places[j].pixel, k);
         ASSERT_TRUE(c.x() >= 0 && c.x() < S && c.y() >= 0 && c.y() < S);
-        double sum = 0, n = 0;
         int off_image = 0;
-        for (size_t o = 0; o < patch.offsets.size(); ++o) {
-          if (patch.weights(0, static_cast<Eigen::Index>(o)) == 0) continue;
-          const Eigen::Vector2i a = picks[0].pixel + patch.offsets[o], b = c + patch.offsets[o];
-          const bool inside = b.x() >= 0 && b.x() < S && b.y() >= 0 && b.y() < S;
-          off_image += !inside;
-          for (int x = 0; x < dim; ++x) sum += std::pow(object.at(a.x(), a.y())[x] - (inside ? kit.rotations[k].at(b.x(), b.y())[x] : 0.f), 2);
-          n += 1;
-        }
+        const double expected = PatchMeanSquaredDistance(object, kit.rotations[k], picks[0].pixel, c, patch, 0, off_image);
         if (j == 0) {
           EXPECT_GT(off_image, 3) << "turn " << k;
         }
-        EXPECT_NEAR(m.distances[k](0, static_cast<Eigen::Index>(j)), sum / n, 1e-3) << threads << " threads, turn " << k << ", place " << j;
+        EXPECT_NEAR(m.distances[k](0, static_cast<Eigen::Index>(j)), expected, 1e-3) << threads << " threads, turn " << k << ", place " << j;
       }
-  }
-  if (saved) {
-    setenv("OMP_NUM_THREADS", old.c_str(), 1);
-  } else {
-    unsetenv("OMP_NUM_THREADS");
   }
 }
 
