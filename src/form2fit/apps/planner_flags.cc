@@ -69,6 +69,10 @@ void PlannerFlags::Add(CLI::App* app, bool all) {
   add(app->add_option("--shape-min-hole", given_.shape.min_hole,
                       "Planner finish: other turns only where the hole has at least this many cells per footprint cell (default 0: off)"),
       [this](planning::PlannerOptions& o) { o.shape.min_hole = given_.shape.min_hole; });
+  add(app->add_option("--shape-max-hole", given_.shape.max_hole,
+                      fmt::format("Planner finish: other turns only where the hole has fewer than this many cells per footprint cell (default {:g}; 0: no bound)",
+                                  d.shape.max_hole)),
+      [this](planning::PlannerOptions& o) { o.shape.max_hole = given_.shape.max_hole; });
   add(app->add_option("--shape-turns", given_.shape.turns,
                       fmt::format("Planner finish: also tries the other of N evenly spaced turns (default {}; 2: the half turn; 1: none)", d.shape.turns)),
       [this](planning::PlannerOptions& o) { o.shape.turns = given_.shape.turns; });

@@ -215,6 +215,7 @@ Json PlannerOptionsJson(const planning::PlannerOptions& p) {
           {"shape_margin_mm", p.shape.turn_margin * 1e3},
           {"shape_half_turn_margin_mm", p.shape.half_turn_margin * 1e3},
           {"shape_min_hole", p.shape.min_hole},
+          {"shape_max_hole", p.shape.max_hole},
           {"pick_min_height_mm", p.pick_min_height * 1e3},
           {"pick_flat_radius_mm", p.pick_flat_radius * 1e3},
           {"pick_flat_fallback_radius_mm", p.pick_flat_fallback_radius * 1e3},

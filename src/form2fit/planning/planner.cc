@@ -490,6 +490,7 @@ void PlannerOptions::Validate() const {
   if (!(shape.half_turn_margin >= 0))
     throw InputError(fmt::format("--shape-half-turn-margin-mm: must be >= 0, got {}", shape.half_turn_margin * 1e3));
   if (!(shape.min_hole >= 0)) throw InputError(fmt::format("--shape-min-hole: must be >= 0, got {}", shape.min_hole));
+  if (!(shape.max_hole >= 0)) throw InputError(fmt::format("--shape-max-hole: must be >= 0, got {}", shape.max_hole));
   if (shape.turns < 1) throw InputError(fmt::format("--shape-turns: must be >= 1, got {}", shape.turns));
 }
 

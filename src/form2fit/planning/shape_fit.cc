@@ -200,9 +200,11 @@ ShapeFit FitShape(const std::vector<Eigen::Vector2d>& footprint, const Eigen::Ve
   Pose best = scorer.Fit(planned, o);
   out.fitted_score = best.score;
   out.hole_to_footprint = holes.PerFootprintCell(footprint, p, best, ws);
-  // A footprint deep inside the hole everywhere (an upper layer's wide cavity), or a hole seen
-  // smaller than the object, tells nothing from the walls: the descriptors' turn stands.
-  if (o.turns > 1 && best.score < o.informative * o.saturation && (o.min_hole <= 0 || out.hole_to_footprint >= o.min_hole)) {
+  // A footprint deep inside the hole everywhere, a hole much wider than the footprint (an upper
+  // layer's cavity), or one seen smaller than the object, tells nothing from the walls: the
+  // descriptors' turn stands.
+  const bool hole_informs = (o.min_hole <= 0 || out.hole_to_footprint >= o.min_hole) && (o.max_hole <= 0 || out.hole_to_footprint < o.max_hole);
+  if (o.turns > 1 && best.score < o.informative * o.saturation && hole_informs) {
     // The other turns, each about the footprint's centroid so that the body lands where it was
     // planned to; each screened coarsely over its share of the circle. The best of them and the
     // half turn are refined; one is taken when it beats the plan's by its margin.

@@ -65,6 +65,12 @@ struct ShapeFitOptions {
   /// connected recess) has at least this many cells per footprint cell (tried for the
   /// deodorants' upper layer, not kept: docs/RESULTS.md). 0: off (the default).
   double min_hole = 0;
+  /// Other turns are tried only where that hole has fewer than this many cells per footprint
+  /// cell: in a wider one (the deodorants' upper layer, where the recess is the gaps between and
+  /// over the objects below, 1.9-3.8 cells per footprint cell) a turned footprint finds room
+  /// anywhere, and every turn the fit took there was wrong (26 of 26, tuning seeds 11-16,
+  /// docs/RESULTS.md, issue 13, nineteenth step). 0: no bound.
+  double max_hole = 1.6;
 };
 
 /// A hole as a field over the kit half: signed distance (metres) to the edge of the cells below

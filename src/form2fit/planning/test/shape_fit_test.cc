@@ -152,6 +152,31 @@ TEST(ShapeFit, OtherTurnsAreTriedOnlyInAHoleAtLeastTheFootprintsSizeWhenAsked) {
   EXPECT_GT(wide.hole_to_footprint, 8);
 }
 
+TEST(ShapeFit, AHoleMuchWiderThanTheFootprintKeepsThePlansTurn) {
+  // A hole 50 x 100 mm and a 60 x 30 mm footprint planned along its short side: its ends stand on
+  // the rim, while turned a quarter it would lie deep inside. The hole holds 2.8 footprints, more
+  // than max_hole: a turned footprint finds room anywhere in such a cavity (the deodorants' upper
+  // layer), so the plan's turn stands; without the bound the fit turns it.
+  Cell cell;
+  cell.Fill(Place(Rectangle(0.16, 0.12), -0.23, 0, 0), 0.020);
+  cell.Fill(Place(Rectangle(0.05, 0.10), -0.23, 0, 0), 0.010);
+  const std::vector<Eigen::Vector2d> object = cell.Footprint(Place(Rect(0), 0.2, 0, 0));
+  const Eigen::Vector2d p(0.2, 0), q(-0.23, 0);
+  const ShapeFit kept = FitShape(object, p, 0, q, cell.Kit(), cell.ws);
+  ASSERT_TRUE(kept.valid);
+  EXPECT_GT(kept.hole_to_footprint, ShapeFitOptions{}.max_hole);
+  EXPECT_NEAR(kept.hole_to_footprint, 2.78, 0.15);
+  EXPECT_FALSE(kept.turned);
+  EXPECT_LT(std::abs(geometry::WrapAngle(kept.theta)), 20 * kDeg);  // refined near the plan's turn, not a quarter off
+  ShapeFitOptions unbounded;
+  unbounded.max_hole = 0;
+  const ShapeFit turned = FitShape(object, p, 0, q, cell.Kit(), cell.ws, unbounded);
+  ASSERT_TRUE(turned.valid);
+  EXPECT_TRUE(turned.turned);
+  EXPECT_LT(std::abs(std::remainder(turned.theta - M_PI / 2, M_PI)), 2 * kDeg);
+  EXPECT_GT(turned.score, kept.score);
+}
+
 TEST(ShapeFit, TakesTheHalfTurnWhenTheOutlineTellsAndOnlyThen) {
   const OneHole tee([](double g) { return Tee(g); });
   const ShapeFit f = FitShape(tee.Object(), tee.p(), tee.theta() + M_PI + 5 * kDeg, tee.q(), tee.Kit(), tee.ws);
