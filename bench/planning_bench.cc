@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/planning/planner.h"
+#include "form2fit/planning/row_dots.h"
 #include "form2fit/common/memory.h"
 #include "form2fit/common/random.h"
 #include "form2fit/nn/model.h"
@@ -49,6 +50,30 @@ void BM_PlannerMatchCandidates(benchmark::State& state) {
 // {candidates, descriptor length, patch radius (0: single pixels; the planner's default is 6)}
 BENCHMARK(BM_PlannerMatchCandidates)->Args({100, 16, 0})->Args({100, 64, 0})->Args({400, 16, 0})->Args({100, 16, 6})->Args({400, 16, 6})
     ->Unit(benchmark::kMillisecond);
+
+/// The planner's product alone at a fruits plan's size (30 picks x 85 patch offsets x 16, against
+/// 400 places) on one thread: range(0) 0 Eigen's product (the baseline x86-64 build), 1 the AVX2 +
+/// FMA kernel (skipped on a CPU without them).
+void BM_RowDots(benchmark::State& state) {
+  std::mt19937 gen(2);
+  std::normal_distribution<float> g(0.f, 1.f);
+  const int m = 30, n = 400, k = 85 * 16;
+  std::vector<float> a(static_cast<size_t>(m) * k), b(static_cast<size_t>(n) * k), out(static_cast<size_t>(m) * n);
+  for (float& x : a) x = g(gen);
+  for (float& x : b) x = g(gen);
+  const bool avx2 = state.range(0) == 1;
+  if (avx2 && !RowDotsUsesAvx2()) {
+    state.SkipWithError("no AVX2 and FMA on this CPU");
+    return;
+  }
+  for (auto _ : state) {
+    (avx2 ? RowDotsAvx2 : RowDotsPortable)(a.data(), m, b.data(), n, k, out.data());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetLabel(fmt::format("{} x {} x {}, {}", m, n, k, avx2 ? "AVX2 + FMA" : "Eigen"));
+  state.counters["GMAC/s"] = benchmark::Counter(static_cast<double>(m) * n * k, benchmark::Counter::kIsIterationInvariantRate, benchmark::Counter::kIs1000);
+}
+BENCHMARK(BM_RowDots)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace form2fit::planning

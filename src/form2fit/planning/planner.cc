@@ -11,6 +11,7 @@
 #include "form2fit/common/threads.h"
 #include "form2fit/nn/inputs.h"
 #include "form2fit/planning/pose_estimate.h"
+#include "form2fit/planning/row_dots.h"
 #include "form2fit/perception/heightmap_cues.h"
 #include "form2fit/planning/shape_fit.h"
 
@@ -385,7 +386,10 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       for (size_t u = 0; u < U; ++u)
         b2.row(static_cast<Eigen::Index>(u)) =
             B_all.middleCols(static_cast<Eigen::Index>(u) * dim, dim).rowwise().squaredNorm().transpose();
-      d = (-2.f * (A_weighted * B_all.transpose())).colwise() + weighted_a2;
+      Eigen::MatrixXf dots(A_weighted.rows(), B_all.rows());
+      RowDots(A_weighted.data(), static_cast<int>(A_weighted.rows()), B_all.data(), static_cast<int>(B_all.rows()),
+              static_cast<int>(B_all.cols()), dots.data());
+      d = (-2.f * dots).colwise() + weighted_a2;
       d += W_used * b2;
       d = d.cwiseMax(0.f);
     } else {

@@ -146,6 +146,8 @@ struct MatchResult {
 };
 /// The rotations are spread over common/threads.h InferenceThreads(); the result does not depend
 /// on how many (the least distance over rotations is taken in rotation order: the first wins a tie).
+/// A squared patch's products run on planning/row_dots.h (AVX2 and FMA where the CPU has them), so
+/// distances agree across CPUs to float rounding, not bit for bit.
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit,
                             const std::vector<Candidate>& picks, const std::vector<Candidate>& places, int patch_radius = 0);
 MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescriptorSet& kit, const std::vector<Candidate>& picks,
