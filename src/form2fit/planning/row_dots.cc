@@ -46,6 +46,15 @@ __attribute__((target("avx2,fma"))) inline float Dot(const float* a, const float
   return s;
 }
 
+/// Eight floats of one object row (at a) times those of three kit rows, added to its three
+/// accumulators.
+__attribute__((target("avx2,fma"))) inline void Row3(const float* a, __m256 x0, __m256 x1, __m256 x2, __m256& c0, __m256& c1, __m256& c2) {
+  const __m256 y = _mm256_loadu_ps(a);
+  c0 = _mm256_fmadd_ps(y, x0, c0);
+  c1 = _mm256_fmadd_ps(y, x1, c1);
+  c2 = _mm256_fmadd_ps(y, x2, c2);
+}
+
 /// Rows a, a + k, a + 2k, a + 3k against rows b, b + k and b + 2k over [t0, t1): twelve
 /// accumulators and seven loads per 8 floats, within the 16 vector registers; added to
 /// out[i + j m].
@@ -58,22 +67,10 @@ __attribute__((target("avx2,fma"))) inline void Block4x3(const float* a, const f
   int t = t0;
   for (; t + 8 <= t1; t += 8) {
     const __m256 x0 = _mm256_loadu_ps(b0 + t), x1 = _mm256_loadu_ps(b1 + t), x2 = _mm256_loadu_ps(b2 + t);
-    __m256 y = _mm256_loadu_ps(a0 + t);
-    c00 = _mm256_fmadd_ps(y, x0, c00);
-    c01 = _mm256_fmadd_ps(y, x1, c01);
-    c02 = _mm256_fmadd_ps(y, x2, c02);
-    y = _mm256_loadu_ps(a1 + t);
-    c10 = _mm256_fmadd_ps(y, x0, c10);
-    c11 = _mm256_fmadd_ps(y, x1, c11);
-    c12 = _mm256_fmadd_ps(y, x2, c12);
-    y = _mm256_loadu_ps(a2 + t);
-    c20 = _mm256_fmadd_ps(y, x0, c20);
-    c21 = _mm256_fmadd_ps(y, x1, c21);
-    c22 = _mm256_fmadd_ps(y, x2, c22);
-    y = _mm256_loadu_ps(a3 + t);
-    c30 = _mm256_fmadd_ps(y, x0, c30);
-    c31 = _mm256_fmadd_ps(y, x1, c31);
-    c32 = _mm256_fmadd_ps(y, x2, c32);
+    Row3(a0 + t, x0, x1, x2, c00, c01, c02);
+    Row3(a1 + t, x0, x1, x2, c10, c11, c12);
+    Row3(a2 + t, x0, x1, x2, c20, c21, c22);
+    Row3(a3 + t, x0, x1, x2, c30, c31, c32);
   }
   const float* rows[4] = {a0, a1, a2, a3};
   const float* cols[3] = {b0, b1, b2};
