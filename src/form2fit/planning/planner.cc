@@ -386,10 +386,10 @@ MatchResult MatchCandidates(const nn::DescriptorMap& object, const nn::KitDescri
       for (size_t u = 0; u < U; ++u)
         b2.row(static_cast<Eigen::Index>(u)) =
             B_all.middleCols(static_cast<Eigen::Index>(u) * dim, dim).rowwise().squaredNorm().transpose();
-      Eigen::MatrixXf dots(A_weighted.rows(), B_all.rows());
+      // The products straight into d (picks x places, column-major), then scaled in place.
       RowDots(A_weighted.data(), static_cast<int>(A_weighted.rows()), B_all.data(), static_cast<int>(B_all.rows()),
-              static_cast<int>(B_all.cols()), dots.data());
-      d = (-2.f * dots).colwise() + weighted_a2;
+              static_cast<int>(B_all.cols()), d.data());
+      d = (-2.f * d).colwise() + weighted_a2;
       d += W_used * b2;
       d = d.cwiseMax(0.f);
     } else {
