@@ -242,6 +242,7 @@ Json ConfigJson(const AddAucOptions& opt) {
           {"seed", opt.seed},
           {"max_threshold_m", kAddMaxThreshold},
           {"form2fit_ransac_threshold_mm", opt.pose.ransac.inlier_threshold * 1e3},
+          {"form2fit_consensus", opt.pose.consensus == planning::RotationConsensus::kDistanceThenVotes ? "distance_then_votes" : "translation_votes"},
           {"orb_features", opt.orb.features},
           {"orb_upsample", opt.orb.upsample},
           {"orb_canonical_views", opt.orb.canonical_views},

@@ -65,22 +65,22 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
   if (obj_px.empty() || hole_px.empty() || kit.rotations.empty()) return out;
 
   // All object x hole pixel distances at every rotation, as the planner computes them. Each
-  // object pixel's nearest hole pixel in rotation k's image votes for the translation between
-  // the object image and that image; at the right rotation the matches agree on one translation
-  // (the object is the turned hole, shifted), at wrong ones they scatter. The consensus rotation
-  // has the most votes within one pixel of its best translation (ties: the lower mean distance).
+  // object pixel's nearest hole pixel in rotation k's image gives the rotation's mean distance
+  // and votes for the translation between the object image and that image; at the right rotation
+  // the matches agree on one translation (the object is the turned hole, shifted), at wrong ones
+  // they scatter, unless the object is compact enough that any turn's matches agree.
   const MatchResult m = MatchCandidates(object, kit, obj_px, hole_px, 0);
   const int R = static_cast<int>(kit.rotations.size());
   out.rotation_cost.assign(R, std::numeric_limits<double>::infinity());
   out.rotation_votes.assign(R, 0);
-  std::vector<Eigen::Index> best_hole;
+  std::vector<std::vector<Eigen::Index>> nearest(R);
   for (int k = 0; k < R; ++k) {
     const Eigen::MatrixXf& d = m.distances[k];
     const nn::DescriptorMap& kit_k = kit.rotations[k];
     const double angle = nn::RotationAngle(k, R);
     double sum = 0;
     int count = 0;
-    std::vector<Eigen::Index> nearest(obj_px.size(), -1);
+    nearest[k].assign(obj_px.size(), -1);
     std::map<std::pair<int, int>, int> votes;
     for (Eigen::Index i = 0; i < d.rows(); ++i) {
       Eigen::Index j;
@@ -88,7 +88,7 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
       if (!std::isfinite(v)) continue;
       sum += v;
       ++count;
-      nearest[static_cast<size_t>(i)] = j;
+      nearest[k][static_cast<size_t>(i)] = j;
       const Eigen::Vector2d u = nn::RotatePoint(kit.window.ToWindow(hole_px[static_cast<size_t>(j)].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5)),
                                                 angle, kit_k.rows, kit_k.cols);
       const Eigen::Vector2d shift = u - (obj_px[static_cast<size_t>(i)].pixel.cast<double>() + Eigen::Vector2d(0.5, 0.5));
@@ -107,14 +107,31 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
       best_votes = std::max(best_votes, around);
     }
     out.rotation_votes[k] = best_votes;
-    const bool better = out.rotation < 0 || best_votes > out.rotation_votes[out.rotation] ||
-                        (best_votes == out.rotation_votes[out.rotation] && out.rotation_cost[k] < out.rotation_cost[out.rotation]);
-    if (better) {
-      out.rotation = k;
-      best_hole = nearest;
+  }
+  // More votes, ties the lower mean distance; and the other way round.
+  auto more_votes = [&](int a, int b) {
+    return out.rotation_votes[a] > out.rotation_votes[b] ||
+           (out.rotation_votes[a] == out.rotation_votes[b] && out.rotation_cost[a] < out.rotation_cost[b]);
+  };
+  auto nearer = [&](int a, int b) {
+    return out.rotation_cost[a] < out.rotation_cost[b] ||
+           (out.rotation_cost[a] == out.rotation_cost[b] && out.rotation_votes[a] > out.rotation_votes[b]);
+  };
+  std::vector<int> scored;  // rotations with a match (a finite mean distance)
+  for (int k = 0; k < R; ++k)
+    if (std::isfinite(out.rotation_cost[k])) scored.push_back(k);
+  if (scored.empty()) return out;
+  if (options.consensus == RotationConsensus::kTranslationVotes) {
+    out.rotation = *std::min_element(scored.begin(), scored.end(), more_votes);
+  } else {
+    const int way = *std::min_element(scored.begin(), scored.end(), nearer);
+    out.rotation = way;
+    for (int step : {-1, 1}) {
+      const int k = (way + step + R) % R;
+      if (std::isfinite(out.rotation_cost[k]) && more_votes(k, out.rotation)) out.rotation = k;
     }
   }
-  if (out.rotation < 0) return out;
+  const std::vector<Eigen::Index>& best_hole = nearest[out.rotation];
 
   // Matches in W (metres): network pixel centres -> heightmap cells -> the workspace plane.
   auto to_w = [&](const Eigen::Vector2i& px, int col0) {

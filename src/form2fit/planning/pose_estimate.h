@@ -1,9 +1,12 @@
 #pragma once
 /// Form2Fit's object-to-kit pose from its descriptors (the paper's ADD benchmark, Table I): every
 /// object pixel is matched to its nearest hole pixel in descriptor space in each of the kit
-/// stream's rotations; the consensus rotation is the one whose matches agree best on a single
-/// shift between the object image and the rotated kit image (a vote); its matches give a rigid transform in the plane (RANSAC over two-point samples, then least squares
-/// on the inliers), lifted to 3D with the heights of the heightmap (the rigid fit: geometry/rigid_fit.h).
+/// stream's rotations; the consensus rotation is found in two stages: the rotation whose matches
+/// are nearest on average in descriptor space says which way round the object goes, and among it
+/// and its two neighbouring rotations the one whose matches agree best on a single shift between
+/// the object image and the rotated kit image (a vote) gives the bin. Its matches give a rigid
+/// transform in the plane (RANSAC over two-point samples, then least squares on the inliers),
+/// lifted to 3D with the heights of the heightmap (the rigid fit: geometry/rigid_fit.h).
 
 #include <cstdint>
 #include <vector>
@@ -20,8 +23,22 @@
 
 namespace form2fit::planning {
 
+/// How the consensus rotation is chosen among the kit stream's rotations.
+enum class RotationConsensus {
+  /// The lowest mean distance from each object pixel to its nearest hole pixel picks a rotation;
+  /// the most votes among it and its two neighbours pick the bin (ties: the lower mean distance).
+  kDistanceThenVotes,
+  /// The most matches agreeing (within a pixel) on the rotation's best shift, over all rotations
+  /// (ties: the lower mean distance). The rule before the twentieth step of issue 13: on a compact
+  /// object (a lemon) nearly every match agrees at the half turn too, the vote saturates and the
+  /// half turn wins often; the mean distance tells the two apart, the vote tells neighbouring
+  /// bins apart better (an elongated box's matches one bin off scatter along its length).
+  kTranslationVotes,
+};
+
 struct PoseEstimateOptions {
   geometry::RansacOptions ransac;  ///< inlier threshold in metres.
+  RotationConsensus consensus = RotationConsensus::kDistanceThenVotes;
   /// Match only every stride-th object pixel in each direction (network pixels), to bound the cost.
   int stride = 1;
 };

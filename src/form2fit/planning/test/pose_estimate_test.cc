@@ -15,55 +15,133 @@ namespace {
 
 using testing::RandomMap;
 
-// Descriptors in which an 8 x 5 pixel object, turned by a quarter turn, matches a hole in the
-// kit stream's rotation 5 (90 degrees); every other descriptor is random.
-TEST(EstimatePose, FindsThePlantedRotationAndTransform) {
-  const geometry::Workspace ws;
-  const int ds = 2, dim = 8, R = 20, S = 100, k_true = 5;
-  const int half = ws.half_cols(), rows_n = ws.rows() / ds, obj_cols_n = (ws.cols() - half) / ds;
-  std::mt19937 gen(11);
-  const nn::DescriptorMap object = RandomMap(rows_n, obj_cols_n, dim, gen);
+constexpr int kDs = 2, kDim = 8, kRotations = 20, kWindow = 100;
+const Eigen::Vector2i kHoleCorner(80, 40), kHoleSize(8, 5);
+
+// An 8 x 5 pixel object (network pixels) in the object half that looks like an 8 x 5 hole in the
+// kit half turned a quarter counter-clockwise; every descriptor random until planted.
+struct PoseScene {
+  geometry::Workspace ws;
+  std::mt19937 gen{11};
+  nn::DescriptorMap object;
   nn::KitDescriptorSet kit;
-  kit.window.centre = {90, 58};
-  kit.window.size = S;
-  for (int k = 0; k < R; ++k) kit.rotations.push_back(RandomMap(S, S, dim, gen));
-  cv::Mat object_mask = cv::Mat::zeros(ws.rows(), ws.cols() - half, CV_8UC1), hole_mask = cv::Mat::zeros(ws.rows(), half, CV_8UC1);
-  const Eigen::Vector2i hole_corner(80, 40), object_centre(100, 60);
-  std::vector<std::pair<Eigen::Vector2i, Eigen::Vector2i>> pairs;  // (object px, hole px)
-  for (int dr = 0; dr < 8; ++dr)
-    for (int dc = 0; dc < 5; ++dc) {
-      const Eigen::Vector2i h = hole_corner + Eigen::Vector2i(dr, dc);
-      // The object looks like the hole turned a quarter counter-clockwise in (x = col, y = row):
-      // (x, y) -> (-y, x).
-      const Eigen::Vector2i o = object_centre + Eigen::Vector2i(dc, -dr);
-      pairs.emplace_back(o, h);
-      hole_mask(cv::Rect(h.y() * ds, h.x() * ds, ds, ds)).setTo(255);
-      object_mask(cv::Rect(o.y() * ds, o.x() * ds, ds, ds)).setTo(255);
-      const Eigen::Vector2d u =
-          nn::RotatePoint(kit.window.ToWindow(h.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k_true, R), S, S);
-      float* dst = kit.rotations[k_true].data.data() + (static_cast<size_t>(std::floor(u.x())) * S + static_cast<size_t>(std::floor(u.y()))) * dim;
-      std::copy(object.at(o.x(), o.y()), object.at(o.x(), o.y()) + dim, dst);
-    }
+  cv::Mat object_mask, hole_mask;
   perception::Heightmap full;
-  full.gray = cv::Mat::zeros(ws.rows(), ws.cols(), CV_8UC1);
-  full.height = cv::Mat::zeros(ws.rows(), ws.cols(), CV_32FC1);
-  // The hole's floor lies 12 mm up; the object rests on the table.
-  full.height(cv::Rect(0, 0, half, ws.rows())).setTo(0.012f, hole_mask);
-  const PoseEstimate e = EstimatePose(object, kit, object_mask, hole_mask, full, ws, ds);
+  std::vector<std::pair<Eigen::Vector2i, Eigen::Vector2i>> pairs;  // (object px, hole px)
+
+  PoseScene() {
+    const int half = ws.half_cols();
+    object = RandomMap(ws.rows() / kDs, (ws.cols() - half) / kDs, kDim, gen);
+    kit.window.centre = {90, 58};
+    kit.window.size = kWindow;
+    for (int k = 0; k < kRotations; ++k) kit.rotations.push_back(RandomMap(kWindow, kWindow, kDim, gen));
+    object_mask = cv::Mat::zeros(ws.rows(), ws.cols() - half, CV_8UC1);
+    hole_mask = cv::Mat::zeros(ws.rows(), half, CV_8UC1);
+    const Eigen::Vector2i object_centre(100, 60);
+    for (int dr = 0; dr < kHoleSize.x(); ++dr)
+      for (int dc = 0; dc < kHoleSize.y(); ++dc) {
+        const Eigen::Vector2i h = kHoleCorner + Eigen::Vector2i(dr, dc);
+        // The object looks like the hole turned a quarter counter-clockwise in (x = col, y = row):
+        // (x, y) -> (-y, x).
+        const Eigen::Vector2i o = object_centre + Eigen::Vector2i(dc, -dr);
+        pairs.emplace_back(o, h);
+        hole_mask(cv::Rect(h.y() * kDs, h.x() * kDs, kDs, kDs)).setTo(255);
+        object_mask(cv::Rect(o.y() * kDs, o.x() * kDs, kDs, kDs)).setTo(255);
+      }
+    full.gray = cv::Mat::zeros(ws.rows(), ws.cols(), CV_8UC1);
+    full.height = cv::Mat::zeros(ws.rows(), ws.cols(), CV_32FC1);
+    // The hole's floor lies 12 mm up; the object rests on the table.
+    full.height(cv::Rect(0, 0, half, ws.rows())).setTo(0.012f, hole_mask);
+  }
+
+  // Rotation k's descriptor at where hole pixel h lands in its image.
+  float* KitAt(int k, const Eigen::Vector2i& h) {
+    const Eigen::Vector2d u =
+        nn::RotatePoint(kit.window.ToWindow(h.cast<double>() + Eigen::Vector2d(0.5, 0.5)), nn::RotationAngle(k, kRotations), kWindow, kWindow);
+    return kit.rotations[k].data.data() + (static_cast<size_t>(std::floor(u.x())) * kWindow + static_cast<size_t>(std::floor(u.y()))) * kDim;
+  }
+
+  // Object pixel o's descriptor, plus Gaussian noise of `sigma` per component, copied to `dst`.
+  void Plant(const Eigen::Vector2i& o, float* dst, float sigma) {
+    std::normal_distribution<float> noise(0, 1);
+    for (int i = 0; i < kDim; ++i) dst[i] = object.at(o.x(), o.y())[i] + sigma * noise(gen);
+  }
+
+  PoseEstimate Estimate(RotationConsensus rule) const {
+    PoseEstimateOptions options;
+    options.consensus = rule;
+    return EstimatePose(object, kit, object_mask, hole_mask, full, ws, kDs, options);
+  }
+};
+
+// The hole pixel that takes h's place when the object goes in the other way round: h reflected
+// through the hole's centre.
+Eigen::Vector2i HalfTurned(const Eigen::Vector2i& h) { return 2 * kHoleCorner + kHoleSize - Eigen::Vector2i(1, 1) - h; }
+
+// The object's descriptors planted at the quarter turn (rotation 5) exactly.
+TEST(EstimatePose, FindsThePlantedRotationAndTransform) {
+  const int k_true = 5;
+  PoseScene s;
+  for (const auto& [o, h] : s.pairs) s.Plant(o, s.KitAt(k_true, h), 0);
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
   ASSERT_TRUE(e.valid);
   EXPECT_EQ(e.rotation, k_true);
+  EXPECT_EQ(s.Estimate(RotationConsensus::kTranslationVotes).rotation, k_true);
   EXPECT_EQ(e.matches, 40);
   EXPECT_EQ(e.fit.inliers, 40);
   // Object -> kit is the planner's theta: minus the kit rotation.
-  EXPECT_NEAR(geometry::WrapAngle(e.fit.angle + nn::RotationAngle(k_true, R)), 0, 1e-6);
+  EXPECT_NEAR(geometry::WrapAngle(e.fit.angle + nn::RotationAngle(k_true, kRotations)), 0, 1e-6);
   EXPECT_NEAR(e.dz, 0.012, 1e-6);
-  for (const auto& [o, h] : pairs) {
-    const Eigen::Vector2d o_W = ws.CellCenter(o.x() * ds + 0.5, o.y() * ds + 0.5 + half);
-    const Eigen::Vector2d h_W = ws.CellCenter(h.x() * ds + 0.5, h.y() * ds + 0.5);
+  const int half = s.ws.half_cols();
+  for (const auto& [o, h] : s.pairs) {
+    const Eigen::Vector2d o_W = s.ws.CellCenter(o.x() * kDs + 0.5, o.y() * kDs + 0.5 + half);
+    const Eigen::Vector2d h_W = s.ws.CellCenter(h.x() * kDs + 0.5, h.y() * kDs + 0.5);
     EXPECT_LT((e.fit.Apply(o_W) - h_W).norm(), 1e-6);
     const Eigen::Vector3d moved = e.change * Eigen::Vector3d(o_W.x(), o_W.y(), 0.0);
     EXPECT_LT((moved - Eigen::Vector3d(h_W.x(), h_W.y(), 0.012)).norm(), 1e-6);
   }
+}
+
+// A lemon's case: at the half turn every match agrees on one shift, at the right turn all but a
+// few do, but the right turn's descriptors are the nearer. The mean distance decides which way
+// round; the vote alone takes the half turn.
+TEST(EstimatePose, TheNearerDescriptorsDecideTheWayRoundWhereTheVotesCannot) {
+  const int k_true = 5, k_half = 15;
+  PoseScene s;
+  for (size_t i = 0; i < s.pairs.size(); ++i) {
+    const auto& [o, h] = s.pairs[i];
+    if (i % 10 != 0) s.Plant(o, s.KitAt(k_true, h), 0);  // 36 of 40 exact; 4 left random
+    s.Plant(o, s.KitAt(k_half, HalfTurned(h)), 0.4f);     // all 40, a little off
+  }
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
+  // The premise: the half turn has more votes and farther descriptors.
+  ASSERT_GT(e.rotation_votes[k_half], e.rotation_votes[k_true]);
+  ASSERT_LT(e.rotation_cost[k_true], e.rotation_cost[k_half]);
+  ASSERT_TRUE(e.valid);
+  EXPECT_EQ(e.rotation, k_true);
+  // Within a degree (the four unplanted pixels' matches may fall among RANSAC's inliers).
+  EXPECT_NEAR(geometry::WrapAngle(e.fit.angle + nn::RotationAngle(k_true, kRotations)), 0, 0.02);
+  EXPECT_EQ(s.Estimate(RotationConsensus::kTranslationVotes).rotation, k_half);
+}
+
+// An elongated box one bin off: the neighbouring rotation's descriptors are nearer (here exact,
+// but each at a random place, so its matches scatter), the planted rotation's agree on one shift.
+// The vote among the nearest rotation and its neighbours gives the bin.
+TEST(EstimatePose, TheVoteAmongNeighbouringRotationsGivesTheBin) {
+  const int k_true = 5, k_next = 6;
+  PoseScene s;
+  for (const auto& [o, h] : s.pairs) s.Plant(o, s.KitAt(k_true, h), 0.4f);
+  // Rotation 6's image of each hole pixel gets some other object pixel's exact descriptor: its
+  // matches are perfect and point every which way.
+  for (size_t i = 0; i < s.pairs.size(); ++i) {
+    const Eigen::Vector2i& o = s.pairs[(i * 17 + 3) % s.pairs.size()].first;
+    s.Plant(o, s.KitAt(k_next, s.pairs[i].second), 0);
+  }
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
+  ASSERT_LT(e.rotation_cost[k_next], e.rotation_cost[k_true]);
+  ASSERT_GT(e.rotation_votes[k_true], e.rotation_votes[k_next]);
+  ASSERT_TRUE(e.valid);
+  EXPECT_EQ(e.rotation, k_true);
 }
 
 TEST(EstimatePose, EmptyMasksGiveNoEstimateAndWrongSizesAreErrors) {
