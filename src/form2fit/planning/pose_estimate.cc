@@ -5,6 +5,7 @@
 #include <limits>
 #include <map>
 
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
@@ -40,7 +41,39 @@ void CheckMask(const cv::Mat& mask, int rows, int cols, const char* what) {
                                  mask.rows, mask.type()));
 }
 
+// The fit turned to the consensus bin plus the sub-bin offset (PoseEstimateOptions::sub_bin_turn),
+// its translation taking the inliers' centroid in `src` onto theirs in `dst`.
+void TurnBetweenBins(PoseEstimate& e, const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, double inlier_threshold) {
+  const int R = static_cast<int>(e.rotation_cost.size()), k = e.rotation;
+  std::vector<size_t> inliers;
+  Eigen::Vector2d cs = Eigen::Vector2d::Zero(), cd = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < src.size(); ++i)
+    if ((e.fit.Apply(src[i]) - dst[i]).norm() < inlier_threshold) {
+      inliers.push_back(i);
+      cs += src[i];
+      cd += dst[i];
+    }
+  if (inliers.empty()) return;
+  const double n = static_cast<double>(inliers.size());
+  e.rotation_offset = SubBinTurn(e.rotation_cost, e.rotation_votes, k);
+  // Object -> kit turns by minus the kit stream's rotation.
+  e.fit.angle = geometry::WrapAngle(-nn::RotationAngle(k, R) - e.rotation_offset * 2 * M_PI / R);
+  e.fit.t = cd / n - Eigen::Rotation2Dd(e.fit.angle) * (cs / n);
+  double squares = 0;
+  for (size_t i : inliers) squares += (e.fit.Apply(src[i]) - dst[i]).squaredNorm();
+  e.fit.rms = std::sqrt(squares / n);  // over the same pairs as before
+}
+
 }  // namespace
+
+double SubBinTurn(const std::vector<double>& cost, const std::vector<int>& votes, int k) {
+  const int R = static_cast<int>(cost.size());
+  if (R < 3 || static_cast<int>(votes.size()) != R || k < 0 || k >= R) return 0;
+  const int before = (k + R - 1) % R, after = (k + 1) % R;
+  const double by_distance = SubBinOffset(cost[before], cost[k], cost[after]);
+  const double by_votes = SubBinOffset(-votes[before], -votes[k], -votes[after]);
+  return 0.5 * (by_distance + by_votes);
+}
 
 geometry::RigidTransform LiftToSpace(const geometry::RigidFit2& fit, double dz) {
   geometry::RigidTransform T = geometry::RigidTransform::Identity();
@@ -147,6 +180,7 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
   out.matches = static_cast<int>(src.size());
   out.fit = geometry::FitRigid2Ransac(src, dst, options.ransac);
   if (!out.fit.valid) return out;
+  if (options.sub_bin_turn) TurnBetweenBins(out, src, dst, options.ransac.inlier_threshold);
 
   // Rise: the hole's floor (the emptied cavity, seen in this heightmap) minus what the object
   // rests on outside (a ring of cells around its mask).
@@ -177,6 +211,7 @@ Json PoseEstimate::ToJson() const {
   for (double c : rotation_cost) cost.push_back(std::isfinite(c) ? Json(c) : Json());
   return {{"valid", valid},
           {"rotation", rotation},
+          {"rotation_offset", rotation_offset},
           {"rotation_cost", cost},
           {"rotation_votes", rotation_votes},
           {"matches", matches},

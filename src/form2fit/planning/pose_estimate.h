@@ -6,7 +6,8 @@
 /// and its two neighbouring rotations the one whose matches agree best on a single shift between
 /// the object image and the rotated kit image (a vote) gives the bin. Its matches give a rigid
 /// transform in the plane (RANSAC over two-point samples, then least squares on the inliers),
-/// lifted to 3D with the heights of the heightmap (the rigid fit: geometry/rigid_fit.h).
+/// turned between bins by the distances and votes of the neighbouring rotations, and lifted to 3D
+/// with the heights of the heightmap (the rigid fit: geometry/rigid_fit.h).
 
 #include <cstdint>
 #include <vector>
@@ -39,6 +40,12 @@ enum class RotationConsensus {
 struct PoseEstimateOptions {
   geometry::RansacOptions ransac;  ///< inlier threshold in metres.
   RotationConsensus consensus = RotationConsensus::kDistanceThenVotes;
+  /// Turn the fit between bins: the rigid fit of one rotation's matches keeps that rotation's
+  /// angle (the nearest descriptors of a kit image turned by k bins sit where an object turned k
+  /// bins would), so the turn is the consensus bin plus the mean of the vertices of the parabolas
+  /// through the mean distances and through the votes at it and its neighbours (SubBinOffset);
+  /// the translation then takes the fit's inliers' centroids onto each other.
+  bool sub_bin_turn = true;
   /// Match only every stride-th object pixel in each direction (network pixels), to bound the cost.
   int stride = 1;
 };
@@ -46,6 +53,7 @@ struct PoseEstimateOptions {
 struct PoseEstimate {
   bool valid = false;
   int rotation = -1;         ///< the consensus rotation index of the kit stream.
+  double rotation_offset = 0;  ///< bins, in [-0.5, 0.5], added to `rotation` (sub_bin_turn); 0 without.
   std::vector<double> rotation_cost;  ///< mean nearest-descriptor distance per rotation.
   std::vector<int> rotation_votes;    ///< matches agreeing (within a pixel) on the rotation's best shift.
   int matches = 0;           ///< object pixels matched at the consensus rotation.
@@ -68,6 +76,11 @@ PoseEstimate EstimatePose(const nn::DescriptorMap& object, const nn::KitDescript
 /// Runs the matching network on `full` and estimates as above.
 PoseEstimate EstimatePose(const nn::Model& model, const perception::Heightmap& full, const cv::Mat& object_mask,
                           const cv::Mat& hole_mask, const geometry::Workspace& ws, const PoseEstimateOptions& options = {});
+
+/// The fraction of a bin (in [-0.5, 0.5]) to add to consensus rotation k (PoseEstimateOptions::
+/// sub_bin_turn): the mean of SubBinOffset (planner.h) through the mean distances and through the
+/// negated votes at the rotations before, at and after k (cyclic); 0 with fewer than three.
+double SubBinTurn(const std::vector<double>& cost, const std::vector<int>& votes, int k);
 
 /// The pose change in 3D from a planar fit (object xy -> kit xy in W) and a rise: a turn about
 /// +z by fit.angle and a translation (fit.t, dz).

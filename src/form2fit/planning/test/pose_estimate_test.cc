@@ -67,9 +67,10 @@ struct PoseScene {
     for (int i = 0; i < kDim; ++i) dst[i] = object.at(o.x(), o.y())[i] + sigma * noise(gen);
   }
 
-  PoseEstimate Estimate(RotationConsensus rule) const {
+  PoseEstimate Estimate(RotationConsensus rule, bool sub_bin_turn = true) const {
     PoseEstimateOptions options;
     options.consensus = rule;
+    options.sub_bin_turn = sub_bin_turn;
     return EstimatePose(object, kit, object_mask, hole_mask, full, ws, kDs, options);
   }
 };
@@ -78,15 +79,17 @@ struct PoseScene {
 // through the hole's centre.
 Eigen::Vector2i HalfTurned(const Eigen::Vector2i& h) { return 2 * kHoleCorner + kHoleSize - Eigen::Vector2i(1, 1) - h; }
 
-// The object's descriptors planted at the quarter turn (rotation 5) exactly.
+// The object's descriptors planted at the quarter turn (rotation 5) exactly; the fit on the bin
+// (without the turn between bins, which the random neighbours would move a little).
 TEST(EstimatePose, FindsThePlantedRotationAndTransform) {
   const int k_true = 5;
   PoseScene s;
   for (const auto& [o, h] : s.pairs) s.Plant(o, s.KitAt(k_true, h), 0);
-  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes, false);
   ASSERT_TRUE(e.valid);
   EXPECT_EQ(e.rotation, k_true);
-  EXPECT_EQ(s.Estimate(RotationConsensus::kTranslationVotes).rotation, k_true);
+  EXPECT_EQ(e.rotation_offset, 0);
+  EXPECT_EQ(s.Estimate(RotationConsensus::kTranslationVotes, false).rotation, k_true);
   EXPECT_EQ(e.matches, 40);
   EXPECT_EQ(e.fit.inliers, 40);
   // Object -> kit is the planner's theta: minus the kit rotation.
@@ -142,6 +145,56 @@ TEST(EstimatePose, TheVoteAmongNeighbouringRotationsGivesTheBin) {
   ASSERT_GT(e.rotation_votes[k_true], e.rotation_votes[k_next]);
   ASSERT_TRUE(e.valid);
   EXPECT_EQ(e.rotation, k_true);
+}
+
+// An object between two bins: its descriptors exact at rotation 5 and close at rotation 6 (4 at
+// random). The turn goes part of the way to 6, and the turned fit still takes the object's pixels
+// onto the hole's on average.
+TEST(EstimatePose, TurnsTowardsTheNearerNeighbouringBin) {
+  const int k_true = 5, k_next = 6;
+  PoseScene s;
+  for (const auto& [o, h] : s.pairs) {
+    s.Plant(o, s.KitAt(k_true, h), 0);
+    s.Plant(o, s.KitAt(k_next, h), 0.3f);
+  }
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
+  ASSERT_TRUE(e.valid);
+  ASSERT_EQ(e.rotation, k_true);
+  EXPECT_GT(e.rotation_offset, 0.1);
+  EXPECT_LE(e.rotation_offset, 0.5);
+  EXPECT_DOUBLE_EQ(e.rotation_offset, SubBinTurn(e.rotation_cost, e.rotation_votes, k_true));
+  EXPECT_NEAR(geometry::WrapAngle(e.fit.angle + nn::RotationAngle(k_true, kRotations) + e.rotation_offset * 2 * M_PI / kRotations), 0, 1e-9);
+  const int half = s.ws.half_cols();
+  Eigen::Vector2d moved = Eigen::Vector2d::Zero(), hole = Eigen::Vector2d::Zero();
+  for (const auto& [o, h] : s.pairs) {
+    moved += e.fit.Apply(s.ws.CellCenter(o.x() * kDs + 0.5, o.y() * kDs + 0.5 + half));
+    hole += s.ws.CellCenter(h.x() * kDs + 0.5, h.y() * kDs + 0.5);
+  }
+  EXPECT_LT((moved - hole).norm() / static_cast<double>(s.pairs.size()), 1e-9);
+  // Without the turn between bins the fit stays on rotation 5's angle.
+  const PoseEstimate on_bin = s.Estimate(RotationConsensus::kDistanceThenVotes, false);
+  EXPECT_NEAR(geometry::WrapAngle(on_bin.fit.angle + nn::RotationAngle(k_true, kRotations)), 0, 1e-6);
+}
+
+// The turn between bins from the three rotations' figures: a parabola's vertex through the mean
+// distances and one through the votes, averaged; cyclic at the ends.
+TEST(EstimatePose, SubBinTurnAveragesTheDistancesAndTheVotesParabolas) {
+  // Distances on (k - 5.3)^2: the vertex 0.3 past rotation 5. Votes flat there: no vertex.
+  std::vector<double> cost(kRotations, 10.0);
+  for (int k = 4; k <= 6; ++k) cost[static_cast<size_t>(k)] = (k - 5.3) * (k - 5.3);
+  std::vector<int> votes(kRotations, 40);
+  EXPECT_NEAR(SubBinTurn(cost, votes, 5), 0.5 * 0.3, 1e-12);
+  // Votes 30, 40, 36 at 4, 5, 6: vertex 0.5 * (-30 + 36) / (-30 + 80 - 36) = 3 / 14.
+  votes[4] = 30;
+  votes[6] = 36;
+  EXPECT_NEAR(SubBinTurn(cost, votes, 5), 0.5 * (0.3 + 3.0 / 14), 1e-12);
+  // Rotation 0's neighbours are the last rotation and 1.
+  std::vector<double> wrap(kRotations, 10.0);
+  wrap[kRotations - 1] = 1.0;
+  wrap[0] = 0.0;
+  wrap[1] = 3.0;
+  EXPECT_NEAR(SubBinTurn(wrap, std::vector<int>(kRotations, 40), 0), 0.5 * (0.5 * (1.0 - 3.0) / 4.0), 1e-12);
+  EXPECT_EQ(SubBinTurn({1.0, 0.0}, {1, 2}, 0), 0);
 }
 
 TEST(EstimatePose, EmptyMasksGiveNoEstimateAndWrongSizesAreErrors) {
