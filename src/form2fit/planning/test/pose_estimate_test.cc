@@ -116,7 +116,7 @@ TEST(EstimatePose, TheNearerDescriptorsDecideTheWayRoundWhereTheVotesCannot) {
     if (i % 10 != 0) s.Plant(o, s.KitAt(k_true, h), 0);  // 36 of 40 exact; 4 left random
     s.Plant(o, s.KitAt(k_half, HalfTurned(h)), 0.4f);     // all 40, a little off
   }
-  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes, false);
   // The premise: the half turn has more votes and farther descriptors.
   ASSERT_GT(e.rotation_votes[k_half], e.rotation_votes[k_true]);
   ASSERT_LT(e.rotation_cost[k_true], e.rotation_cost[k_half]);
@@ -124,7 +124,7 @@ TEST(EstimatePose, TheNearerDescriptorsDecideTheWayRoundWhereTheVotesCannot) {
   EXPECT_EQ(e.rotation, k_true);
   // Within a degree (the four unplanted pixels' matches may fall among RANSAC's inliers).
   EXPECT_NEAR(geometry::WrapAngle(e.fit.angle + nn::RotationAngle(k_true, kRotations)), 0, 0.02);
-  EXPECT_EQ(s.Estimate(RotationConsensus::kTranslationVotes).rotation, k_half);
+  EXPECT_EQ(s.Estimate(RotationConsensus::kTranslationVotes, false).rotation, k_half);
 }
 
 // An elongated box one bin off: the neighbouring rotation's descriptors are nearer (here exact,
@@ -140,7 +140,7 @@ TEST(EstimatePose, TheVoteAmongNeighbouringRotationsGivesTheBin) {
     const Eigen::Vector2i& o = s.pairs[(i * 17 + 3) % s.pairs.size()].first;
     s.Plant(o, s.KitAt(k_next, s.pairs[i].second), 0);
   }
-  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes);
+  const PoseEstimate e = s.Estimate(RotationConsensus::kDistanceThenVotes, false);
   ASSERT_LT(e.rotation_cost[k_next], e.rotation_cost[k_true]);
   ASSERT_GT(e.rotation_votes[k_true], e.rotation_votes[k_next]);
   ASSERT_TRUE(e.valid);
