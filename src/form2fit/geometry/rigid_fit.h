@@ -30,6 +30,14 @@ struct RansacOptions {
 /// The least-squares rigid transform of paired points (2D Kabsch); invalid with fewer than 2 pairs.
 RigidFit2 FitRigid2(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst);
 
+/// The least-squares rigid transform of paired points with its angle given: the translation takes
+/// the centroid of `src` onto that of `dst` (FitRigid2 is this at its own angle); invalid without
+/// a pair. `inliers` counts every pair.
+RigidFit2 FitRigid2AtAngle(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, double angle);
+
+/// The indices of the pairs that `fit` takes within `threshold` of their partner.
+std::vector<int> InliersOf(const RigidFit2& fit, const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, double threshold);
+
 /// RANSAC over two-point samples (pairs closer together than the threshold are skipped), the
 /// largest inlier set refit by least squares and its inliers recounted. Invalid when fewer than
 /// min_inliers agree. Deterministic for a seed. @throws InputError if the sizes differ.

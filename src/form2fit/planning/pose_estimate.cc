@@ -5,7 +5,6 @@
 #include <limits>
 #include <map>
 
-#include <Eigen/Geometry>
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
@@ -41,27 +40,18 @@ void CheckMask(const cv::Mat& mask, int rows, int cols, const char* what) {
                                  mask.rows, mask.type()));
 }
 
-// The fit turned to the consensus bin plus the sub-bin offset (PoseEstimateOptions::sub_bin_turn),
-// its translation taking the inliers' centroid in `src` onto theirs in `dst`.
+// The fit turned to the consensus bin plus the sub-bin offset (PoseEstimateOptions::sub_bin_turn)
+// and refitted at that angle on its inliers; `inliers` stays RANSAC's count.
 void TurnBetweenBins(PoseEstimate& e, const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst, double inlier_threshold) {
   const int R = static_cast<int>(e.rotation_cost.size()), k = e.rotation;
-  std::vector<size_t> inliers;
-  Eigen::Vector2d cs = Eigen::Vector2d::Zero(), cd = Eigen::Vector2d::Zero();
-  for (size_t i = 0; i < src.size(); ++i)
-    if ((e.fit.Apply(src[i]) - dst[i]).norm() < inlier_threshold) {
-      inliers.push_back(i);
-      cs += src[i];
-      cd += dst[i];
-    }
-  if (inliers.empty()) return;
-  const double n = static_cast<double>(inliers.size());
+  std::vector<Eigen::Vector2d> s, d;
+  for (int i : geometry::InliersOf(e.fit, src, dst, inlier_threshold)) s.push_back(src[i]), d.push_back(dst[i]);
+  if (s.empty()) return;
   e.rotation_offset = SubBinTurn(e.rotation_cost, e.rotation_votes, k);
   // Object -> kit turns by minus the kit stream's rotation.
-  e.fit.angle = geometry::WrapAngle(-nn::RotationAngle(k, R) - e.rotation_offset * 2 * M_PI / R);
-  e.fit.t = cd / n - Eigen::Rotation2Dd(e.fit.angle) * (cs / n);
-  double squares = 0;
-  for (size_t i : inliers) squares += (e.fit.Apply(src[i]) - dst[i]).squaredNorm();
-  e.fit.rms = std::sqrt(squares / n);  // over the same pairs as before
+  const int inliers = e.fit.inliers;
+  e.fit = geometry::FitRigid2AtAngle(s, d, geometry::WrapAngle(-nn::RotationAngle(k, R) - e.rotation_offset * 2 * M_PI / R));
+  e.fit.inliers = inliers;
 }
 
 }  // namespace

@@ -23,6 +23,34 @@ TEST(FitRigid2, ExactOnThreePairs) {
   EXPECT_FALSE(FitRigid2({{0, 0}}, {{1, 1}}).valid);
 }
 
+TEST(FitRigid2AtAngle, TakesTheCentroidsOntoEachOtherAtTheGivenAngle) {
+  const RigidFit2 truth{true, 0.7, Eigen::Vector2d(0.1, -0.05)};
+  std::vector<Eigen::Vector2d> src = {{0, 0}, {0.03, 0.01}, {-0.02, 0.04}}, dst;
+  for (const auto& p : src) dst.push_back(truth.Apply(p));
+  // At the true angle, the true transform.
+  const RigidFit2 exact = FitRigid2AtAngle(src, dst, 0.7);
+  ASSERT_TRUE(exact.valid);
+  EXPECT_NEAR((exact.t - truth.t).norm(), 0, 1e-12);
+  EXPECT_NEAR(exact.rms, 0, 1e-12);
+  EXPECT_EQ(exact.inliers, 3);
+  // At another angle, the angle kept and the centroid still landing on the centroid, with a residual.
+  const RigidFit2 off = FitRigid2AtAngle(src, dst, 0.9);
+  ASSERT_TRUE(off.valid);
+  EXPECT_EQ(off.angle, 0.9);
+  const Eigen::Vector2d cs = (src[0] + src[1] + src[2]) / 3, cd = (dst[0] + dst[1] + dst[2]) / 3;
+  EXPECT_NEAR((off.Apply(cs) - cd).norm(), 0, 1e-12);
+  EXPECT_GT(off.rms, 1e-4);
+  EXPECT_FALSE(FitRigid2AtAngle({}, {}, 0.1).valid);
+}
+
+TEST(InliersOf, ListsThePairsWithinTheThreshold) {
+  const RigidFit2 shift{true, 0, Eigen::Vector2d(0.01, 0)};
+  const std::vector<Eigen::Vector2d> src = {{0, 0}, {0.1, 0}, {0.2, 0}};
+  const std::vector<Eigen::Vector2d> dst = {{0.01, 0.001}, {0.11, 0.004}, {0.21, 0.0029}};
+  EXPECT_EQ(InliersOf(shift, src, dst, 0.003), (std::vector<int>{0, 2}));
+  EXPECT_EQ(InliersOf(shift, src, dst, 0.0005), std::vector<int>{});
+}
+
 TEST(FitRigid2Ransac, RecoversAKnownTransformDespiteFortyPercentOutliers) {
   std::mt19937 gen(3);
   std::uniform_real_distribution<double> u(-0.04, 0.04), far(-0.3, 0.3);
