@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "form2fit/common/memory.h"
+#include "form2fit/nn/losses.h"
 #include "form2fit/nn/model.h"
 #include "form2fit/nn/networks.h"
 
@@ -91,9 +92,35 @@ void BM_NetPlanForward(benchmark::State& state) {
   Label(state, o, 2 + o.rotations + 1);
 }
 
+/// The placement cross-entropy's scores of one training pair, forward and backward: its anchors
+/// (range 1) slid over its 4 forwarded kit images of side S (range 0; the cpu profile's 20-pixel
+/// radius on a 4-pixel grid, 16-float descriptors), the step's descriptors one tensor as in
+/// training (trainer.cc MatchStep).
+void BM_PlacementScoresPair(benchmark::State& state) {
+  UseBenchThreads();
+  const int S = static_cast<int>(state.range(0)), anchors = static_cast<int>(state.range(1)), K = 4, d = 16;
+  const torch::Tensor desc0 = torch::randn({1 + K, d, S, S}).contiguous(torch::MemoryFormat::ChannelsLast);
+  std::vector<std::vector<Eigen::Vector2i>> pixels(static_cast<size_t>(anchors));
+  for (int a = 0; a < anchors; ++a) {
+    pixels[a].emplace_back(S / 2 + 2 * a, S / 2);
+    for (int r = S / 2 - 12; r <= S / 2 + 12; ++r)
+      for (int c = S / 2 - 12; c <= S / 2 + 12; ++c) pixels[a].emplace_back(r, c);
+  }
+  for (auto _ : state) {
+    const torch::Tensor desc = desc0.clone().requires_grad_();
+    const std::vector<torch::Tensor> images = desc.unbind(0);
+    const std::vector<torch::Tensor> kit_images(images.begin() + 1, images.end());
+    torch::Tensor loss = torch::zeros({});
+    for (const PlacementScores& s : PlacementScoresOf(images[0], pixels, torch::stack(kit_images), 20, 4)) loss = loss + s.mean_sq.mean();
+    loss.backward();
+  }
+  state.SetLabel(fmt::format("S {} anchors {}", S, anchors));
+}
+
 // {profile, channels_last, batch}
 BENCHMARK(BM_NetMapTrainStep)->Args({0, 1, 4})->Args({0, 0, 4})->Args({0, 1, 1})->Args({1, 1, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_NetMatchingTrainStep)->Args({0, 1, 20})->Args({0, 0, 20})->Args({0, 1, 5})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PlacementScoresPair)->Args({94, 2})->Args({124, 2})->Args({124, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_NetPlanForward)->Args({0, 1, 0})->Args({0, 0, 0})->Args({1, 1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -37,7 +37,7 @@ struct TrainFlags {
   std::string lr_schedule = "constant";
   bool skip_connections = false;
   bool fine_input = false;
-  bool resume = false, json = false, balance_kits = false;
+  bool resume = false, json = false, balance_kits = false, whole_canvas = false;
   int nprocs = 0;
   double rank_timeout_s = 300;
   std::string batch_norm = "sync";
@@ -115,6 +115,7 @@ void TrainCommand(const TrainFlags& f) {
   if (f.flip_non_matches >= 0) cfg.train.loss.flip_non_matches = f.flip_non_matches;
   if (f.mined_winners_option && f.mined_winners_option->count() > 0) cfg.train.loss.mined_winners = f.mined_winners;
   cfg.train.balance_kits = f.balance_kits;
+  if (f.whole_canvas) cfg.train.tight_canvas = false;
   if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
   if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
   if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
@@ -202,6 +203,10 @@ void AddTrainCommands(CLI::App& app) {
   train->add_option("--device", f->device, "cpu, or cuda with a CUDA libtorch")->capture_default_str();
   train->add_option("--threads", f->threads, "libtorch threads (default: all cores)");
   train->add_flag("--balance-kits", f->balance_kits, "With several datasets: draw each sample's dataset uniformly first, so every kit is seen as often");
+  train->add_flag("--no-tight-canvas", f->whole_canvas,
+                  "Matching: each step's images on the whole object half's canvas and the turned kits' bounding-box windows, as "
+                  "before 2026-12-24 (default: the object half cut about the object, kit windows as wide as a turn needs: 3 times "
+                  "faster)");
   train->add_option("--flip-non-matches", f->flip_non_matches,
                     "Matching: flip non-matches per pair (the object turned half a turn in its hole; default: the profile's)")
       ->check(CLI::Range(0, 100000));

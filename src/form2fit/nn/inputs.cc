@@ -44,7 +44,7 @@ Eigen::Vector2d RotatePoint(const Eigen::Vector2d& rc, double angle, int rows, i
   return Eigen::Vector2d(cy + sa * dx + ca * dy, cx + ca * dx - sa * dy);
 }
 
-KitWindow FindKitWindow(const cv::Mat& kit_input) {
+KitWindow FindKitWindow(const cv::Mat& kit_input, bool tight) {
   int r0 = kit_input.rows, r1 = -1, c0 = kit_input.cols, c1 = -1;
   for (int r = 0; r < kit_input.rows; ++r) {
     const cv::Vec2f* row = kit_input.ptr<cv::Vec2f>(r);
@@ -56,11 +56,24 @@ KitWindow FindKitWindow(const cv::Mat& kit_input) {
         c1 = std::max(c1, c);
       }
   }
-  if (r1 < 0) r0 = 0, r1 = kit_input.rows - 1, c0 = 0, c1 = kit_input.cols - 1;
+  const bool raised = r1 >= 0;
+  if (!raised) r0 = 0, r1 = kit_input.rows - 1, c0 = 0, c1 = kit_input.cols - 1;
   KitWindow w;
   // On a pixel corner, so that the (even-sized) window is whole pixels of the half.
   w.centre = Eigen::Vector2d((r0 + r1 + 1) / 2, (c0 + c1 + 1) / 2);
-  const int side = static_cast<int>(std::ceil(std::hypot(r1 - r0 + 1, c1 - c0 + 1))) + 2 * kKitWindowMargin;
+  double span = std::hypot(r1 - r0 + 1, c1 - c0 + 1);
+  if (tight && raised) {
+    double reach = 0;  // the farthest raised pixel's far corner from the centre
+    for (int r = r0; r <= r1; ++r) {
+      const cv::Vec2f* row = kit_input.ptr<cv::Vec2f>(r);
+      for (int c = c0; c <= c1; ++c)
+        if (row[c][1] > perception::kKitMinHeight)
+          reach = std::max(reach, std::hypot(std::max(std::abs(r - w.centre.x()), std::abs(r + 1 - w.centre.x())),
+                                             std::max(std::abs(c - w.centre.y()), std::abs(c + 1 - w.centre.y()))));
+    }
+    span = std::min(span, 2 * reach);
+  }
+  const int side = static_cast<int>(std::ceil(span)) + 2 * kKitWindowMargin;
   w.size = side + (side % 2);
   return w;
 }

@@ -53,8 +53,11 @@ struct KitWindow {
 /// Network pixels of margin around the kits' bounding box.
 inline constexpr int kKitWindowMargin = 4;
 /// The window of a kit-half network input (CV_32FC2); the whole half's diagonal when nothing is
-/// raised.
-KitWindow FindKitWindow(const cv::Mat& kit_input);
+/// raised. `tight`: as wide as twice the distance from the centre to the farthest raised pixel's
+/// far corner instead (plus the margin), what any turn about the centre needs: the same for a kit
+/// square to the grid, up to a third narrower for one turned 45 degrees, whose bounding box
+/// overstates it (training's turned kits, TrainOptions::tight_canvas).
+KitWindow FindKitWindow(const cv::Mat& kit_input, bool tight = false);
 /// The window's pixels (size x size CV_32FC2), zero outside the half.
 cv::Mat CropKitWindow(const cv::Mat& kit_input, const KitWindow& window);
 /// The same window on an input `factor` times finer (NetworkOptions::fine_input): centre and

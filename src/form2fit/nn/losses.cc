@@ -111,43 +111,55 @@ torch::Tensor PlacementCrossEntropy(const torch::Tensor& object, const std::vect
 
 PlacementScores PlacementScoresOf(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits, int radius,
                                   int stride) {
+  return PlacementScoresOf(object, std::vector<std::vector<Eigen::Vector2i>>{pixels}, kits, radius, stride).front();
+}
+
+std::vector<PlacementScores> PlacementScoresOf(const torch::Tensor& object, const std::vector<std::vector<Eigen::Vector2i>>& pixels,
+                                               const torch::Tensor& kits, int radius, int stride) {
   if (radius < 0 || stride < 1) throw InputError(fmt::format("PlacementCrossEntropy: radius {} and stride {}", radius, stride));
   if (object.dim() != 3 || kits.dim() != 4 || kits.size(1) != object.size(0) || kits.size(2) != kits.size(3))
     throw InputError("PlacementCrossEntropy: object must be [d, H, W] and kits [K, d, S, S] with the same d");
-  const int64_t H = object.size(1), W = object.size(2);
-  if (pixels.empty() || pixels[0].x() < 0 || pixels[0].x() >= H || pixels[0].y() < 0 || pixels[0].y() >= W)
-    throw InputError("PlacementCrossEntropy: the anchor lies outside the object image");
-  PlacementScores out;
-  out.side = kits.size(2);
-  const Eigen::Vector2i anchor = pixels[0];
+  const int64_t H = object.size(1), W = object.size(2), d = object.size(0);
   const int half = radius / stride, side = 2 * half + 1;
-  // The object's pixels around the anchor on the stride's grid, once each, as flat indices into
-  // the object image and into the (side x side) kernel, dilated by the stride.
-  std::set<std::pair<int, int>> seen;
-  std::vector<int64_t> in_object, in_kernel;
-  for (const auto& p : pixels) {
-    const Eigen::Vector2i o = p - anchor;
-    if (o.squaredNorm() > radius * radius || o.x() % stride || o.y() % stride || p.x() < 0 || p.x() >= H || p.y() < 0 || p.y() >= W ||
-        !seen.insert({o.x(), o.y()}).second)
-      continue;
-    in_object.push_back(p.x() * W + p.y());
-    in_kernel.push_back((o.x() / stride + half) * side + (o.y() / stride + half));
-    out.offsets.push_back(o);
-  }
-  const auto n = static_cast<int64_t>(in_object.size());
   const auto opts = torch::TensorOptions().dtype(torch::kInt64).device(object.device());
-  const torch::Tensor a = object.reshape({object.size(0), H * W}).index_select(1, torch::tensor(in_object, opts));  // [d, n]
-  const torch::Tensor kernel_index = torch::tensor(in_kernel, opts);
-  const torch::Tensor kernel =
-      torch::zeros({object.size(0), side * side}, object.options()).index_copy(1, kernel_index, a).reshape({1, object.size(0), side, side});
-  const torch::Tensor mask =
-      torch::zeros({1, side * side}, object.options()).index_fill(1, kernel_index, 1.0).reshape({1, 1, side, side});
+  std::vector<PlacementScores> out(pixels.size());
+  std::vector<torch::Tensor> kernels, masks, object_sq;
+  std::vector<int64_t> counts;
+  for (size_t a = 0; a < pixels.size(); ++a) {
+    const std::vector<Eigen::Vector2i>& px = pixels[a];
+    if (px.empty() || px[0].x() < 0 || px[0].x() >= H || px[0].y() < 0 || px[0].y() >= W)
+      throw InputError("PlacementCrossEntropy: the anchor lies outside the object image");
+    out[a].side = kits.size(2);
+    const Eigen::Vector2i anchor = px[0];
+    // The object's pixels around the anchor on the stride's grid, once each, as flat indices into
+    // the object image and into the (side x side) kernel, dilated by the stride.
+    std::set<std::pair<int, int>> seen;
+    std::vector<int64_t> in_object, in_kernel;
+    for (const auto& p : px) {
+      const Eigen::Vector2i o = p - anchor;
+      if (o.squaredNorm() > radius * radius || o.x() % stride || o.y() % stride || p.x() < 0 || p.x() >= H || p.y() < 0 || p.y() >= W ||
+          !seen.insert({o.x(), o.y()}).second)
+        continue;
+      in_object.push_back(p.x() * W + p.y());
+      in_kernel.push_back((o.x() / stride + half) * side + (o.y() / stride + half));
+      out[a].offsets.push_back(o);
+    }
+    const torch::Tensor values = object.reshape({d, H * W}).index_select(1, torch::tensor(in_object, opts));  // [d, n]
+    const torch::Tensor kernel_index = torch::tensor(in_kernel, opts);
+    kernels.push_back(torch::zeros({d, side * side}, object.options()).index_copy(1, kernel_index, values).reshape({d, side, side}));
+    masks.push_back(torch::zeros({side * side}, object.options()).index_fill(0, kernel_index, 1.0).reshape({1, side, side}));
+    object_sq.push_back(values.pow(2).sum());
+    counts.push_back(static_cast<int64_t>(in_object.size()));
+  }
   namespace F = torch::nn::functional;
   const auto conv = F::Conv2dFuncOptions().padding(half * stride).dilation(stride);
-  const torch::Tensor kit = kits.contiguous();
-  const torch::Tensor cross = F::conv2d(kit, kernel, conv);                    // [K, 1, S, S]
-  const torch::Tensor kit_sq = F::conv2d(kit.pow(2).sum(1, true), mask, conv);  // [K, 1, S, S]
-  out.mean_sq = ((a.pow(2).sum() + kit_sq - 2 * cross) / static_cast<double>(n)).reshape({-1});
+  const torch::Tensor kit = kits.contiguous(torch::MemoryFormat::ChannelsLast);
+  const torch::Tensor cross = F::conv2d(kit, torch::stack(kernels), conv);                      // [K, A, S, S]
+  const torch::Tensor kit_sq = F::conv2d(kit.pow(2).sum(1, true), torch::stack(masks), conv);  // [K, A, S, S]
+  for (size_t a = 0; a < pixels.size(); ++a) {
+    const auto i = static_cast<int64_t>(a);
+    out[a].mean_sq = ((object_sq[a] + kit_sq.select(1, i) - 2 * cross.select(1, i)) / static_cast<double>(counts[a])).reshape({-1});
+  }
   return out;
 }
 

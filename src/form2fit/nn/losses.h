@@ -87,6 +87,12 @@ inline PlacementCell CellAt(int64_t cell, int64_t S) {
 /// @throws InputError if the anchor lies outside the object image or the shapes disagree.
 PlacementScores PlacementScoresOf(const torch::Tensor& object, const std::vector<Eigen::Vector2i>& pixels, const torch::Tensor& kits, int radius,
                                   int stride);
+/// The same for several anchors of one pair at once (`pixels[a]`: anchor a first, then the object
+/// pixels), one convolution for all of them: what training computes for each pair. The kit
+/// images are convolved channels-last (3x faster forward and backward than contiguous rows,
+/// docs/BENCHMARKS.md).
+std::vector<PlacementScores> PlacementScoresOf(const torch::Tensor& object, const std::vector<std::vector<Eigen::Vector2i>>& pixels,
+                                               const torch::Tensor& kits, int radius, int stride);
 
 /// The placement cross-entropy of one anchor (LossOptions::placement_weight): `object` ([d, H, W],
 /// one object image's descriptors), `pixels` (network pixels (row, col) of the object, the anchor

@@ -114,6 +114,7 @@ Json ToJson(const TrainOptions& o) {
           {"device", o.device},
           {"threads", o.threads},
           {"balance_kits", o.balance_kits},
+          {"tight_canvas", o.tight_canvas},
           {"loss", ToJson(o.loss)}};
 }
 

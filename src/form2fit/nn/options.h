@@ -117,6 +117,14 @@ struct TrainOptions {
   /// that with several kits' data every kit is seen as often, whatever its number of steps; off:
   /// uniformly over all samples.
   bool balance_kits = false;
+  /// The matching network's step on a canvas as small as its kits allow: each object half cut to
+  /// the kit window's size about its object (CropObjectWindow), and the kit windows as wide as any
+  /// turn of the kit needs (FindKitWindow's `tight`) instead of the diagonal of the turned kit's
+  /// bounding box; the kit images are padded to the canvas, so the whole half made every image
+  /// of the step the half's size. The same losses on 2 to 7 times fewer pixels (docs/BENCHMARKS.md).
+  /// Validation and planning see what they saw before. false (`--no-tight-canvas`): what
+  /// model.json files without the field mean.
+  bool tight_canvas = true;
   LossOptions loss;
 };
 

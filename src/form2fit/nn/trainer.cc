@@ -393,11 +393,15 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   std::vector<KitWindow> windows;
   int S = 0;
   for (const MatchSample& m : batch) {
-    windows.push_back(FindKitWindow(m.kit));
+    windows.push_back(FindKitWindow(m.kit, cfg.train.tight_canvas));
     S = std::max(S, windows.back().size);
   }
   S = ranks.Max(S);
   for (size_t b = 0; b < batch.size(); ++b) {
+    if (cfg.train.tight_canvas) {
+      batch[b] = CropObjectWindow(batch[b], S, S, o.downsample);
+      objects[b] = o.fine_input ? batch[b].object_fine : batch[b].object;
+    }
     windows[b].size = S;
     const cv::Mat kit = KitWindowImage(batch[b].kit, o.fine_input ? batch[b].kit_fine : cv::Mat(), windows[b], o.downsample);
     for (int j = 0; j < K; ++j) kits.push_back(kit);
@@ -411,6 +415,9 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
   auto pad = [&](const torch::Tensor& x) { return F::pad(x, F::PadFuncOptions({0, fine * w - x.size(3), 0, fine * h - x.size(2)})); };
   const torch::Tensor desc = net(Prepare(torch::cat({pad(InputTensor(objects)), pad(RotateImages(InputTensor(kits), angles))}), norm, o, device));
   const torch::Tensor rows = DescriptorRows(desc);
+  // The step's images one by one for the placement cross-entropy: one backward node for all of
+  // them (a slice of `desc` per pair would add a gradient of desc's whole size for each).
+  const std::vector<torch::Tensor> images = desc.unbind(0);
   const torch::Tensor& obj_rows = rows;
   const torch::Tensor& kit_rows = rows;
 
@@ -502,7 +509,13 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         object_px.emplace_back(r, cc);
         if (lo.mined_winners > 0) partner.emplace(std::make_pair(r, cc), c.first);
       }
-      const torch::Tensor kits_b = desc.slice(0, B + b * K, B + (b + 1) * K).slice(2, 0, S).slice(3, 0, S);
+      // The anchors first, then their scores in one convolution over the pair's kit images.
+      struct Anchor {
+        Eigen::Vector2i pixel;
+        std::vector<PlacementTarget> targets;
+      };
+      std::vector<Anchor> anchors;
+      std::vector<std::vector<Eigen::Vector2i>> anchor_pixels;
       for (int a = 0; a < lo.placement_anchors; ++a) {
         const auto& [kit_rc, object_rc] = s.correspondences[UniformInt(rng, 0, n - 1)];
         int orr, oc, kr, kc;
@@ -521,7 +534,18 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
             targets.push_back({CellIndex(slot, Eigen::Vector2i(nr, nc), S), std::abs(past)});
           }
         }
-        const PlacementScores scores = PlacementScoresOf(desc[b], pixels, kits_b, lo.placement_radius, lo.placement_stride);
+        anchors.push_back({Eigen::Vector2i(orr, oc), std::move(targets)});
+        anchor_pixels.push_back(std::move(pixels));
+      }
+      if (anchors.empty()) continue;
+      const std::vector<torch::Tensor> pair_kits(images.begin() + B + b * K, images.begin() + B + (b + 1) * K);
+      const std::vector<PlacementScores> all_scores =
+          PlacementScoresOf(images[static_cast<size_t>(b)], anchor_pixels, torch::stack(pair_kits).slice(2, 0, S).slice(3, 0, S),
+                            lo.placement_radius, lo.placement_stride);
+      for (size_t a = 0; a < anchors.size(); ++a) {
+        const PlacementScores& scores = all_scores[a];
+        const std::vector<PlacementTarget>& targets = anchors[a].targets;
+        const int orr = anchors[a].pixel.x(), oc = anchors[a].pixel.y();
         if (lo.placement_weight > 0) placement.push_back(PlacementCrossEntropy(scores, targets, lo.placement_temperature));
         // Mined non-matches: the object's patch against the kit pixels under it where the
         // planner's score would place it wrongly (the best cells away from the truth), each pair

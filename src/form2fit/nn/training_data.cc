@@ -217,6 +217,23 @@ MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& 
   return out;
 }
 
+MatchSample CropObjectWindow(const MatchSample& s, int rows, int cols, int downsample) {
+  rows = std::min(rows, s.object.rows), cols = std::min(cols, s.object.cols);
+  if (s.correspondences.empty() || (rows == s.object.rows && cols == s.object.cols)) return s;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& c : s.correspondences) mean += ToNetworkRc(c.second, downsample);
+  mean /= static_cast<double>(s.correspondences.size());
+  const int r0 = std::clamp(static_cast<int>(std::lround(mean.x() - rows / 2.0)), 0, s.object.rows - rows);
+  const int c0 = std::clamp(static_cast<int>(std::lround(mean.y() - cols / 2.0)), 0, s.object.cols - cols);
+  MatchSample out = s;
+  out.object = s.object(cv::Rect(c0, r0, cols, rows)).clone();
+  if (!s.object_fine.empty())
+    out.object_fine = s.object_fine(cv::Rect(c0 * downsample, r0 * downsample, cols * downsample, rows * downsample)).clone();
+  const Eigen::Vector2d moved(r0 * downsample, c0 * downsample);  // heightmap cells
+  for (auto& c : out.correspondences) c.second -= moved;
+  return out;
+}
+
 namespace {
 
 template <typename Sample, typename Augment, typename Keeps>

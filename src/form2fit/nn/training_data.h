@@ -89,6 +89,13 @@ MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, in
 MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& ws, int downsample, double angle,
                                const Eigen::Vector2d& shift_rc);
 
+/// The object image cut to at most `rows` x `cols` network pixels about the object (the mean of
+/// the correspondences' object ends), inside the half (the fine image, with fine inputs, to the
+/// same cells), and the object ends moved with it (TrainOptions::tight_canvas): the object and
+/// its surroundings, without the rest of the half. Unchanged when it has no correspondences or
+/// is no larger.
+MatchSample CropObjectWindow(const MatchSample& s, int rows, int cols, int downsample);
+
 /// A random augmentation within the options' ranges that keeps every positive (map samples) or
 /// every correspondence (match samples) inside the kit half; after 20 rejected draws, no
 /// augmentation.

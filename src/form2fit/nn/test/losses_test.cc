@@ -243,6 +243,38 @@ TEST(WrongWinners, AreThePlannersBestChoiceAwayFromTheTruthWhenItChoosesRight) {
 }
 
 }  // namespace
+TEST(PlacementScores, SeveralAnchorsAtOnceScoreAndBackpropagateAsEachAlone) {
+  // Training scores a pair's anchors in one convolution (one kernel and one mask each): the same
+  // scores and gradients as one anchor at a time, none mixed with another's pixels.
+  torch::manual_seed(3);
+  const int d = 4, S = 12;
+  const torch::Tensor object0 = torch::randn({d, 14, 14}), kits0 = torch::randn({3, d, S, S});
+  std::vector<Eigen::Vector2i> first = {{5, 5}}, second = {{8, 9}};
+  for (int r = 3; r <= 9; ++r)
+    for (int c = 4; c <= 10; ++c) (r % 2 ? first : second).emplace_back(r, c);
+  auto run = [&](bool together) {
+    const torch::Tensor object = object0.clone().requires_grad_(), kits = kits0.clone().requires_grad_();
+    std::vector<torch::Tensor> scores;
+    if (together) {
+      for (const PlacementScores& s : PlacementScoresOf(object, {first, second}, kits, 4, 2)) scores.push_back(s.mean_sq);
+    } else {
+      scores = {PlacementScoresOf(object, first, kits, 4, 2).mean_sq, PlacementScoresOf(object, second, kits, 4, 2).mean_sq};
+    }
+    (scores[0].pow(2).sum() + 3 * scores[1].sum()).backward();
+    return std::tuple{scores[0].detach(), scores[1].detach(), object.grad(), kits.grad()};
+  };
+  const auto [a0, a1, ao, ak] = run(true);
+  const auto [b0, b1, bo, bk] = run(false);
+  EXPECT_TRUE(torch::allclose(a0, b0, 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(a1, b1, 1e-4, 1e-4));
+  EXPECT_FALSE(torch::allclose(a0, a1, 1e-2, 1e-2));  // two anchors, two score maps
+  EXPECT_TRUE(torch::allclose(ao, bo, 1e-3, 1e-3));
+  EXPECT_TRUE(torch::allclose(ak, bk, 1e-3, 1e-3));
+  const std::vector<PlacementScores> both = PlacementScoresOf(object0, {first, second}, kits0, 4, 2);
+  EXPECT_EQ(both[0].offsets, PlacementScoresOf(object0, first, kits0, 4, 2).offsets);
+  EXPECT_EQ(both[1].offsets, PlacementScoresOf(object0, second, kits0, 4, 2).offsets);
+}
+
 TEST(PlacementCrossEntropy, ASharedTargetIsTheWeightedMeanOfItsCellsLosses) {
   // neighbour_turns: the cross-entropy against a distribution over cells, the weights normalised.
   torch::manual_seed(7);

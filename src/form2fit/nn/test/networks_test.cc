@@ -300,6 +300,39 @@ TEST(Options, NearestRotationWrapsAndRounds) {
   EXPECT_EQ(NearestRotation(M_PI, 20), 10);
 }
 
+TEST(KitWindow, TheTightWindowOfATurnedKitIsNarrowerAndStillCoversItAtEveryTurn) {
+  // A 40 x 24 plate turned 45 degrees: its bounding box's diagonal overstates what any turn about
+  // the centre needs; the tight window is the plate's own diagonal (plus the margin).
+  cv::Mat half(120, 100, CV_32FC2, cv::Scalar(0, 0));
+  const Eigen::Vector2d centre(60, 50);
+  const double a = M_PI / 4;
+  std::vector<Eigen::Vector2i> raised;
+  for (int r = 0; r < half.rows; ++r)
+    for (int c = 0; c < half.cols; ++c) {
+      const Eigen::Vector2d d = Eigen::Vector2d(r + 0.5, c + 0.5) - centre;
+      const double u = std::cos(a) * d.x() + std::sin(a) * d.y(), v = -std::sin(a) * d.x() + std::cos(a) * d.y();
+      if (std::abs(u) <= 20 && std::abs(v) <= 12) half.at<cv::Vec2f>(r, c) = cv::Vec2f(0.5f, 0.02f), raised.emplace_back(r, c);
+    }
+  const KitWindow loose = FindKitWindow(half), tight = FindKitWindow(half, true);
+  EXPECT_EQ(tight.centre, loose.centre);
+  EXPECT_LT(tight.size, 0.8 * loose.size);
+  EXPECT_LE(tight.size, static_cast<int>(std::ceil(std::hypot(40, 24))) + 2 * kKitWindowMargin + 4);
+  for (int k = 0; k < 20; ++k)
+    for (const Eigen::Vector2i& p : raised)
+      for (const Eigen::Vector2d& corner : {Eigen::Vector2d(p.x(), p.y()), Eigen::Vector2d(p.x() + 1, p.y() + 1),
+                                            Eigen::Vector2d(p.x(), p.y() + 1), Eigen::Vector2d(p.x() + 1, p.y())}) {
+        const Eigen::Vector2d q = RotatePoint(tight.ToWindow(corner), RotationAngle(k, 20), tight.size, tight.size);
+        ASSERT_GE(q.minCoeff(), 0) << k;
+        ASSERT_LE(q.maxCoeff(), tight.size) << k;
+      }
+  // Square to the grid, the two are the same window; nothing raised, the whole half for both.
+  cv::Mat square(90, 58, CV_32FC2, cv::Scalar(0, 0));
+  square(cv::Rect(10, 20, 30, 24)).setTo(cv::Scalar(0.5, 0.02));
+  EXPECT_EQ(FindKitWindow(square, true).size, FindKitWindow(square).size);
+  const cv::Mat flat(90, 58, CV_32FC2, cv::Scalar(0, 0));
+  EXPECT_EQ(FindKitWindow(flat, true).size, FindKitWindow(flat).size);
+}
+
 }  // namespace
 }  // namespace form2fit::nn
 

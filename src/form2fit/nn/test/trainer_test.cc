@@ -112,6 +112,39 @@ TEST_F(SyntheticData, AugmentationMovesTheKitImageAndTheLabelsTogether) {
   EXPECT_TRUE(p.strict.at<uint8_t>(static_cast<int>(u.x()), static_cast<int>(u.y())));
 }
 
+TEST_F(SyntheticData, TheObjectWindowKeepsEveryObjectEndOnTheSameInputInsideTheHalf) {
+  // TrainOptions::tight_canvas: the object half cut about the object, the object ends moved with it.
+  const TrainingSet set = LoadTrainingSet({data()}, 2);
+  const MatchSample& m = set.matching[0];
+  ASSERT_FALSE(m.correspondences.empty());
+  const int rows = m.object.rows / 2, cols = m.object.cols / 2;
+  const MatchSample cut = CropObjectWindow(m, rows, cols, 2);
+  ASSERT_EQ(cut.object.size(), cv::Size(cols, rows));
+  ASSERT_EQ(cut.correspondences.size(), m.correspondences.size());
+  for (size_t i = 0; i < m.correspondences.size(); ++i) {
+    EXPECT_EQ(cut.correspondences[i].first, m.correspondences[i].first);  // the kit ends stay
+    int r0, c0, r1, c1;
+    ASSERT_TRUE(PixelOf(ToNetworkRc(m.correspondences[i].second, 2), m.object.rows, m.object.cols, r0, c0));
+    ASSERT_TRUE(PixelOf(ToNetworkRc(cut.correspondences[i].second, 2), rows, cols, r1, c1)) << i;
+    EXPECT_EQ(cut.object.at<cv::Vec2f>(r1, c1), m.object.at<cv::Vec2f>(r0, c0)) << i;
+  }
+  // The object near the window's centre, when the half lets it be.
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& c : cut.correspondences) mean += ToNetworkRc(c.second, 2) / static_cast<double>(cut.correspondences.size());
+  Eigen::Vector2d before = Eigen::Vector2d::Zero();
+  for (const auto& c : m.correspondences) before += ToNetworkRc(c.second, 2) / static_cast<double>(m.correspondences.size());
+  if (before.x() > rows / 2.0 && before.x() < m.object.rows - rows / 2.0) {
+    EXPECT_NEAR(mean.x(), rows / 2.0, 0.5);
+  }
+  if (before.y() > cols / 2.0 && before.y() < m.object.cols - cols / 2.0) {
+    EXPECT_NEAR(mean.y(), cols / 2.0, 0.5);
+  }
+  // No smaller than the half: unchanged.
+  const MatchSample whole = CropObjectWindow(m, m.object.rows + 10, m.object.cols, 2);
+  EXPECT_EQ(whole.object.size(), m.object.size());
+  EXPECT_EQ(whole.correspondences, m.correspondences);
+}
+
 TEST(Training, OneSmallBatchIsOverfit) {
   torch::manual_seed(1);
   Fcn net = MakeMapNetwork(Tiny());
