@@ -25,7 +25,10 @@
 namespace form2fit::learn {
 
 struct LearnOptions {
-  int sequences = 100;        ///< disassembly sequences to collect (the paper: about 500 per kit).
+  /// Disassembly sequences to collect (the paper: about 500 per kit). 300: the learn benchmark on
+  /// fruits, tuning seeds 11 / 12, full planner 145 / 149 of 160 with 100, 150 / 155 with 300, at
+  /// 40 s more collection (docs/BENCHMARKS.md).
+  int sequences = 300;
   uint64_t seed = 1;          ///< collection and training seed (a development seed, < 1000).
   int workers = 2;            ///< collection workers (the data does not depend on them).
   std::string sensor = "structured-light";  ///< a profile name or FILE.json (docs/SENSORS.md).

@@ -121,7 +121,8 @@ struct TrainOptions {
   /// the kit window's size about its object (CropObjectWindow), and the kit windows as wide as any
   /// turn of the kit needs (FindKitWindow's `tight`) instead of the diagonal of the turned kit's
   /// bounding box; the kit images are padded to the canvas, so the whole half made every image
-  /// of the step the half's size. The same losses on 2 to 7 times fewer pixels (docs/BENCHMARKS.md).
+  /// of the step the half's size. The same losses on a fruits canvas of 94 x 94 pixels instead of
+  /// 180 x 124 (docs/NETWORKS.md, "The training canvas").
   /// Validation and planning see what they saw before. false (`--no-tight-canvas`): what
   /// model.json files without the field mean.
   bool tight_canvas = true;
