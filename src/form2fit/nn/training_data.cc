@@ -219,10 +219,14 @@ MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& 
 
 MatchSample CropObjectWindow(const MatchSample& s, int rows, int cols, int downsample) {
   rows = std::min(rows, s.object.rows), cols = std::min(cols, s.object.cols);
-  if (s.correspondences.empty() || (rows == s.object.rows && cols == s.object.cols)) return s;
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (const auto& c : s.correspondences) mean += ToNetworkRc(c.second, downsample);
-  mean /= static_cast<double>(s.correspondences.size());
+  if (rows == s.object.rows && cols == s.object.cols) return s;
+  // Without correspondences, about the half's middle: a step's images share one size.
+  Eigen::Vector2d mean(s.object.rows / 2.0, s.object.cols / 2.0);
+  if (!s.correspondences.empty()) {
+    mean.setZero();
+    for (const auto& c : s.correspondences) mean += ToNetworkRc(c.second, downsample);
+    mean /= static_cast<double>(s.correspondences.size());
+  }
   const int r0 = std::clamp(static_cast<int>(std::lround(mean.x() - rows / 2.0)), 0, s.object.rows - rows);
   const int c0 = std::clamp(static_cast<int>(std::lround(mean.y() - cols / 2.0)), 0, s.object.cols - cols);
   MatchSample out = s;

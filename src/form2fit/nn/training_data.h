@@ -92,8 +92,8 @@ MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& 
 /// The object image cut to at most `rows` x `cols` network pixels about the object (the mean of
 /// the correspondences' object ends), inside the half (the fine image, with fine inputs, to the
 /// same cells), and the object ends moved with it (TrainOptions::tight_canvas): the object and
-/// its surroundings, without the rest of the half. Unchanged when it has no correspondences or
-/// is no larger.
+/// its surroundings, without the rest of the half; about the half's middle when it has no
+/// correspondences (a step's images share one size). Unchanged when the half is no larger.
 MatchSample CropObjectWindow(const MatchSample& s, int rows, int cols, int downsample);
 
 /// A random augmentation within the options' ranges that keeps every positive (map samples) or

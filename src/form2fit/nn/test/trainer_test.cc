@@ -139,6 +139,12 @@ TEST_F(SyntheticData, TheObjectWindowKeepsEveryObjectEndOnTheSameInputInsideTheH
   if (before.y() > cols / 2.0 && before.y() < m.object.cols - cols / 2.0) {
     EXPECT_NEAR(mean.y(), cols / 2.0, 0.5);
   }
+  // No correspondences: the same size, about the half's middle.
+  MatchSample none = m;
+  none.correspondences.clear();
+  const MatchSample middle = CropObjectWindow(none, rows, cols, 2);
+  ASSERT_EQ(middle.object.size(), cv::Size(cols, rows));
+  EXPECT_EQ(middle.object.at<cv::Vec2f>(0, 0), m.object.at<cv::Vec2f>((m.object.rows - rows + 1) / 2, (m.object.cols - cols + 1) / 2));
   // No smaller than the half: unchanged.
   const MatchSample whole = CropObjectWindow(m, m.object.rows + 10, m.object.cols, 2);
   EXPECT_EQ(whole.object.size(), m.object.size());
