@@ -538,10 +538,10 @@ StepResult MatchStep(Fcn& net, torch::optim::Optimizer& opt, const std::vector<c
         anchor_pixels.push_back(std::move(pixels));
       }
       if (anchors.empty()) continue;
-      const std::vector<torch::Tensor> pair_kits(images.begin() + B + b * K, images.begin() + B + (b + 1) * K);
+      std::vector<torch::Tensor> pair_kits;  // the windows, without the canvas's padding beyond them
+      for (int j = 0; j < K; ++j) pair_kits.push_back(images[static_cast<size_t>(kit_image(j))].slice(1, 0, S).slice(2, 0, S));
       const std::vector<PlacementScores> all_scores =
-          PlacementScoresOf(images[static_cast<size_t>(b)], anchor_pixels, torch::stack(pair_kits).slice(2, 0, S).slice(3, 0, S),
-                            lo.placement_radius, lo.placement_stride);
+          PlacementScoresOf(images[static_cast<size_t>(b)], anchor_pixels, torch::stack(pair_kits), lo.placement_radius, lo.placement_stride);
       for (size_t a = 0; a < anchors.size(); ++a) {
         const PlacementScores& scores = all_scores[a];
         const std::vector<PlacementTarget>& targets = anchors[a].targets;
