@@ -38,6 +38,8 @@ struct TrainFlags {
   bool skip_connections = false;
   bool fine_input = false;
   bool resume = false, json = false, balance_kits = false, whole_canvas = false;
+  bool recast_shadows = false;
+  CLI::Option* recast_shadows_flag = nullptr;  // given on the command line: else the profile's
   int nprocs = 0;
   double rank_timeout_s = 300;
   std::string batch_norm = "sync";
@@ -116,6 +118,7 @@ void TrainCommand(const TrainFlags& f) {
   if (f.mined_winners_option && f.mined_winners_option->count() > 0) cfg.train.loss.mined_winners = f.mined_winners;
   cfg.train.balance_kits = f.balance_kits;
   if (f.whole_canvas) cfg.train.tight_canvas = false;
+  if (f.recast_shadows_flag && f.recast_shadows_flag->count() > 0) cfg.train.recast_shadows = f.recast_shadows;
   if (f.placement_weight >= 0) cfg.train.loss.placement_weight = f.placement_weight;
   if (f.placement_radius >= 0) cfg.train.loss.placement_radius = f.placement_radius;
   if (f.placement_stride > 0) cfg.train.loss.placement_stride = f.placement_stride;
@@ -207,6 +210,10 @@ void AddTrainCommands(CLI::App& app) {
                   "Matching: each step's images on the whole object half's canvas and the turned kits' bounding-box windows, as "
                   "before 2026-12-24 (default: the object half cut about the object, kit windows as wide as a turn needs: 3 times "
                   "faster)");
+  f->recast_shadows_flag =
+      train->add_flag("--recast-shadows,!--no-recast-shadows", f->recast_shadows,
+                      "Augmentation: give each turned kit image the shadows its sensor's projector would cast at the new pose (datasets "
+                      "whose sensor has a baseline, e.g. structured-light; default: the profile's)");
   train->add_option("--flip-non-matches", f->flip_non_matches,
                     "Matching: flip non-matches per pair (the object turned half a turn in its hole; default: the profile's)")
       ->check(CLI::Range(0, 100000));

@@ -115,6 +115,7 @@ Json ToJson(const TrainOptions& o) {
           {"threads", o.threads},
           {"balance_kits", o.balance_kits},
           {"tight_canvas", o.tight_canvas},
+          {"recast_shadows", o.recast_shadows},
           {"loss", ToJson(o.loss)}};
 }
 

@@ -126,6 +126,16 @@ struct TrainOptions {
   /// Validation and planning see what they saw before. false (`--no-tight-canvas`): what
   /// model.json files without the field mean.
   bool tight_canvas = true;
+  /// The turned kit image gets the shadows its new pose would have (`--recast-shadows`): a
+  /// triangulating sensor darkens the floor beside the walls on its projector's side, and a kit
+  /// collected at one pose shows those shadows on the same sides of its holes in every image,
+  /// turned with the kit by the augmentation; in a trial the kit lies at any yaw and the shadows
+  /// fall on other sides (a deodorant hole's end, when the hole points at the projector). With
+  /// this, the cells the capturing sensor's second viewpoint cannot see in the turned image
+  /// (RecastShadows) read what the heightmap reads where nothing was seen. Needs datasets whose
+  /// manifest records a sensor with a baseline; others are turned as before. false: what
+  /// model.json files without the field mean.
+  bool recast_shadows = false;
   LossOptions loss;
 };
 

@@ -10,6 +10,9 @@
 #include "form2fit/common/error.h"
 #include "form2fit/common/progress.h"
 #include "form2fit/nn/inputs.h"
+#include "form2fit/perception/heightmap.h"
+#include "form2fit/perception/heightmap_shadows.h"
+#include "form2fit/perception/sensor_profile.h"
 
 namespace form2fit::nn {
 
@@ -47,6 +50,18 @@ bool InsideHalf(const Eigen::Vector2d& rc, const geometry::Workspace& ws) {
   return rc.x() >= 0 && rc.x() < ws.rows() && rc.y() >= 0 && rc.y() < ws.half_cols();
 }
 
+/// The second viewpoint of the sensor a dataset's manifest records with its camera (X_WC and
+/// "sensor"), or none: no sensor recorded (an ideal camera) or no baseline.
+std::optional<Eigen::Vector3d> ManifestViewpoint(const Json& manifest, const fs::path& dir) {
+  if (!manifest.contains("camera") || !manifest["camera"].is_object()) return std::nullopt;
+  const std::string context = (dir / "manifest.json").string();
+  const JsonField camera(manifest["camera"], context, "camera");
+  if (!camera.Has("sensor") || !camera.Has("X_WC")) return std::nullopt;
+  const perception::SensorProfile sensor = perception::SensorProfileFromJson(camera.At("sensor"));
+  if (sensor.baseline == 0) return std::nullopt;
+  return perception::SecondViewpoint(geometry::RigidTransformFromJson(camera.At("X_WC")), sensor.baseline);
+}
+
 }  // namespace
 
 TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, int max_correspondences, bool progress, bool fine_matching) {
@@ -64,6 +79,7 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
     }
     set.sources.push_back(dirs[source].string());
     set.kits.push_back(reader.manifest().value("kit", std::string()));
+    const std::optional<Eigen::Vector3d> viewpoint = ManifestViewpoint(reader.manifest(), dirs[source]);
     const int half = ws.half_cols();
 
     std::map<int, std::vector<int>> by_sequence;
@@ -102,6 +118,7 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
           m.step = static_cast<int>(k);
           m.split = split;
           m.kit_half = kit_half;
+          m.viewpoint_W = viewpoint;
           return m;
         };
         if (k == 0) {  // the full kit: nowhere to place
@@ -139,6 +156,7 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
         match.sequence = seq;
         match.step = static_cast<int>(k);
         match.split = split;
+        match.viewpoint_W = viewpoint;
         match.kit = kit_after;
         match.object = NetworkInput(perception::ObjectHalf(st.after, ws), downsample);
         if (fine_matching) {
@@ -184,11 +202,42 @@ Normalisation ComputeNormalisation(const TrainingSet& set) {
   return norm;
 }
 
-MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, int downsample, double angle, const Eigen::Vector2d& shift_rc) {
+void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample, const Eigen::Vector3d& viewpoint_W) {
+  if (input.type() != CV_32FC2) throw InputError("recast shadows: the network input must be CV_32FC2 (gray, height)");
+  if (input.empty()) return;
+  cv::Mat channels[2];
+  cv::split(input, channels);
+  // Network pixel (i, j) covers heightmap cells [i k, (i + 1) k) x [j k, (j + 1) k).
+  const double centre = (downsample - 1) / 2.0;
+  const cv::Mat shadow = perception::HeightmapShadows(channels[1], ws.CellCenter(centre, centre), downsample * ws.pixel_size(), viewpoint_W);
+  const int radius = std::max(1, static_cast<int>(std::lround(double(perception::HeightmapOptions{}.fill_radius) / downsample)));
+  // All fills from the unshadowed pixels as they were, none from another fill.
+  const cv::Mat before = input.clone();
+  for (int r = 0; r < input.rows; ++r) {
+    const uchar* dark = shadow.ptr<uchar>(r);
+    cv::Vec2f* out = input.ptr<cv::Vec2f>(r);
+    for (int c = 0; c < input.cols; ++c) {
+      if (!dark[c]) continue;
+      cv::Vec2f fill(0, 0);
+      bool found = false;
+      for (int rr = std::max(0, r - radius); rr <= std::min(input.rows - 1, r + radius); ++rr)
+        for (int cc = std::max(0, c - radius); cc <= std::min(input.cols - 1, c + radius); ++cc) {
+          if (shadow.at<uchar>(rr, cc)) continue;
+          const cv::Vec2f v = before.at<cv::Vec2f>(rr, cc);
+          if (!found || v[1] < fill[1]) fill = v, found = true;
+        }
+      out[c] = fill;
+    }
+  }
+}
+
+MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, int downsample, double angle, const Eigen::Vector2d& shift_rc,
+                           bool recast_shadows) {
   if (!s.kit_half) return s;
   MapSample out = s;
   const cv::Mat affine = NetworkAffine(ws, downsample, angle, shift_rc);
   out.input = Warp(s.input, affine, cv::INTER_LINEAR);
+  if (recast_shadows && s.viewpoint_W) RecastShadows(out.input, ws, downsample, *s.viewpoint_W);
   out.valid = Warp(s.valid, affine, cv::INTER_NEAREST);
   out.strict = Warp(s.strict, affine, cv::INTER_NEAREST);
   for (auto [from, to] : {std::pair{&s.positives, &out.positives}, std::pair{&s.negatives, &out.negatives}}) {
@@ -202,11 +251,15 @@ MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, in
 }
 
 MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& ws, int downsample, double angle,
-                               const Eigen::Vector2d& shift_rc) {
+                               const Eigen::Vector2d& shift_rc, bool recast_shadows) {
   MatchSample out = s;
   const cv::Mat affine = NetworkAffine(ws, downsample, angle, shift_rc);
   out.kit = Warp(s.kit, affine, cv::INTER_LINEAR);
   if (!s.kit_fine.empty()) out.kit_fine = Warp(s.kit_fine, NetworkAffine(ws, 1, angle, shift_rc), cv::INTER_LINEAR);
+  if (recast_shadows && s.viewpoint_W) {
+    RecastShadows(out.kit, ws, downsample, *s.viewpoint_W);
+    if (!out.kit_fine.empty()) RecastShadows(out.kit_fine, ws, 1, *s.viewpoint_W);
+  }
   out.other_holes = Warp(s.other_holes, affine, cv::INTER_NEAREST);
   out.theta = s.theta - angle;
   out.correspondences.clear();
@@ -258,13 +311,13 @@ Sample RandomAugmentImpl(const Sample& s, const geometry::Workspace& ws, const T
 MapSample RandomAugment(const MapSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng) {
   if (!s.kit_half) return s;
   return RandomAugmentImpl(
-      s, ws, o, rng, [&](const MapSample& x, double a, const Eigen::Vector2d& t) { return AugmentMapSample(x, ws, downsample, a, t); },
+      s, ws, o, rng, [&](const MapSample& x, double a, const Eigen::Vector2d& t) { return AugmentMapSample(x, ws, downsample, a, t, o.recast_shadows); },
       [](const MapSample& a, const MapSample& b) { return a.positives.size() == b.positives.size(); });
 }
 
 MatchSample RandomAugment(const MatchSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng) {
   return RandomAugmentImpl(
-      s, ws, o, rng, [&](const MatchSample& x, double a, const Eigen::Vector2d& t) { return AugmentMatchSample(x, ws, downsample, a, t); },
+      s, ws, o, rng, [&](const MatchSample& x, double a, const Eigen::Vector2d& t) { return AugmentMatchSample(x, ws, downsample, a, t, o.recast_shadows); },
       [](const MatchSample& a, const MatchSample& b) { return a.correspondences.size() == b.correspondences.size(); });
 }
 

@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -44,6 +45,9 @@ struct MapSample {
   std::vector<Eigen::Vector2d> negatives;      ///< explicit negatives (failed suction attempts).
   cv::Mat valid;                               ///< CV_8UC1 network resolution; all zero: none valid.
   cv::Mat strict;                              ///< place only: this step's hole (else empty).
+  /// The capturing sensor's second viewpoint in W (SecondViewpoint, from the dataset's camera),
+  /// for RecastShadows; none when its sensor has no baseline or the manifest records none.
+  std::optional<Eigen::Vector3d> viewpoint_W;
 };
 
 /// A kit/object pair for the matching network.
@@ -57,6 +61,7 @@ struct MatchSample {
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> correspondences;  ///< (kit-half rc, object-half rc).
   double theta = 0;                            ///< turn from kit to object, radians.
   cv::Mat other_holes;                         ///< CV_8UC1 network resolution: holes emptied by earlier steps (hard non-matches).
+  std::optional<Eigen::Vector3d> viewpoint_W;  ///< as MapSample::viewpoint_W.
 };
 
 struct TrainingSet {
@@ -78,16 +83,25 @@ TrainingSet LoadTrainingSet(const std::vector<std::filesystem::path>& dirs, int 
 /// Mean and standard deviation of gray and height over the training split's images.
 Normalisation ComputeNormalisation(const TrainingSet& set);
 
+/// The shadows of a sensor's second viewpoint where a kit-half network input (CV_32FC2, gray and
+/// height, `downsample` heightmap cells per pixel) now lies (TrainOptions::recast_shadows): the
+/// pixels HeightmapShadows finds are read as ComputeHeightmap reads cells no point reached, the
+/// lowest unshadowed pixel within the heightmap's fill radius (HeightmapOptions, in heightmap
+/// cells) giving its gray and height, else gray 0 and height 0. Other pixels are unchanged.
+void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample, const Eigen::Vector3d& viewpoint_W);
+
 /// The augmentation of AugmentKitHalf (data/augment.h) at network resolution: the kit half turned
 /// by `angle` and shifted by `shift_rc` cells (heightmap grid). Inputs are resampled bilinearly,
-/// masks nearest; positives and negatives that leave the half are dropped. Object-half samples
-/// are returned unchanged.
-MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, int downsample, double angle, const Eigen::Vector2d& shift_rc);
+/// masks nearest; positives and negatives that leave the half are dropped; with
+/// `recast_shadows` and the sample's viewpoint, the turned input gets its new pose's shadows
+/// (RecastShadows). Object-half samples are returned unchanged.
+MapSample AugmentMapSample(const MapSample& s, const geometry::Workspace& ws, int downsample, double angle, const Eigen::Vector2d& shift_rc,
+                           bool recast_shadows = false);
 /// The kit image (and its fine image, on the heightmap's cells) and the kit ends of the
 /// correspondences turned and shifted; theta becomes theta -
-/// angle; correspondences whose kit end leaves the half are dropped.
+/// angle; correspondences whose kit end leaves the half are dropped; shadows as AugmentMapSample.
 MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& ws, int downsample, double angle,
-                               const Eigen::Vector2d& shift_rc);
+                               const Eigen::Vector2d& shift_rc, bool recast_shadows = false);
 
 /// The object image cut to at most `rows` x `cols` network pixels about the object (the mean of
 /// the correspondences' object ends), inside the half (the fine image, with fine inputs, to the
@@ -97,8 +111,8 @@ MatchSample AugmentMatchSample(const MatchSample& s, const geometry::Workspace& 
 MatchSample CropObjectWindow(const MatchSample& s, int rows, int cols, int downsample);
 
 /// A random augmentation within the options' ranges that keeps every positive (map samples) or
-/// every correspondence (match samples) inside the kit half; after 20 rejected draws, no
-/// augmentation.
+/// every correspondence (match samples) inside the kit half, with the options' recast_shadows;
+/// after 20 rejected draws, no augmentation.
 MapSample RandomAugment(const MapSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng);
 MatchSample RandomAugment(const MatchSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng);
 

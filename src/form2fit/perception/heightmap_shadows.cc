@@ -1,0 +1,47 @@
+#include "form2fit/perception/heightmap_shadows.h"
+
+#include <cmath>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::perception {
+
+Eigen::Vector3d SecondViewpoint(const geometry::RigidTransform& X_WC, double baseline) { return X_WC * Eigen::Vector3d(baseline, 0, 0); }
+
+cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cell_W, double cell, const Eigen::Vector3d& viewpoint_W,
+                         double tolerance) {
+  if (height.type() != CV_32FC1) throw InputError("heightmap shadows: heights must be CV_32FC1");
+  if (!(cell > 0)) throw InputError("heightmap shadows: the cell edge must be positive");
+  cv::Mat shadow(height.size(), CV_8UC1, cv::Scalar(0));
+  if (height.empty()) return shadow;
+  double lowest = 0, highest = 0;
+  cv::minMaxLoc(height, &lowest, &highest);
+  const double step = cell / 2;
+  for (int r = 0; r < height.rows; ++r) {
+    const float* row = height.ptr<float>(r);
+    uchar* out = shadow.ptr<uchar>(r);
+    for (int c = 0; c < height.cols; ++c) {
+      const double h = row[c];
+      const Eigen::Vector2d p = first_cell_W + Eigen::Vector2d(c, r) * cell;
+      const Eigen::Vector2d to = viewpoint_W.head<2>() - p;
+      const double run = to.norm(), rise = viewpoint_W.z() - h;
+      if (run < step || rise <= 0) continue;  // under the viewpoint, or above it: nothing between
+      const Eigen::Vector2d u = to / run;
+      const double slope = rise / run;  // the line's climb per metre along the table
+      // Beyond this distance the line is above every cell (and the tolerance).
+      const double reach = std::min(run, (highest - h - tolerance) / slope);
+      for (double s = step; s <= reach; s += step) {
+        const Eigen::Vector2d q = p + u * s;
+        const long qc = std::lround((q.x() - first_cell_W.x()) / cell), qr = std::lround((q.y() - first_cell_W.y()) / cell);
+        if (qc < 0 || qr < 0 || qc >= height.cols || qr >= height.rows) break;
+        if (height.at<float>(static_cast<int>(qr), static_cast<int>(qc)) > h + slope * s + tolerance) {
+          out[c] = 255;
+          break;
+        }
+      }
+    }
+  }
+  return shadow;
+}
+
+}  // namespace form2fit::perception

@@ -1,0 +1,35 @@
+#pragma once
+/// Shadows of a triangulating depth sensor cast on a heightmap. A structured-light scanner (or
+/// an active-stereo pair) reads depth only where its projector (or second camera) sees the
+/// surface too: the floor beside a wall on the projector's side stays dark (sensor_profile.h,
+/// MarkShadows in the camera's image). Turning a captured heightmap, as the trainers' augmentation
+/// does, turns those shadows with the kit, to sides the fixed sensor never darkens, and leaves
+/// the sides it does darken lit. HeightmapShadows finds, on any heightmap, the cells a viewpoint
+/// cannot see, so that a turned heightmap can be given the shadows its new pose would have.
+/// No simulator here: it needs only the heights and where the viewpoint is.
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "form2fit/geometry/transform.h"
+
+namespace form2fit::perception {
+
+/// How far (metres) a surface must rise above the line of sight before it hides what lies
+/// behind it: above the sensor's noise and a bilinear resampling's half step.
+inline constexpr double kHeightmapShadowTolerance = 2e-3;
+
+/// Where a sensor with `baseline` (SensorProfile::baseline) has its second viewpoint: `baseline`
+/// metres along the camera's +x axis from the camera at X_WC.
+Eigen::Vector3d SecondViewpoint(const geometry::RigidTransform& X_WC, double baseline);
+
+/// The cells of `height` (CV_32FC1, metres above the table; rows along +y and columns along +x
+/// of W, cell (r, c) centred at first_cell_W + (c, r) * cell) whose surface point a viewpoint at
+/// `viewpoint_W` cannot see: the straight line from the point to the viewpoint passes below another
+/// cell's surface by more than `tolerance`. The line is followed in half-cell steps until it is
+/// above the highest cell or leaves the grid. CV_8UC1, 255 where shadowed.
+/// @throws InputError unless height is CV_32FC1 and cell > 0.
+cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cell_W, double cell, const Eigen::Vector3d& viewpoint_W,
+                         double tolerance = kHeightmapShadowTolerance);
+
+}  // namespace form2fit::perception
