@@ -213,7 +213,7 @@ void AddTrainCommands(CLI::App& app) {
   f->recast_shadows_flag =
       train->add_flag("--recast-shadows,!--no-recast-shadows", f->recast_shadows,
                       "Augmentation: give each turned kit image the shadows its sensor's projector would cast at the new pose (datasets "
-                      "whose sensor has a baseline, e.g. structured-light; default: the profile's)");
+                      "whose sensor has a baseline, e.g. structured-light; default: on in both profiles)");
   train->add_option("--flip-non-matches", f->flip_non_matches,
                     "Matching: flip non-matches per pair (the object turned half a turn in its hole; default: the profile's)")
       ->check(CLI::Range(0, 100000));

@@ -35,6 +35,11 @@ TrainOptions ProfileTrainOptions(const std::string& profile) {
   ProfileNetworkOptions(profile);  // validates the name
   TrainOptions t;
   t.profile = profile;
+  // Deodorants, fine-tuned 2000 matching and 600 place steps on the same data with and without:
+  // tuning seeds 11-20, the paper's planner 1120 -> 1601 of 2000 placements (full planner, nine
+  // seeds, 1347 -> 1501 of 1800); half turns where a hole points at the projector fall by half
+  // (docs/RESULTS.md, issue 13, twenty-fourth step).
+  t.recast_shadows = true;
   if (profile == "paper") {
     t.steps = 20000;
     t.batch = 4;

@@ -133,8 +133,8 @@ struct TrainOptions {
   /// fall on other sides (a deodorant hole's end, when the hole points at the projector). With
   /// this, the cells the capturing sensor's second viewpoint cannot see in the turned image
   /// (RecastShadows) read what the heightmap reads where nothing was seen. Needs datasets whose
-  /// manifest records a sensor with a baseline; others are turned as before. false: what
-  /// model.json files without the field mean.
+  /// manifest records a sensor with a baseline; others are turned as before. Both profiles
+  /// turn it on (ProfileTrainOptions); false: what model.json files without the field mean.
   bool recast_shadows = false;
   LossOptions loss;
 };

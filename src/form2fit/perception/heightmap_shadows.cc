@@ -14,8 +14,8 @@ cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cel
   if (!(cell > 0)) throw InputError("heightmap shadows: the cell edge must be positive");
   cv::Mat shadow(height.size(), CV_8UC1, cv::Scalar(0));
   if (height.empty()) return shadow;
-  double lowest = 0, highest = 0;
-  cv::minMaxLoc(height, &lowest, &highest);
+  double highest = 0;
+  cv::minMaxLoc(height, nullptr, &highest);
   const double step = cell / 2;
   for (int r = 0; r < height.rows; ++r) {
     const float* row = height.ptr<float>(r);

@@ -27,8 +27,9 @@ inline geometry::WorkspaceConfig SmallWorkspace() {
 inline bool InL(double r, double c) { return (r >= 26 && r < 38 && c >= 24 && c < 30) || (r >= 32 && r < 38 && c >= 30 && c < 40); }
 inline const Eigen::Vector2d kPick(31.5, 27.5);
 
-/// Writes `sequences` one-step sequences (ids 0..n-1: id % 10 == 8 valid, 9 test).
-inline void WriteSyntheticDataset(const std::filesystem::path& dir, int sequences, uint64_t seed = 3) {
+/// Writes `sequences` one-step sequences (ids 0..n-1: id % 10 == 8 valid, 9 test), with
+/// `camera` as the manifest's camera (collect writes intrinsics, X_WC and sensor; {}: none).
+inline void WriteSyntheticDataset(const std::filesystem::path& dir, int sequences, uint64_t seed = 3, const Json& camera = Json::object()) {
   using data::testing::Fill;
   const geometry::Workspace ws(SmallWorkspace());
   data::DatasetInfo info;
@@ -37,7 +38,7 @@ inline void WriteSyntheticDataset(const std::filesystem::path& dir, int sequence
   info.seed = seed;
   info.sequences = sequences;
   info.workspace = SmallWorkspace();
-  info.camera = Json::object();
+  info.camera = camera;
   info.kit_pose = Json::object();
   data::DatasetWriter writer(dir, info, false);
   for (int s = 0; s < sequences; ++s) {

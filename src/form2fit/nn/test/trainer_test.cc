@@ -18,6 +18,8 @@
 #include "form2fit/nn/networks.h"
 #include "form2fit/nn/test/synthetic_dataset.h"
 #include "form2fit/nn/training_data.h"
+#include "form2fit/perception/heightmap_shadows.h"
+#include "form2fit/perception/sensor_profile.h"
 #include "form2fit/perception/test/test_util.h"
 
 namespace form2fit::nn {
@@ -110,6 +112,75 @@ TEST_F(SyntheticData, AugmentationMovesTheKitImageAndTheLabelsTogether) {
   ASSERT_EQ(p.positives.size(), 1u);
   const Eigen::Vector2d u = ToNetworkRc(p.positives[0], 2);
   EXPECT_TRUE(p.strict.at<uint8_t>(static_cast<int>(u.x()), static_cast<int>(u.y())));
+}
+
+TEST(RecastShadows, ShadowedPixelsReadTheLowestSeenPixelWithinTheFillRadiusAndOthersNothing) {
+  // The small workspace's kit half at 4 mm pixels (32 x 32): a 60 mm plate with a pocket (rows and
+  // columns 8-23) down to a 10 mm floor, and a 120 mm tower (columns 24-25) at its +x side.
+  const geometry::Workspace ws(testing::SmallWorkspace());
+  cv::Mat input(32, 32, CV_32FC2, cv::Scalar(0.45f, 0.060f));
+  input(cv::Rect(8, 8, 16, 16)).setTo(cv::Scalar(0.30f, 0.010f));
+  input(cv::Rect(24, 8, 2, 16)).setTo(cv::Scalar(0.90f, 0.120f));
+  const cv::Mat before = input.clone();
+  // A projector 0.3 m along +x of a camera 1 m above the pocket, level with row 16.
+  const Eigen::Vector3d viewpoint = Eigen::Vector3d(ws.CellCenter(32.5, 32.5).x() + 0.30, ws.CellCenter(32.5, 32.5).y(), 1.0);
+  RecastShadows(input, ws, 2, viewpoint);
+  // Row 16 from the pocket's -x wall: lit floor, then the tower's shadow to the tower. The line
+  // over the tower's top clears it from about 64 mm away (column 16 on); the fill's radius, 3
+  // heightmap cells or 2 pixels, gives the shadow's first 2 pixels the lit floor beside them.
+  const cv::Vec2f floor(0.30f, 0.010f), tower(0.90f, 0.120f), nothing(0, 0);
+  int first = -1;  // the first pixel that reads nothing
+  for (int c = 8; c < 24 && first < 0; ++c)
+    if (input.at<cv::Vec2f>(16, c) == nothing) first = c;
+  ASSERT_GE(first, 17);
+  ASSERT_LE(first, 19);
+  for (int c = 8; c < first; ++c) EXPECT_EQ(input.at<cv::Vec2f>(16, c), floor) << c;
+  for (int c = first; c < 22; ++c) EXPECT_EQ(input.at<cv::Vec2f>(16, c), nothing) << c;
+  // Beside the tower only the tower is seen within the radius: the lowest seen pixel is its top.
+  for (int c = 22; c < 24; ++c) EXPECT_EQ(input.at<cv::Vec2f>(16, c), tower) << c;
+  // The plate's and the tower's tops are seen.
+  for (int c = 0; c < 32; ++c) EXPECT_EQ(input.at<cv::Vec2f>(2, c), before.at<cv::Vec2f>(2, c)) << c;
+  EXPECT_EQ(input.at<cv::Vec2f>(16, 24), tower);
+  cv::Mat one_channel = input.reshape(1);
+  EXPECT_THROW(RecastShadows(one_channel, ws, 2, viewpoint), InputError);
+}
+
+TEST(RecastShadows, TheTrainersTurnedKitsGetTheirDatasetSensorsShadows) {
+  TempDir dir("nn_recast");
+  geometry::RigidTransform X_WC = geometry::RigidTransform::Identity();
+  X_WC.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  X_WC.translation() = Eigen::Vector3d(0, 0, 1.0);
+  auto camera = [&](const std::string& sensor) {
+    return Json{{"X_WC", geometry::ToJson(X_WC)}, {"sensor", perception::ToJson(perception::NamedSensorProfile(sensor))}};
+  };
+  testing::WriteSyntheticDataset(dir.path() / "structured", 4, 3, camera("structured-light"));
+  testing::WriteSyntheticDataset(dir.path() / "ideal", 4, 3, camera("ideal"));
+  testing::WriteSyntheticDataset(dir.path() / "none", 4, 3);
+  const TrainingSet set = LoadTrainingSet({dir.path() / "structured", dir.path() / "ideal", dir.path() / "none"}, 2);
+  for (const MatchSample& m : set.matching) {
+    if (m.source == 0) {
+      ASSERT_TRUE(m.viewpoint_W.has_value());
+      EXPECT_TRUE(m.viewpoint_W->isApprox(Eigen::Vector3d(0.30, 0, 1.0)));
+    } else {
+      EXPECT_FALSE(m.viewpoint_W.has_value()) << m.source;  // no baseline, or no sensor recorded
+    }
+  }
+  for (const MapSample& m : set.place) EXPECT_EQ(m.viewpoint_W.has_value(), m.source == 0);
+  const geometry::Workspace ws(testing::SmallWorkspace());
+  TrainOptions o = ProfileTrainOptions("cpu");
+  int differ = 0;
+  for (const MatchSample& m : set.matching) {
+    Rng a = MakeRng(5, m.source), b = MakeRng(5, m.source);
+    o.recast_shadows = false;
+    const MatchSample plain = RandomAugment(m, ws, 2, o, a);
+    o.recast_shadows = true;
+    const MatchSample recast = RandomAugment(m, ws, 2, o, b);
+    EXPECT_EQ(plain.theta, recast.theta);  // the same draw
+    const int changed = cv::countNonZero(cv::Mat(cv::abs(plain.kit - recast.kit)).reshape(1) > 1e-6);
+    if (m.source == 0) differ += changed > 0;
+    else EXPECT_EQ(changed, 0) << m.source;
+  }
+  EXPECT_GT(differ, 0);  // the kit's walls cast shadows on its turned image
 }
 
 TEST_F(SyntheticData, TheObjectWindowKeepsEveryObjectEndOnTheSameInputInsideTheHalf) {

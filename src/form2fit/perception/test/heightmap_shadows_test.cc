@@ -1,0 +1,85 @@
+#include "form2fit/perception/heightmap_shadows.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "form2fit/common/error.h"
+
+namespace form2fit::perception {
+namespace {
+
+// A 100 x 100 mm grid of 1 mm cells: a plate 60 mm tall with a pocket (x 30-70 mm, y 20-80 mm)
+// down to the table.
+constexpr double kCell = 0.001, kPlate = 0.060;
+const Eigen::Vector2d kFirstCell(kCell / 2, kCell / 2);
+
+cv::Mat Pocket() {
+  cv::Mat h(100, 100, CV_32FC1, cv::Scalar(kPlate));
+  h(cv::Rect(30, 20, 40, 60)).setTo(0);
+  return h;
+}
+
+// Where the shadow of the pocket's wall at x = `wall` ends on the floor, for a viewpoint at
+// (vx, vz) beyond it: the last floor point whose line to the viewpoint clears the wall's top
+// by the tolerance.
+double ShadowEdge(double wall, double vx, double vz) {
+  const double top = kPlate + kHeightmapShadowTolerance;
+  // (wall - x) * vz / (vx - x) = top  <=>  x = (wall * vz - top * vx) / (vz - top)
+  return (wall * vz - top * vx) / (vz - top);
+}
+
+// Checks, across the pocket's floor away from its ends, that the cells between the wall nearest
+// the viewpoint and that wall's shadow edge are shadowed and the others are not (a cell of slack).
+void ExpectWallShadow(const cv::Mat& shadow, double wall, double edge) {
+  int shadowed = 0;
+  for (int r = 25; r < 75; ++r)  // away from the pocket's ends, whose walls shadow too
+    for (int c = 30; c < 70; ++c) {
+      const double x = kFirstCell.x() + c * kCell;
+      const bool behind = std::abs(x - wall) < std::abs(edge - wall);
+      if (std::abs(x - edge) < 1.5 * kCell) continue;
+      EXPECT_EQ(shadow.at<uint8_t>(r, c), behind ? 255 : 0) << r << "," << c;
+      shadowed += behind;
+    }
+  EXPECT_GT(shadowed, 50 * 15);
+}
+
+TEST(HeightmapShadows, AWallShadowsTheFloorOnTheSideAwayFromTheViewpointAsFarAsItsLineOfSight) {
+  const cv::Mat h = Pocket();
+  // A projector 0.3 m along +x of a camera 1 m above the pocket, as the structured-light profile.
+  const Eigen::Vector3d right(0.05 + 0.30, 0.05, 1.0);
+  const cv::Mat shadow = HeightmapShadows(h, kFirstCell, kCell, right);
+  const double edge = ShadowEdge(0.070, right.x(), right.z());
+  EXPECT_NEAR(0.070 - edge, 0.018, 0.0015);  // about depth x baseline / range
+  ExpectWallShadow(shadow, 0.070, edge);
+  // The plate's top sees the viewpoint everywhere.
+  for (int c = 0; c < 100; ++c) EXPECT_EQ(shadow.at<uint8_t>(5, c), 0);
+}
+
+TEST(HeightmapShadows, AViewpointOnTheOtherSideShadowsTheOtherWallAndOneAboveShadowsNothing) {
+  const cv::Mat h = Pocket();
+  const Eigen::Vector3d left(0.05 - 0.30, 0.05, 1.0);
+  // The mirror image of ShadowEdge about x = 50 mm.
+  const double edge = 0.100 - ShadowEdge(0.100 - 0.030, 0.100 - left.x(), left.z());
+  ExpectWallShadow(HeightmapShadows(h, kFirstCell, kCell, left), 0.030, edge);
+  // Straight above the pocket's middle: every floor point's line rises over the floor alone.
+  const cv::Mat above = HeightmapShadows(h, kFirstCell, kCell, Eigen::Vector3d(0.05, 0.05, 1.0));
+  EXPECT_EQ(cv::countNonZero(above(cv::Rect(30, 20, 40, 60))), 0);
+}
+
+TEST(HeightmapShadows, TheSecondViewpointIsTheBaselineAlongTheCamerasX) {
+  geometry::RigidTransform X_WC = geometry::RigidTransform::Identity();
+  X_WC.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // looking down, as the cell's overhead camera
+  X_WC.translation() = Eigen::Vector3d(0.1, 0.2, 1.0);
+  EXPECT_TRUE(SecondViewpoint(X_WC, 0.3).isApprox(Eigen::Vector3d(0.4, 0.2, 1.0)));
+  X_WC.linear() << 0, -1, 0, -1, 0, 0, 0, 0, -1;  // turned a quarter: +x of the camera is -y of W
+  EXPECT_TRUE(SecondViewpoint(X_WC, 0.3).isApprox(Eigen::Vector3d(0.1, -0.1, 1.0)));
+}
+
+TEST(HeightmapShadows, OtherImageTypesAndCellsAreErrors) {
+  EXPECT_THROW(HeightmapShadows(cv::Mat(4, 4, CV_8UC1), kFirstCell, kCell, Eigen::Vector3d(1, 0, 1)), InputError);
+  EXPECT_THROW(HeightmapShadows(Pocket(), kFirstCell, 0, Eigen::Vector3d(1, 0, 1)), InputError);
+}
+
+}  // namespace
+}  // namespace form2fit::perception
