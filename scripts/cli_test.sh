@@ -126,6 +126,9 @@ for key in '"format": "form2fit-model"' '"suction"' '"rotation_within_one"' '"co
 for f in model.json suction.pt place.pt matching.pt train_log.csv; do
   [ -s "$tmp/model/$f" ] || { echo "FAIL: train did not write $f"; failures=$((failures + 1)); }
 done
+contains "train recasts shadows by default" "$tmp/model/model.json" '"recast_shadows": true'
+check "train --no-recast-shadows" $bin train --data "$tmp/floss" --out "$tmp/model_flat" --nets place --steps 1 --threads 2 --no-recast-shadows
+contains "train --no-recast-shadows in model.json" "$tmp/model_flat/model.json" '"recast_shadows": false'
 check "model diff of a model with itself" $bin model diff "$tmp/model" "$tmp/model"
 contains "model diff" "$tmp/out" "relative L2 0  max |difference| 0"
 fails_with "model diff against a missing model" "$tmp/none/model.json: no such file" $bin model diff "$tmp/model" "$tmp/none"
