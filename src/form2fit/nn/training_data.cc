@@ -74,8 +74,8 @@ TrainingSet LoadTrainingSet(const std::vector<fs::path>& dirs, int downsample, i
     if (source == 0) {
       set.workspace = ws.config();
     } else if (!geometry::SameGrid(ws.config(), set.workspace)) {
-      throw InputError(fmt::format("{}/manifest.json: workspace: {} differs from {}'s", dirs[source].string(), geometry::DescribeGrid(ws.config()),
-                                   dirs[0].string()));
+      throw InputError(fmt::format("{}/manifest.json: workspace: {} differs from {}'s", dirs[source].string(),
+                                   geometry::DescribeGrid(ws.config()), dirs[0].string()));
     }
     set.sources.push_back(dirs[source].string());
     set.kits.push_back(reader.manifest().value("kit", std::string()));
@@ -209,7 +209,8 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
   cv::split(input, channels);
   // Network pixel (i, j) covers heightmap cells [i k, (i + 1) k) x [j k, (j + 1) k).
   const double centre = (downsample - 1) / 2.0;
-  const cv::Mat shadow = perception::HeightmapShadows(channels[1], ws.CellCenter(centre, centre), downsample * ws.pixel_size(), viewpoint_W);
+  const cv::Mat shadow =
+      perception::HeightmapShadows(channels[1], ws.CellCenter(centre, centre), downsample * ws.pixel_size(), viewpoint_W);
   const int radius = std::max(1, static_cast<int>(std::lround(double(perception::HeightmapOptions{}.fill_radius) / downsample)));
   // All fills from the unshadowed pixels as they were, none from another fill.
   const cv::Mat before = input.clone();
@@ -311,13 +312,17 @@ Sample RandomAugmentImpl(const Sample& s, const geometry::Workspace& ws, const T
 MapSample RandomAugment(const MapSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng) {
   if (!s.kit_half) return s;
   return RandomAugmentImpl(
-      s, ws, o, rng, [&](const MapSample& x, double a, const Eigen::Vector2d& t) { return AugmentMapSample(x, ws, downsample, a, t, o.recast_shadows); },
+      s, ws, o, rng,
+      [&](const MapSample& x, double a, const Eigen::Vector2d& t) { return AugmentMapSample(x, ws, downsample, a, t, o.recast_shadows); },
       [](const MapSample& a, const MapSample& b) { return a.positives.size() == b.positives.size(); });
 }
 
 MatchSample RandomAugment(const MatchSample& s, const geometry::Workspace& ws, int downsample, const TrainOptions& o, Rng& rng) {
   return RandomAugmentImpl(
-      s, ws, o, rng, [&](const MatchSample& x, double a, const Eigen::Vector2d& t) { return AugmentMatchSample(x, ws, downsample, a, t, o.recast_shadows); },
+      s, ws, o, rng,
+      [&](const MatchSample& x, double a, const Eigen::Vector2d& t) {
+        return AugmentMatchSample(x, ws, downsample, a, t, o.recast_shadows);
+      },
       [](const MatchSample& a, const MatchSample& b) { return a.correspondences.size() == b.correspondences.size(); });
 }
 

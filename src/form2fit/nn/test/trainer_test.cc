@@ -18,7 +18,6 @@
 #include "form2fit/nn/networks.h"
 #include "form2fit/nn/test/synthetic_dataset.h"
 #include "form2fit/nn/training_data.h"
-#include "form2fit/perception/heightmap_shadows.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/perception/test/test_util.h"
 
