@@ -205,15 +205,15 @@ Normalisation ComputeNormalisation(const TrainingSet& set) {
 void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample, const Eigen::Vector3d& viewpoint_W) {
   if (input.type() != CV_32FC2) throw InputError("recast shadows: the network input must be CV_32FC2 (gray, height)");
   if (input.empty()) return;
-  cv::Mat channels[2];
-  cv::split(input, channels);
+  cv::Mat height;
+  cv::extractChannel(input, height, 1);
   // Network pixel (i, j) covers heightmap cells [i k, (i + 1) k) x [j k, (j + 1) k).
   const double centre = (downsample - 1) / 2.0;
   const cv::Mat shadow =
-      perception::HeightmapShadows(channels[1], ws.CellCenter(centre, centre), downsample * ws.pixel_size(), viewpoint_W);
+      perception::HeightmapShadows(height, ws.CellCenter(centre, centre), downsample * ws.pixel_size(), viewpoint_W);
   const int radius = std::max(1, static_cast<int>(std::lround(double(perception::HeightmapOptions{}.fill_radius) / downsample)));
-  // All fills from the unshadowed pixels as they were, none from another fill.
-  const cv::Mat before = input.clone();
+  // Fills are read from unshadowed pixels only and written to shadowed ones, so no fill feeds
+  // another.
   for (int r = 0; r < input.rows; ++r) {
     const uchar* dark = shadow.ptr<uchar>(r);
     cv::Vec2f* out = input.ptr<cv::Vec2f>(r);
@@ -224,7 +224,7 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
       for (int rr = std::max(0, r - radius); rr <= std::min(input.rows - 1, r + radius); ++rr)
         for (int cc = std::max(0, c - radius); cc <= std::min(input.cols - 1, c + radius); ++cc) {
           if (shadow.at<uchar>(rr, cc)) continue;
-          const cv::Vec2f v = before.at<cv::Vec2f>(rr, cc);
+          const cv::Vec2f v = input.at<cv::Vec2f>(rr, cc);
           if (!found || v[1] < fill[1]) fill = v, found = true;
         }
       out[c] = fill;
