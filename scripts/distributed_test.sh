@@ -35,9 +35,14 @@ common=(--data "$tmp/floss" --init "$tmp/base" --threads 1 --checkpoint-every 2)
 MASTER_PORT=1 "$bin" train "${common[@]}" --steps 1 --valid-every 1 --batch 2 --nprocs 2 --out "$tmp/two1" > /dev/null 2> "$tmp/err" ||
   fail "train --nprocs 2: $(tail -1 "$tmp/err")"
 "$bin" train "${common[@]}" --steps 1 --valid-every 1 --batch 4 --seed 2 --out "$tmp/other1" > /dev/null 2>&1 || fail "control run"
+# Float reduction order (batch-norm statistics over 4 samples against 2 + 2) moves the loss by
+# about 1e-6 relative on one machine and 1e-5 on another; another draw of samples moves it by
+# several hundredths.
 for net in suction place; do
-  close "$(first_loss "$tmp/one1" $net)" "$(first_loss "$tmp/two1" $net)" 1e-5 ||
+  close "$(first_loss "$tmp/one1" $net)" "$(first_loss "$tmp/two1" $net)" 1e-4 ||
     fail "$net: first-step loss $(first_loss "$tmp/two1" $net) on 2 ranks, $(first_loss "$tmp/one1" $net) on 1"
+  ! close "$(first_loss "$tmp/one1" $net)" "$(first_loss "$tmp/other1" $net)" 1e-3 ||
+    fail "$net: the control (other samples) has first-step loss $(first_loss "$tmp/other1" $net), within 1e-3 of $(first_loss "$tmp/one1" $net): the check cannot see a wrong batch"
 done
 # The matching network's canvases are large and padded: the one process's float batch-norm
 # statistics carry about 3e-6 relative error, which its 19 normalisations grow to about 1e-3 in

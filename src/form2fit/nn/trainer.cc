@@ -590,7 +590,7 @@ void WriteCsvLog(const fs::path& out, const std::vector<LogRow>& log) {
   for (const auto& m : kMetricColumns) csv << "," << m;
   csv << "\n";
   for (const LogRow& row : log) {
-    csv << row.net << "," << row.step << "," << fmt::format("{:.6g}", row.train_loss) << "," << fmt::format("{:.1f}", row.seconds);
+    csv << row.net << "," << row.step << "," << fmt::format("{:.8g}", row.train_loss) << "," << fmt::format("{:.1f}", row.seconds);
     for (const auto& m : kMetricColumns) {
       csv << ",";
       if (row.valid.contains(m) && row.valid[m].is_number()) csv << fmt::format("{:.6g}", row.valid[m].get<double>());
