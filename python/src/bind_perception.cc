@@ -62,13 +62,25 @@ cv::Mat DepthFromNumpy(const py::handle& depth) {
   return d;
 }
 
-perception::HeightmapOptions HeightmapOptionsOf(int fill_radius, double flying_pixel_step_mm, double flying_pixel_tolerance_mm) {
+perception::HeightmapOptions HeightmapOptionsOf(int fill_radius, double flying_pixel_step_mm, double flying_pixel_tolerance_mm,
+                                                double shadow_reach_mm) {
   perception::HeightmapOptions o;
   o.fill_radius = fill_radius;
   o.flying_pixel_step = flying_pixel_step_mm * 1e-3;
   o.flying_pixel_tolerance = flying_pixel_tolerance_mm * 1e-3;
+  o.shadow_reach = shadow_reach_mm * 1e-3;
   o.Validate();
   return o;
+}
+
+// A frame's sensor from Python: None, a profile name or JSON file, or a dict as read_frame,
+// Cell.observe and sensor_profile give.
+std::optional<perception::SensorProfile> SensorOf(const py::handle& sensor) {
+  if (sensor.is_none()) return std::nullopt;
+  if (py::isinstance<py::str>(sensor)) return perception::LoadSensorProfile(sensor.cast<std::string>());
+  if (!py::isinstance<py::dict>(sensor)) throw InputError("sensor: expected None, a profile name or file, or a dict");
+  const std::string text = py::module_::import("json").attr("dumps")(sensor).cast<std::string>();
+  return perception::SensorProfileFromJson(JsonField(Json::parse(text), "sensor", ""));
 }
 
 }  // namespace
@@ -161,24 +173,30 @@ arrays are read-only views of the C++ heightmap, no copies.)doc")
       "compute_heightmap",
       [](const py::array& depth, const py::array& intensity, const py::handle& intrinsics, const py::handle& camera_pose,
          const std::optional<geometry::Workspace>& workspace, int fill_radius, double flying_pixel_step_mm,
-         double flying_pixel_tolerance_mm) {
+         double flying_pixel_tolerance_mm, const py::handle& sensor, double shadow_reach_mm) {
         perception::RgbdFrame frame;
         frame.depth = DepthFromNumpy(depth);
         frame.intensity = NumpyToMat(intensity, CV_8UC1, "intensity");
         frame.camera = CameraFromK(intrinsics, frame.depth.cols, frame.depth.rows);
         frame.X_WC = NumpyToTransform(camera_pose, "camera_pose");
+        frame.sensor = SensorOf(sensor);
         frame.Validate("frame");
-        const perception::HeightmapOptions options = HeightmapOptionsOf(fill_radius, flying_pixel_step_mm, flying_pixel_tolerance_mm);
+        const perception::HeightmapOptions options =
+            HeightmapOptionsOf(fill_radius, flying_pixel_step_mm, flying_pixel_tolerance_mm, shadow_reach_mm);
         const geometry::Workspace ws = workspace.value_or(geometry::Workspace(geometry::WorkspaceAtPixelSize(0.002)));
         py::gil_scoped_release release;
         return perception::ComputeHeightmap(frame, ws, options);
       },
       py::arg("depth"), py::arg("intensity"), py::arg("intrinsics"), py::arg("camera_pose"), py::arg("workspace") = py::none(),
-      py::arg("fill_radius") = 3, py::arg("flying_pixel_step_mm") = 10.0, py::arg("flying_pixel_tolerance_mm") = 2.0, R"doc(
+      py::arg("fill_radius") = 3, py::arg("flying_pixel_step_mm") = 10.0, py::arg("flying_pixel_tolerance_mm") = 2.0,
+      py::arg("sensor") = py::none(), py::arg("shadow_reach_mm") = perception::HeightmapOptions{}.shadow_reach * 1e3, R"doc(
 The heightmap of one RGB-D frame (paper, "Visual Representation"), the function `form2fit
 heightmap --frame` runs: the frame is lifted to points in W and projected straight down onto the
 workspace grid, the highest point per cell wins; flying pixels are dropped first and unseen cells
-filled from their neighbours (within `fill_radius` cells; 0: no fill).
+filled from their neighbours (within `fill_radius` cells; 0: no fill). sensor: the frame's sensor
+(read_frame's or Cell.observe's "sensor", a profile name, or None): where its baseline puts a
+projector or second camera, a cell in that viewpoint's shadow may take the seen surface at the
+shadow's far end, up to `shadow_reach_mm` beyond it (0: off), when lower.
 
 depth: (H x W) float32, metres along the optical axis; 0 or NaN = no reading (missing, never a
 height). intensity: (H x W) uint8. intrinsics: 3 x 3 K in pixels. camera_pose: 4 x 4 X_WC (the

@@ -44,9 +44,27 @@ def test_heightmap_input_errors_name_the_argument():
 
 
 def test_heightmap_from_numpy_equals_the_cells_bit_for_bit(observation):
-    hm = form2fit.compute_heightmap(*frame_args(observation))
+    hm = form2fit.compute_heightmap(*frame_args(observation), sensor=observation["sensor"])
     np.testing.assert_array_equal(hm.height, observation["heightmap_depth"])
     np.testing.assert_array_equal(hm.gray, observation["heightmap_gray"])
+
+
+def test_the_sensors_projector_fills_its_shadows_from_their_far_end(observation):
+    assert observation["sensor"]["baseline_mm"] > 0, "the cell's structured-light sensor has a projector"
+    undeclared = form2fit.compute_heightmap(*frame_args(observation))
+    by_name = form2fit.compute_heightmap(*frame_args(observation), sensor="structured-light")
+    off = form2fit.compute_heightmap(*frame_args(observation), sensor=observation["sensor"], shadow_reach_mm=0)
+    np.testing.assert_array_equal(by_name.height, observation["heightmap_depth"])
+    np.testing.assert_array_equal(off.height, undeclared.height)
+    # The fruits kit's 25 mm walls cast shadows longer than the 3-cell window. A shadow's far end
+    # lowers the cells the window gave a wall's height, and gives those it could not fill (0) the
+    # floor's.
+    changed = by_name.height != undeclared.height
+    assert changed.sum() > 20
+    was, now = undeclared.height[changed], by_name.height[changed]
+    assert ((now < was) | (was == 0)).all()
+    with pytest.raises(ValueError, match="sensor: expected None"):
+        form2fit.compute_heightmap(*frame_args(observation), sensor=3)
 
 
 def test_heightmap_from_numpy_equals_the_clis_on_the_same_files(cli, tmp_path, observation):

@@ -209,11 +209,16 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
   cv::extractChannel(input, height, 1);
   // Network pixel (i, j) covers heightmap cells [i k, (i + 1) k) x [j k, (j + 1) k).
   const double centre = (downsample - 1) / 2.0;
-  const cv::Mat shadow =
-      perception::HeightmapShadows(height, ws.CellCenter(centre, centre), downsample * ws.pixel_size(), viewpoint_W);
-  const int radius = std::max(1, static_cast<int>(std::lround(double(perception::HeightmapOptions{}.fill_radius) / downsample)));
-  // Fills are read from unshadowed pixels only and written to shadowed ones, so no fill feeds
-  // another.
+  const Eigen::Vector2d first_cell_W = ws.CellCenter(centre, centre);
+  const double pixel = downsample * ws.pixel_size();
+  const cv::Mat shadow = perception::HeightmapShadows(height, first_cell_W, pixel, viewpoint_W);
+  const perception::HeightmapOptions heightmap;
+  const int radius = std::max(1, static_cast<int>(std::lround(double(heightmap.fill_radius) / downsample)));
+  cv::Mat lit;
+  cv::bitwise_not(shadow, lit);
+  // The heightmap's lowest fill (ComputeHeightmap): the lowest unshadowed pixel within the
+  // window, or the shadow's far end when that is lower. Fills are read from unshadowed pixels
+  // only and written to shadowed ones, so no fill feeds another.
   for (int r = 0; r < input.rows; ++r) {
     const uchar* dark = shadow.ptr<uchar>(r);
     cv::Vec2f* out = input.ptr<cv::Vec2f>(r);
@@ -225,6 +230,11 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
         for (int cc = std::max(0, c - radius); cc <= std::min(input.cols - 1, c + radius); ++cc) {
           if (shadow.at<uchar>(rr, cc)) continue;
           const cv::Vec2f v = input.at<cv::Vec2f>(rr, cc);
+          if (!found || v[1] < fill[1]) fill = v, found = true;
+        }
+      if (heightmap.shadow_reach > 0)
+        if (const auto end = perception::ShadowEnd(height, lit, r, c, first_cell_W, pixel, viewpoint_W, heightmap.shadow_reach)) {
+          const cv::Vec2f v = input.at<cv::Vec2f>(end->y, end->x);
           if (!found || v[1] < fill[1]) fill = v, found = true;
         }
       out[c] = fill;

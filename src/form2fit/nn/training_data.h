@@ -39,12 +39,12 @@ namespace form2fit::nn {
 struct MapSample {
   int source = 0, sequence = 0, step = 0;
   data::Split split = data::Split::kTrain;
-  bool kit_half = true;                        ///< augmentable (the paper augments the kit half).
-  cv::Mat input;                               ///< CV_32FC2 network input (inputs.h).
-  std::vector<Eigen::Vector2d> positives;      ///< half-grid (row, col).
-  std::vector<Eigen::Vector2d> negatives;      ///< explicit negatives (failed suction attempts).
-  cv::Mat valid;                               ///< CV_8UC1 network resolution; all zero: none valid.
-  cv::Mat strict;                              ///< place only: this step's hole (else empty).
+  bool kit_half = true;                    ///< augmentable (the paper augments the kit half).
+  cv::Mat input;                           ///< CV_32FC2 network input (inputs.h).
+  std::vector<Eigen::Vector2d> positives;  ///< half-grid (row, col).
+  std::vector<Eigen::Vector2d> negatives;  ///< explicit negatives (failed suction attempts).
+  cv::Mat valid;                           ///< CV_8UC1 network resolution; all zero: none valid.
+  cv::Mat strict;                          ///< place only: this step's hole (else empty).
   /// The capturing sensor's second viewpoint in W (SecondViewpoint, from the dataset's camera),
   /// for RecastShadows; none when its sensor has no baseline or the manifest records none.
   std::optional<Eigen::Vector3d> viewpoint_W;
@@ -54,12 +54,12 @@ struct MapSample {
 struct MatchSample {
   int source = 0, sequence = 0, step = 0;
   data::Split split = data::Split::kTrain;
-  cv::Mat kit, object;                         ///< network inputs: kit half after the pick, object half after the place.
+  cv::Mat kit, object;  ///< network inputs: kit half after the pick, object half after the place.
   /// With fine inputs (NetworkOptions::fine_input): the same two halves at the heightmap's own
   /// cells (NetworkInput at downsample 1), what the matching network then sees; else empty.
   cv::Mat kit_fine, object_fine;
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> correspondences;  ///< (kit-half rc, object-half rc).
-  double theta = 0;                            ///< turn from kit to object, radians.
+  double theta = 0;                                                          ///< turn from kit to object, radians.
   cv::Mat other_holes;                         ///< CV_8UC1 network resolution: holes emptied by earlier steps (hard non-matches).
   std::optional<Eigen::Vector3d> viewpoint_W;  ///< as MapSample::viewpoint_W.
 };
@@ -67,8 +67,8 @@ struct MatchSample {
 struct TrainingSet {
   geometry::WorkspaceConfig workspace;
   int downsample = 1;
-  std::vector<std::string> sources;            ///< dataset directories.
-  std::vector<std::string> kits;               ///< their kits.
+  std::vector<std::string> sources;  ///< dataset directories.
+  std::vector<std::string> kits;     ///< their kits.
   std::vector<MapSample> suction, place;
   std::vector<MatchSample> matching;
 };
@@ -87,7 +87,9 @@ Normalisation ComputeNormalisation(const TrainingSet& set);
 /// height, `downsample` heightmap cells per pixel) now lies (TrainOptions::recast_shadows): the
 /// pixels HeightmapShadows finds are read as ComputeHeightmap reads cells no point reached, the
 /// lowest unshadowed pixel within the heightmap's fill radius (HeightmapOptions, in heightmap
-/// cells) giving its gray and height, else gray 0 and height 0. Other pixels are unchanged.
+/// cells) or, when lower, the unshadowed pixel at the shadow's far end (ShadowEnd, within the
+/// heightmap's shadow_reach) giving its gray and height, else gray 0 and height 0. Other pixels
+/// are unchanged.
 void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample, const Eigen::Vector3d& viewpoint_W);
 
 /// The augmentation of AugmentKitHalf (data/augment.h) at network resolution: the kit half turned

@@ -15,13 +15,14 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "form2fit/common/error.h"
+#include "form2fit/perception/heightmap_shadows.h"
 #include "form2fit/perception/image_io.h"
 #include "form2fit/perception/vector_clones.h"
 
 namespace form2fit::perception {
 namespace {
 
-constexpr double kMinPointHeight = -0.005;  // points further below the table are noise; dropped.
+constexpr double kMinPointHeight = -0.005;                         // points further below the table are noise; dropped.
 constexpr float kEmpty = -std::numeric_limits<float>::infinity();  // cell no point reached.
 
 // The maximum of (height, gray) pairs over cells i - radius .. i + radius of a line of `n`
@@ -140,25 +141,24 @@ cv::Mat FlyingPixels(const cv::Mat& depth, double step, double tolerance) {
 
 Heightmap Heightmap::Columns(int col0, int ncols) const {
   if (col0 < 0 || ncols < 0 || col0 + ncols > cols())
-    throw InputError(
-        fmt::format("Heightmap::Columns: columns [{}, {}) outside [0, {})", col0, col0 + ncols, cols()));
+    throw InputError(fmt::format("Heightmap::Columns: columns [{}, {}) outside [0, {})", col0, col0 + ncols, cols()));
   if (height.size() != gray.size())
-    throw InputError(fmt::format("Heightmap::Columns: height {}x{} and gray {}x{} differ", height.cols,
-                                 height.rows, gray.cols, gray.rows));
+    throw InputError(fmt::format("Heightmap::Columns: height {}x{} and gray {}x{} differ", height.cols, height.rows, gray.cols, gray.rows));
   const cv::Range all = cv::Range::all(), range(col0, col0 + ncols);
   return Heightmap{gray(all, range).clone(), height(all, range).clone()};
 }
 
 void HeightmapOptions::Validate() const {
   if (fill_radius < 0 || fill_radius > 20) throw InputError(fmt::format("--fill-radius: must be in [0, 20], got {}", fill_radius));
+  if (!(shadow_reach >= 0 && shadow_reach <= 0.5))
+    throw InputError(fmt::format("--shadow-reach-mm: must be in [0, 500], got {}", shadow_reach * 1e3));
   if (!(flying_pixel_tolerance > 0)) throw InputError(fmt::format("flying_pixel_tolerance: must be > 0, got {}", flying_pixel_tolerance));
   if (!(flying_pixel_step == 0 || (flying_pixel_step > 4 * flying_pixel_tolerance && flying_pixel_step <= 1.0)))
     throw InputError(fmt::format("--flying-pixel-step-mm: must be 0 (off) or in ({}, 1000], got {}", 4 * flying_pixel_tolerance * 1e3,
                                  flying_pixel_step * 1e3));
 }
 
-Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace,
-                           const HeightmapOptions& options) {
+Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace, const HeightmapOptions& options) {
   frame.Validate("ComputeHeightmap: frame");
   options.Validate();
   const cv::Mat flying =
@@ -241,8 +241,23 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
   // height of the surface it hides, so objects keep their size; dropout inside an object's top is
   // still filled with the top. Highest is an upper envelope (objects grow by up to fill_radius
   // cells into their shadow, cavities look narrower on their hidden side). The machinery below
-  // takes maxima; the lowest fill runs it on negated heights.
+  // takes maxima; the lowest fill runs it on negated heights. A triangulating sensor's shadow in
+  // a deep cavity is longer than the window: the lowest fill then also considers the seen cell
+  // at the shadow's far end (ShadowEnd), which is the floor it hides.
   const bool lowest = options.fill == HeightmapFill::kLowest;
+  // The sensor's second viewpoint, whose shadows the lowest fill may follow to their far end
+  // (HeightmapOptions::shadow_reach); `lit` marks the seen cells before any fill, `seen` their
+  // heights (not negated).
+  std::optional<Eigen::Vector3d> viewpoint;
+  cv::Mat lit, seen;
+  if (lowest && options.fill_radius > 0 && options.shadow_reach > 0 && any_empty && frame.sensor && frame.sensor->baseline > 0) {
+    viewpoint = SecondViewpoint(frame.X_WC, frame.sensor->baseline);
+    seen = hm.height.clone();
+    lit.create(rows, cols, CV_8UC1);
+    uint8_t* l = lit.ptr<uint8_t>();
+    for (size_t cell = 0; cell < num_cells; ++cell) l[cell] = best[cell] != kEmpty;
+  }
+  const Eigen::Vector2d first_cell_W = workspace.CellCenter(0, 0);
   if (lowest && options.fill_radius > 0 && any_empty)
     for (size_t cell = 0; cell < num_cells; ++cell)
       if (best[cell] != kEmpty) best[cell] = -best[cell];
@@ -276,6 +291,11 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
         }
         if (row_max[at] > fill.height) fill.height = row_max[at], fill.gray = row_max_gray[at];
       }
+      if (viewpoint)
+        if (const auto end = ShadowEnd(seen, lit, r, c, first_cell_W, s, *viewpoint, options.shadow_reach)) {
+          const size_t at = static_cast<size_t>(end->y) * cols + end->x;
+          if (best[at] > fill.height) fill.height = best[at], fill.gray = best_gray[at];  // negated: higher is lower
+        }
       fills.push_back(fill);
     }
     for (const Fill& fill : fills) best[fill.cell] = fill.height, best_gray[fill.cell] = fill.gray;
@@ -283,15 +303,14 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
 
   // Cells still empty: never seen, no seen neighbour. Their gray is already 0.
   const bool negated = lowest && options.fill_radius > 0 && any_empty;
-  for (size_t cell = 0; cell < num_cells; ++cell)
-    best[cell] = best[cell] == kEmpty ? 0.0f : (negated ? -best[cell] : best[cell]);
+  for (size_t cell = 0; cell < num_cells; ++cell) best[cell] = best[cell] == kEmpty ? 0.0f : (negated ? -best[cell] : best[cell]);
   return hm;
 }
 
 Heightmap KitHalf(const Heightmap& full, const geometry::Workspace& workspace) {
   if (full.rows() != workspace.rows() || full.cols() != workspace.cols())
-    throw InputError(fmt::format("KitHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}",
-                                 full.cols(), full.rows(), workspace.cols(), workspace.rows()));
+    throw InputError(fmt::format("KitHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}", full.cols(), full.rows(),
+                                 workspace.cols(), workspace.rows()));
   return full.Columns(0, workspace.half_cols());
 }
 
@@ -305,29 +324,23 @@ Eigen::Vector3d SurfacePoint(const Heightmap& hm, const geometry::Workspace& ws,
 
 Heightmap ObjectHalf(const Heightmap& full, const geometry::Workspace& workspace) {
   if (full.rows() != workspace.rows() || full.cols() != workspace.cols())
-    throw InputError(fmt::format("ObjectHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}",
-                                 full.cols(), full.rows(), workspace.cols(), workspace.rows()));
+    throw InputError(fmt::format("ObjectHalf: heightmap {}x{} (cols x rows) does not match workspace {}x{}", full.cols(), full.rows(),
+                                 workspace.cols(), workspace.rows()));
   return full.Columns(workspace.half_cols(), workspace.cols() - workspace.half_cols());
 }
 
 namespace {
 
-std::filesystem::path DepthPngPath(const std::filesystem::path& dir, const std::string& prefix) {
-  return dir / (prefix + "_depth.png");
-}
-std::filesystem::path DepthUnitPath(const std::filesystem::path& dir, const std::string& prefix) {
-  return dir / (prefix + "_depth.json");
-}
+std::filesystem::path DepthPngPath(const std::filesystem::path& dir, const std::string& prefix) { return dir / (prefix + "_depth.png"); }
+std::filesystem::path DepthUnitPath(const std::filesystem::path& dir, const std::string& prefix) { return dir / (prefix + "_depth.json"); }
 
 /// @throws InputError naming the file each channel goes to if a channel has the wrong type or size.
 void CheckChannels(const Heightmap& hm, const std::filesystem::path& gray_path, const std::filesystem::path& depth_path) {
   if (hm.gray.type() != CV_8UC1 || hm.gray.empty())
-    throw InputError(
-        fmt::format("{}: gray must be a non-empty 8-bit single-channel image", gray_path.string()));
+    throw InputError(fmt::format("{}: gray must be a non-empty 8-bit single-channel image", gray_path.string()));
   if (hm.height.type() != CV_32FC1 || hm.height.size() != hm.gray.size())
-    throw InputError(
-        fmt::format("{}: height must be 32-bit float single-channel and {}x{} like gray, got {}x{}",
-                    depth_path.string(), hm.gray.cols, hm.gray.rows, hm.height.cols, hm.height.rows));
+    throw InputError(fmt::format("{}: height must be 32-bit float single-channel and {}x{} like gray, got {}x{}", depth_path.string(),
+                                 hm.gray.cols, hm.gray.rows, hm.height.cols, hm.height.rows));
 }
 
 }  // namespace
@@ -364,15 +377,12 @@ Heightmap ReadHeightmap(const std::filesystem::path& dir, const std::string& pre
   const std::filesystem::path unit_path = DepthUnitPath(dir, prefix);
   Heightmap hm;
   hm.gray = ReadPngFile(gray_path);
-  if (hm.gray.type() != CV_8UC1)
-    throw InputError(fmt::format("{}: expected 8-bit single channel PNG", gray_path.string()));
+  if (hm.gray.type() != CV_8UC1) throw InputError(fmt::format("{}: expected 8-bit single channel PNG", gray_path.string()));
   const cv::Mat height_counts = ReadPngFile(depth_path);
-  if (height_counts.type() != CV_16UC1)
-    throw InputError(fmt::format("{}: expected 16-bit single channel PNG", depth_path.string()));
+  if (height_counts.type() != CV_16UC1) throw InputError(fmt::format("{}: expected 16-bit single channel PNG", depth_path.string()));
   if (height_counts.size() != hm.gray.size())
-    throw InputError(fmt::format("{}: size {}x{} does not match {} size {}x{}", depth_path.string(),
-                                 height_counts.cols, height_counts.rows, gray_path.string(), hm.gray.cols,
-                                 hm.gray.rows));
+    throw InputError(fmt::format("{}: size {}x{} does not match {} size {}x{}", depth_path.string(), height_counts.cols, height_counts.rows,
+                                 gray_path.string(), hm.gray.cols, hm.gray.rows));
   // Heightmaps written before the unit file existed are whole millimetres.
   double unit = kLegacyDepthUnit;
   if (std::filesystem::exists(unit_path)) {

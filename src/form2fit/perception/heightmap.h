@@ -26,6 +26,14 @@ struct HeightmapOptions {
   /// kLowest keeps objects their true size: with kHighest a 35 mm tall object 0.3 m off the
   /// camera axis grew by its 3-cell shadow and image-difference masks lost ~10% IoU.
   HeightmapFill fill = HeightmapFill::kLowest;
+  /// With kLowest and a frame whose sensor has a second viewpoint (RgbdFrame::sensor's baseline:
+  /// a projector or second camera, heightmap_shadows.h), an empty cell may also take the first
+  /// seen cell straight away from that viewpoint within this many metres (ShadowEnd), when it is
+  /// lower than the window's: the far end of the viewpoint's shadow, the surface it hides. A
+  /// deep cavity's shadowed floor is longer than the window, which gives its cells by the wall
+  /// the rim's height and leaves the rest 0 (a 60 mm deep cavity 0.7 m off the projector's foot,
+  /// under a sensor 1 m up, hides 42 mm of its floor). 0: off.
+  double shadow_reach = 0.08;
   /// Flying pixels (FlyingPixels, with these as its step and tolerance, metres; step 0: no
   /// filter) are dropped before the points are binned, so the fill gives their cells the surface
   /// around them. Mixed readings at a cavity's rim otherwise land over the floor by the wall and
@@ -33,8 +41,9 @@ struct HeightmapOptions {
   /// deodorants jammed on their 60 mm holes' rims; docs/SENSORS.md).
   double flying_pixel_step = 0.010;
   double flying_pixel_tolerance = 0.002;
-  /// @throws InputError "--fill-radius: must be in [0, 20], ..." or "--flying-pixel-step-mm: must
-  /// be 0 (off) or in (4 x tolerance, 1000] ...", named as the CLI's flags.
+  /// @throws InputError "--fill-radius: must be in [0, 20], ...", "--shadow-reach-mm: must be in
+  /// [0, 500], ..." or "--flying-pixel-step-mm: must be 0 (off) or in (4 x tolerance, 1000] ...",
+  /// named as the CLI's flags.
   void Validate() const;
 };
 
@@ -67,8 +76,7 @@ struct Heightmap {
 /// Builds the heightmap of one frame on the workspace grid. Points below the table (z < -5 mm)
 /// or outside the grid are dropped; heights are clipped to [0, workspace max_height].
 /// @throws InputError if the frame fails RgbdFrame::Validate.
-Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace,
-                           const HeightmapOptions& options = {});
+Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& workspace, const HeightmapOptions& options = {});
 
 /// The kit half (columns [0, cols/2)) and the object half (the rest).
 Heightmap KitHalf(const Heightmap& full, const geometry::Workspace& workspace);

@@ -44,4 +44,37 @@ cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cel
   return shadow;
 }
 
+std::optional<cv::Point> ShadowEnd(const cv::Mat& height, const cv::Mat& lit, int r, int c, const Eigen::Vector2d& first_cell_W,
+                                   double cell, const Eigen::Vector3d& viewpoint_W, double reach) {
+  const Eigen::Vector2d p = first_cell_W + Eigen::Vector2d(c, r) * cell;
+  const Eigen::Vector2d away = p - viewpoint_W.head<2>();
+  const double run = away.norm(), step = cell / 2;
+  if (run < step) return std::nullopt;
+  const Eigen::Vector2d u = away / run;
+  const cv::Rect grid(0, 0, lit.cols, lit.rows);
+  const cv::Point here(c, r);
+  // The first lit cell from (r, c) along +-u within reach, and its distance.
+  const auto first_lit = [&](double sign) -> std::optional<std::pair<cv::Point, double>> {
+    for (double s = step; s <= reach; s += step) {
+      const Eigen::Vector2d q = p + sign * u * s;
+      const cv::Point at(static_cast<int>(std::lround((q.x() - first_cell_W.x()) / cell)),
+                         static_cast<int>(std::lround((q.y() - first_cell_W.y()) / cell)));
+      if (!grid.contains(at)) return std::nullopt;
+      if (at != here && lit.at<uchar>(at)) return std::pair{at, s};
+    }
+    return std::nullopt;
+  };
+  const auto far = first_lit(1), near = first_lit(-1);
+  if (!far || !near) return std::nullopt;
+  const double h_far = height.at<float>(far->first), h_near = height.at<float>(near->first);
+  const double rise = viewpoint_W.z() - h_far;
+  if (!(h_near > h_far) || !(rise > 0)) return std::nullopt;
+  // The line from the viewpoint over the near cell's edge meets the far surface this far short
+  // of the far cell; cells further from it than that (and half a cell) are the near surface's
+  // own edge, unread (sensors drop readings at steps).
+  const double shadow = (h_near - h_far) * (run + far->second) / rise;
+  if (far->second > shadow + step) return std::nullopt;
+  return far->first;
+}
+
 }  // namespace form2fit::perception

@@ -8,6 +8,8 @@
 /// cannot see, so that a turned heightmap can be given the shadows its new pose would have.
 /// No simulator here: it needs only the heights and where the viewpoint is.
 
+#include <optional>
+
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
@@ -31,5 +33,18 @@ Eigen::Vector3d SecondViewpoint(const geometry::RigidTransform& X_WC, double bas
 /// @throws InputError unless height is CV_32FC1 and cell > 0.
 cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cell_W, double cell, const Eigen::Vector3d& viewpoint_W,
                          double tolerance = kHeightmapShadowTolerance);
+
+/// Where the shadow a viewpoint casts over cell (r, c) ends: the first cell that `lit` marks
+/// (CV_8UC1, nonzero) going in half-cell steps from (r, c) straight away from the viewpoint's
+/// foot on the table, no further than `reach` metres. A shadow falls on its occluder's far side
+/// from the viewpoint, so that cell is where the hidden surface comes back into the light: on a
+/// cavity's floor, the floor. Only where (r, c) lies in the shadow that the first lit cell
+/// towards the viewpoint (the occluder, higher than the far cell) casts on the far cell's level:
+/// unseen cells nearer the occluder than that shadow reaches are the occluder's own edge with
+/// its reading dropped (sensors drop readings at steps). nullopt otherwise, or if (r, c) is
+/// under the viewpoint. `height` (CV_32FC1, metres) holds the lit cells' heights; the grid is
+/// HeightmapShadows's.
+std::optional<cv::Point> ShadowEnd(const cv::Mat& height, const cv::Mat& lit, int r, int c, const Eigen::Vector2d& first_cell_W,
+                                   double cell, const Eigen::Vector3d& viewpoint_W, double reach);
 
 }  // namespace form2fit::perception

@@ -18,6 +18,7 @@
 #include "form2fit/nn/networks.h"
 #include "form2fit/nn/test/synthetic_dataset.h"
 #include "form2fit/nn/training_data.h"
+#include "form2fit/perception/heightmap_shadows.h"
 #include "form2fit/perception/sensor_profile.h"
 #include "form2fit/perception/test/test_util.h"
 
@@ -113,33 +114,51 @@ TEST_F(SyntheticData, AugmentationMovesTheKitImageAndTheLabelsTogether) {
   EXPECT_TRUE(p.strict.at<uint8_t>(static_cast<int>(u.x()), static_cast<int>(u.y())));
 }
 
-TEST(RecastShadows, ShadowedPixelsReadTheLowestSeenPixelWithinTheFillRadiusAndOthersNothing) {
+TEST(RecastShadows, ShadowedPixelsReadTheShadowsFarEndOrTheLowestSeenPixelWithinTheFillRadius) {
   // The small workspace's kit half at 4 mm pixels (32 x 32): a 60 mm plate with a pocket (rows and
-  // columns 8-23) down to a 10 mm floor, and a 120 mm tower (columns 24-25) at its +x side.
+  // columns 8-23) down to a 10 mm floor, a 120 mm tower (columns 24-25) at its +x side, and a
+  // 120 mm wall (rows 22-31, columns 2-3) near the half's -x edge.
   const geometry::Workspace ws(testing::SmallWorkspace());
   cv::Mat input(32, 32, CV_32FC2, cv::Scalar(0.45f, 0.060f));
   input(cv::Rect(8, 8, 16, 16)).setTo(cv::Scalar(0.30f, 0.010f));
   input(cv::Rect(24, 8, 2, 16)).setTo(cv::Scalar(0.90f, 0.120f));
+  input(cv::Rect(2, 22, 2, 10)).setTo(cv::Scalar(0.90f, 0.120f));
   const cv::Mat before = input.clone();
   // A projector 0.3 m along +x of a camera 1 m above the pocket, level with row 16.
   const Eigen::Vector3d viewpoint = Eigen::Vector3d(ws.CellCenter(32.5, 32.5).x() + 0.30, ws.CellCenter(32.5, 32.5).y(), 1.0);
+  const cv::Mat height = [&] {
+    cv::Mat h;
+    cv::extractChannel(before, h, 1);
+    return h;
+  }();
+  const cv::Mat shadow = perception::HeightmapShadows(height, ws.CellCenter(0.5, 0.5), 0.004, viewpoint);
   RecastShadows(input, ws, 2, viewpoint);
-  // Row 16 from the pocket's -x wall: lit floor, then the tower's shadow to the tower. The line
-  // over the tower's top clears it from about 64 mm away (column 16 on); the fill's radius, 3
-  // heightmap cells or 2 pixels, gives the shadow's first 2 pixels the lit floor beside them.
-  const cv::Vec2f floor(0.30f, 0.010f), tower(0.90f, 0.120f), nothing(0, 0);
-  int first = -1;  // the first pixel that reads nothing
-  for (int c = 8; c < 24 && first < 0; ++c)
-    if (input.at<cv::Vec2f>(16, c) == nothing) first = c;
-  ASSERT_GE(first, 17);
-  ASSERT_LE(first, 19);
-  for (int c = 8; c < first; ++c) EXPECT_EQ(input.at<cv::Vec2f>(16, c), floor) << c;
-  for (int c = first; c < 22; ++c) EXPECT_EQ(input.at<cv::Vec2f>(16, c), nothing) << c;
-  // Beside the tower only the tower is seen within the radius: the lowest seen pixel is its top.
-  for (int c = 22; c < 24; ++c) EXPECT_EQ(input.at<cv::Vec2f>(16, c), tower) << c;
-  // The plate's and the tower's tops are seen.
+  // Row 16: the tower's shadow covers the pocket's floor from the tower to about 64 mm away
+  // (column 16), longer than the fill's radius (3 heightmap cells, 2 pixels). Every pixel of it
+  // reads the floor where the shadow ends, the pixels beside the tower included (the window
+  // there sees only the tower's top).
+  const cv::Vec2f floor(0.30f, 0.010f), tower(0.90f, 0.120f);
+  int dark = 0;
+  for (int c = 8; c < 24; ++c) {
+    dark += shadow.at<uint8_t>(16, c) != 0;
+    EXPECT_EQ(input.at<cv::Vec2f>(16, c), floor) << c;
+  }
+  ASSERT_GE(dark, 5);
+  // Row 27: the wall's shadow runs off the half's edge, so there is no far end, and the window
+  // sees only the wall's top: its lowest seen pixel.
+  for (int c = 0; c < 2; ++c) {
+    ASSERT_TRUE(shadow.at<uint8_t>(27, c)) << c;
+    EXPECT_EQ(input.at<cv::Vec2f>(27, c), tower) << c;
+  }
+  // The plate's, the tower's and the wall's tops are seen; unshadowed pixels keep their values.
   for (int c = 0; c < 32; ++c) EXPECT_EQ(input.at<cv::Vec2f>(2, c), before.at<cv::Vec2f>(2, c)) << c;
   EXPECT_EQ(input.at<cv::Vec2f>(16, 24), tower);
+  EXPECT_EQ(input.at<cv::Vec2f>(27, 2), tower);
+  for (int r = 0; r < 32; ++r)
+    for (int c = 0; c < 32; ++c)
+      if (!shadow.at<uint8_t>(r, c)) {
+        ASSERT_EQ(input.at<cv::Vec2f>(r, c), before.at<cv::Vec2f>(r, c)) << r << "," << c;
+      }
   cv::Mat one_channel = input.reshape(1);
   EXPECT_THROW(RecastShadows(one_channel, ws, 2, viewpoint), InputError);
 }
@@ -176,8 +195,10 @@ TEST(RecastShadows, TheTrainersTurnedKitsGetTheirDatasetSensorsShadows) {
     const MatchSample recast = RandomAugment(m, ws, 2, o, b);
     EXPECT_EQ(plain.theta, recast.theta);  // the same draw
     const int changed = cv::countNonZero(cv::Mat(cv::abs(plain.kit - recast.kit)).reshape(1) > 1e-6);
-    if (m.source == 0) differ += changed > 0;
-    else EXPECT_EQ(changed, 0) << m.source;
+    if (m.source == 0)
+      differ += changed > 0;
+    else
+      EXPECT_EQ(changed, 0) << m.source;
   }
   EXPECT_GT(differ, 0);  // the kit's walls cast shadows on its turned image
 }

@@ -76,6 +76,52 @@ TEST(HeightmapShadows, TheSecondViewpointIsTheBaselineAlongTheCamerasX) {
   EXPECT_TRUE(SecondViewpoint(X_WC, 0.3).isApprox(Eigen::Vector3d(0.1, -0.1, 1.0)));
 }
 
+TEST(ShadowEnd, AWallsShadowEndsWhereTheFloorItHidesComesBackIntoTheLight) {
+  const cv::Mat h = Pocket();
+  const Eigen::Vector3d right(0.05 + 0.30, 0.05, 1.0);
+  const cv::Mat shadow = HeightmapShadows(h, kFirstCell, kCell, right);
+  cv::Mat lit;
+  cv::bitwise_not(shadow, lit);
+  const double edge = ShadowEdge(0.070, right.x(), right.z());
+  int checked = 0;
+  for (int c = 30; c < 70; ++c) {
+    if (!shadow.at<uint8_t>(50, c)) continue;
+    const auto end = ShadowEnd(h, lit, 50, c, kFirstCell, kCell, right, 0.08);
+    ASSERT_TRUE(end) << "col " << c;
+    // The floor just beyond the shadow's edge, on the cell's row (the viewpoint is level with it).
+    EXPECT_EQ(end->y, 50);
+    EXPECT_EQ(h.at<float>(*end), 0.0f) << "col " << c;
+    EXPECT_TRUE(lit.at<uint8_t>(*end));
+    EXPECT_NEAR(kFirstCell.x() + end->x * kCell, edge, 1.5 * kCell) << "col " << c;
+    ++checked;
+  }
+  EXPECT_GT(checked, 15);
+  // Not beyond the reach: the floor's lit edge is 18 mm from the wall.
+  EXPECT_FALSE(ShadowEnd(h, lit, 50, 69, kFirstCell, kCell, right, 0.010));
+}
+
+TEST(ShadowEnd, AnOccludersUnreadEdgeIsNotPartOfItsShadow) {
+  // A plate 60 mm tall over x >= 40 mm, the table below it; the viewpoint on the plate's side.
+  cv::Mat h(100, 100, CV_32FC1, cv::Scalar(0));
+  h(cv::Rect(40, 0, 60, 100)).setTo(kPlate);
+  const Eigen::Vector3d right(0.05 + 0.30, 0.05, 1.0);
+  cv::Mat lit;
+  cv::bitwise_not(HeightmapShadows(h, kFirstCell, kCell, right), lit);
+  const double edge = ShadowEdge(0.040, right.x(), right.z());
+  ASSERT_LT(edge, 0.040 - 0.015);
+  // The plate's first three columns unread, as a sensor drops readings at a step.
+  lit(cv::Rect(40, 0, 3, 100)).setTo(0);
+  for (int c = 41; c <= 42; ++c) EXPECT_FALSE(ShadowEnd(h, lit, 50, c, kFirstCell, kCell, right, 0.08)) << "col " << c;
+  // The table in the shadow still finds the table.
+  for (int c = static_cast<int>(std::ceil(edge / kCell)) + 1; c < 40; ++c) {
+    const auto end = ShadowEnd(h, lit, 50, c, kFirstCell, kCell, right, 0.08);
+    ASSERT_TRUE(end) << "col " << c;
+    EXPECT_EQ(h.at<float>(*end), 0.0f);
+  }
+  // Straight under the viewpoint there is no away.
+  EXPECT_FALSE(ShadowEnd(h, lit, 50, 50, kFirstCell, kCell, Eigen::Vector3d(kFirstCell.x() + 50 * kCell, 0.05, 1.0), 0.08));
+}
+
 TEST(HeightmapShadows, OtherImageTypesAndCellsAreErrors) {
   EXPECT_THROW(HeightmapShadows(cv::Mat(4, 4, CV_8UC1), kFirstCell, kCell, Eigen::Vector3d(1, 0, 1)), InputError);
   EXPECT_THROW(HeightmapShadows(Pocket(), kFirstCell, 0, Eigen::Vector3d(1, 0, 1)), InputError);

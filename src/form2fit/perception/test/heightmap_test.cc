@@ -1,5 +1,6 @@
 #include "form2fit/perception/heightmap.h"
 
+#include <unistd.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,27 +11,27 @@
 #include <random>
 #include <string>
 #include <vector>
-#include <unistd.h>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "form2fit/perception/test/test_util.h"
 #include <opencv2/imgcodecs.hpp>
+#include "form2fit/perception/test/test_util.h"
 
 #include "form2fit/common/error.h"
 #include "form2fit/perception/image_io.h"
+#include "form2fit/perception/sensor_profile.h"
 
 namespace form2fit::perception {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::Contains;
-using testing::MessageOf;
-using testing::TempDir;
 using geometry::Point2;
 using geometry::RigidTransform;
 using geometry::Workspace;
+using testing::Contains;
+using testing::MessageOf;
+using testing::TempDir;
 
 // Depth and heights are float32: about 1e-7 m of rounding at 1 m range.
 constexpr double kHeightTol = 1e-6;
@@ -76,8 +77,7 @@ Eigen::Vector3d AtCellCentre(const Workspace& ws, int row, int col, double heigh
 
 // Depth of a straight-down frame seeing an axis-aligned box [lo, hi] (W) on the table: each
 // pixel's ray is cast against the box (slab method); rays that miss it hit the table (z = 0).
-void RenderBox(RgbdFrame& frame, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, uint8_t box_gray,
-               uint8_t table_gray) {
+void RenderBox(RgbdFrame& frame, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, uint8_t box_gray, uint8_t table_gray) {
   const Eigen::Vector3d o_W = frame.X_WC.translation();
   for (int v = 0; v < frame.camera.height; ++v)
     for (int u = 0; u < frame.camera.width; ++u) {
@@ -199,8 +199,7 @@ TEST(Heightmap, TablePlaneGivesZeroHeightInEveryCell) {
   const Heightmap hm = ComputeHeightmap(DownLookingFrame(1.0f, 200), ws, Fill(0));
   double max_abs_height = 0;
   for (int r = 0; r < hm.rows(); ++r)
-    for (int c = 0; c < hm.cols(); ++c)
-      max_abs_height = std::max(max_abs_height, std::abs(double(hm.height.at<float>(r, c))));
+    for (int c = 0; c < hm.cols(); ++c) max_abs_height = std::max(max_abs_height, std::abs(double(hm.height.at<float>(r, c))));
   EXPECT_LT(max_abs_height, kHeightTol);
   EXPECT_EQ(cv::countNonZero(hm.gray != 200), 0) << "some cells were not seen";
 }
@@ -256,8 +255,7 @@ TEST(Heightmap, OcclusionShadowIsFilledWithNeighbourMaxUpToFillRadius) {
 
   const Heightmap unfilled = ComputeHeightmap(frame, ws, Fill(0));
   EXPECT_NEAR(unfilled.height.at<float>(kRow, kLastBoxCol), 0.1, kHeightTol);
-  for (int c = kLastBoxCol + 1; c <= 368; ++c)
-    EXPECT_EQ(unfilled.gray.at<uint8_t>(kRow, c), 0) << "col " << c;
+  for (int c = kLastBoxCol + 1; c <= 368; ++c) EXPECT_EQ(unfilled.gray.at<uint8_t>(kRow, c), 0) << "col " << c;
   EXPECT_EQ(unfilled.gray.at<uint8_t>(kRow, 372), 100);
 
   const Heightmap filled = ComputeHeightmap(frame, ws, Fill(3));
@@ -290,8 +288,7 @@ TEST(Heightmap, DropoutInsideAFlatRegionIsFilled) {
   EXPECT_EQ(cv::countNonZero(filled.gray != 150), 0);
   double max_error = 0;
   for (int r = 0; r < filled.rows(); ++r)
-    for (int c = 0; c < filled.cols(); ++c)
-      max_error = std::max(max_error, std::abs(filled.height.at<float>(r, c) - kPlaneHeight));
+    for (int c = 0; c < filled.cols(); ++c) max_error = std::max(max_error, std::abs(filled.height.at<float>(r, c) - kPlaneHeight));
   EXPECT_LT(max_error, kHeightTol);
 }
 
@@ -366,8 +363,7 @@ TEST(Heightmap, FollowsTheCameraPose) {
   constexpr double kPointHeight = 0.07;
   RgbdFrame frame = DownLookingFrame();
   frame.X_WC.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()).toRotationMatrix() *
-                        Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()).toRotationMatrix() *
-                        frame.X_WC.linear();
+                        Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()).toRotationMatrix() * frame.X_WC.linear();
   frame.X_WC.translation() = Eigen::Vector3d(-0.1, 0.0, 0.9);
   constexpr int kU = 250, kV = 400;
   const Eigen::Vector3d ray_W = frame.X_WC.linear() * frame.camera.Unproject(kU, kV, 1.0);
@@ -392,8 +388,88 @@ TEST(Heightmap, RejectsNaNDepthNamingTheField) {
   RgbdFrame frame = DownLookingFrame(1.0f);
   frame.depth.at<float>(10, 20) = std::numeric_limits<float>::quiet_NaN();
   const std::string message = MessageOf([&] { ComputeHeightmap(frame, Workspace()); });
-  EXPECT_TRUE(
-      Contains(message, "depth: 1 pixel(s) are NaN, infinite or negative (first at u=20, v=10: nan)"));
+  EXPECT_TRUE(Contains(message, "depth: 1 pixel(s) are NaN, infinite or negative (first at u=20, v=10: nan)"));
+}
+
+// Depth of a straight-down frame seeing a plate [lo, hi] (W) on the table with a pocket
+// [pocket_lo, pocket_hi] (x, y) cut from its top down to `floor`: each pixel's ray is cast against
+// the plate's box and, where it enters the pocket's opening, followed inside the pocket to its
+// floor or the wall it meets. Gray: 200 on the plate, 150 on the pocket's floor and walls, 100
+// on the table.
+void RenderPocket(RgbdFrame& frame, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen::Vector2d& pocket_lo,
+                  const Eigen::Vector2d& pocket_hi, double floor) {
+  const Eigen::Vector3d o_W = frame.X_WC.translation();
+  // The ray's entry and exit parameters through the box [a, b].
+  const auto slabs = [&](const Eigen::Vector3d& d_W, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    double t_near = 0, t_far = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 3; ++i) {
+      double t0 = (a[i] - o_W[i]) / d_W[i], t1 = (b[i] - o_W[i]) / d_W[i];
+      if (t0 > t1) std::swap(t0, t1);
+      t_near = std::max(t_near, t0);
+      t_far = std::min(t_far, t1);
+    }
+    return std::pair{t_near, t_far};
+  };
+  const Eigen::Vector3d pocket_a(pocket_lo.x(), pocket_lo.y(), floor), pocket_b(pocket_hi.x(), pocket_hi.y(), hi.z());
+  for (int v = 0; v < frame.camera.height; ++v)
+    for (int u = 0; u < frame.camera.width; ++u) {
+      const Eigen::Vector3d d_W = frame.X_WC.linear() * frame.camera.Unproject(u, v, 1.0);
+      double t = -o_W.z() / d_W.z();  // the table
+      uint8_t gray = 100;
+      const auto [p_near, p_far] = slabs(d_W, lo, hi);
+      if (p_near <= p_far) {
+        t = p_near, gray = 200;
+        const Eigen::Vector3d at = o_W + t * d_W;
+        const bool opening =
+            at.z() > hi.z() - 1e-9 && at.x() > pocket_lo.x() && at.x() < pocket_hi.x() && at.y() > pocket_lo.y() && at.y() < pocket_hi.y();
+        if (opening) t = slabs(d_W, pocket_a, pocket_b).second, gray = 150;  // the pocket's floor or a wall
+      }
+      frame.depth.at<float>(v, u) = static_cast<float>(t);
+      frame.intensity.at<uint8_t>(v, u) = gray;
+    }
+}
+
+TEST(Heightmap, AProjectorsShadowInADeepPocketTakesTheFloorItHides) {
+  const Workspace ws;
+  // A plate 65 mm tall on the kit half with a pocket 60 mm deep, x in [-0.29, -0.21]: a
+  // projector 0.3 m along the camera's +x (the structured-light profile, its other errors off)
+  // cannot see the floor for about 33 mm beside the pocket's +x wall (depth x (0.3 + 0.21) / 1 m).
+  RgbdFrame frame = DownLookingFrame();
+  constexpr double kTop = 0.065, kFloor = 0.005;
+  RenderPocket(frame, Eigen::Vector3d(-0.35, -0.08, 0), Eigen::Vector3d(-0.15, 0.08, kTop), Eigen::Vector2d(-0.29, -0.03),
+               Eigen::Vector2d(-0.21, 0.03), kFloor);
+  SensorProfile projector;
+  projector.name = "projector";
+  projector.baseline = 0.3;
+  Rng rng(1);
+  ApplySensorErrors(projector, frame, rng);
+  frame.sensor = projector;
+  constexpr int kRow = 180;
+  const int wall = static_cast<int>(std::floor(ws.CellOf(Point2(-0.21, 0.0)).y()));  // the first plate column past the pocket
+
+  const Heightmap unfilled = ComputeHeightmap(frame, ws, Fill(0));
+  int dark = 0;
+  while (dark < 40 && unfilled.gray.at<uint8_t>(kRow, wall - 1 - dark) == 0) ++dark;
+  ASSERT_GT(dark, 12) << "the projector must hide more of the floor than the fill window reaches";
+  ASSERT_LT(dark, 20);
+
+  // Without the shadow's far end: the wall's top fills the cells beside it, nothing the middle.
+  HeightmapOptions window_only;
+  window_only.shadow_reach = 0;
+  const Heightmap window = ComputeHeightmap(frame, ws, window_only);
+  EXPECT_NEAR(window.height.at<float>(kRow, wall - 1), kTop, 1e-3);
+  EXPECT_EQ(window.height.at<float>(kRow, wall - dark / 2 - 1), 0.0f);
+
+  // The default: every hidden floor cell has the floor's height and gray.
+  const Heightmap filled = ComputeHeightmap(frame, ws);
+  for (int c = wall - dark; c < wall; ++c) {
+    EXPECT_NEAR(filled.height.at<float>(kRow, c), kFloor, 1e-3) << "col " << c;
+    EXPECT_EQ(filled.gray.at<uint8_t>(kRow, c), 150) << "col " << c;
+  }
+  // A frame of a sensor without a second viewpoint fills as before.
+  frame.sensor.reset();
+  const Heightmap undeclared = ComputeHeightmap(frame, ws);
+  EXPECT_EQ(cv::countNonZero(undeclared.height != window.height), 0);
 }
 
 TEST(Heightmap, RejectsAFillRadiusOrFlyingPixelStepOutOfRange) {
@@ -405,6 +481,8 @@ TEST(Heightmap, RejectsAFillRadiusOrFlyingPixelStepOutOfRange) {
   EXPECT_TRUE(Contains(MessageOf([&] { o.Validate(); }), "--flying-pixel-step-mm: must be 0 (off) or in (8, 1000], got 5"));
   o.flying_pixel_step = 0;
   EXPECT_NO_THROW(o.Validate());
+  o.shadow_reach = -0.001;
+  EXPECT_TRUE(Contains(MessageOf([&] { o.Validate(); }), "--shadow-reach-mm: must be in [0, 500], got -1"));
 }
 
 // Flying pixels on one image row of a 9 x 40 depth image (metres), every row alike, so that the
@@ -475,7 +553,8 @@ TEST(FlyingPixels, KeepsRampsRidgesAndNoise) {
 }
 
 TEST(FlyingPixels, RejectsAStepThatDoesNotExceedFourTolerancesNamingBoth) {
-  EXPECT_TRUE(Contains(MessageOf([&] { FlyingPixels(cv::Mat::zeros(9, 9, CV_32FC1), 0.008, 0.002); }), "step 0.008 m must exceed 4 x tolerance 0.002 m"));
+  EXPECT_TRUE(Contains(MessageOf([&] { FlyingPixels(cv::Mat::zeros(9, 9, CV_32FC1), 0.008, 0.002); }),
+                       "step 0.008 m must exceed 4 x tolerance 0.002 m"));
 }
 
 TEST(Heightmap, AFlyingPixelAtAStepDoesNotRaiseTheTableBeyondIt) {
@@ -570,8 +649,7 @@ TEST(Heightmap, WriteReadRoundTripWithinHalfATenthOfAMillimetre) {
   double max_error = 0;
   for (int r = 0; r < ws.rows(); ++r)
     for (int c = 0; c < ws.cols(); ++c)
-      max_error =
-          std::max(max_error, std::abs(double(back.height.at<float>(r, c)) - hm.height.at<float>(r, c)));
+      max_error = std::max(max_error, std::abs(double(back.height.at<float>(r, c)) - hm.height.at<float>(r, c)));
   EXPECT_LE(max_error, kHeightFileTol);
 }
 
@@ -604,8 +682,8 @@ TEST(Heightmap, WriteRejectsHeightsBeyondTheUint16Range) {
   const Workspace ws;
   Heightmap hm = PatternHeightmap(ws, 2);
   hm.height.at<float>(4, 9) = 7.0f;
-  const std::string expected = (tmp.path() / "kit_depth.png").string() +
-                               ": height at row 4, col 9 is 7 m; a uint16 PNG in 0.1 mm units holds 0 to 6.5535 m";
+  const std::string expected =
+      (tmp.path() / "kit_depth.png").string() + ": height at row 4, col 9 is 7 m; a uint16 PNG in 0.1 mm units holds 0 to 6.5535 m";
   EXPECT_EQ(MessageOf([&] { WriteHeightmap(tmp.path(), "kit", hm); }), expected);
   EXPECT_EQ(MessageOf([&] { QuantiseHeightmap(hm, tmp.path() / "kit_depth.png"); }), expected);
 }
@@ -641,9 +719,9 @@ TEST(Heightmap, ReadRejectsABadDepthUnitNamingFileAndField) {
   const fs::path unit_path = tmp.path() / "obj_depth.json";
   for (const Json& bad : {Json(-0.001), Json(0), Json("0.001"), Json(nullptr)}) {
     WriteMillimetreHeightmap(tmp.path(), {{"depth_unit_m", bad}});
-    EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
-              unit_path.string() + ": depth_unit_m: must be a finite number of metres per count > 0 (0.001 for millimetres), got " +
-                  bad.dump());
+    EXPECT_EQ(
+        MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
+        unit_path.string() + ": depth_unit_m: must be a finite number of metres per count > 0 (0.001 for millimetres), got " + bad.dump());
   }
   // JSON has no infinity; a literal too large for a double is a parse error that names the file.
   WriteFileAtomic(unit_path, "{\"depth_unit_m\": 1e999}");
@@ -653,14 +731,12 @@ TEST(Heightmap, ReadRejectsABadDepthUnitNamingFileAndField) {
 TEST(Heightmap, ReadErrorsNameTheFile) {
   TempDir tmp("heightmap_test");
   const Workspace ws;
-  EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
-            (tmp.path() / "obj_gray.png").string() + ": cannot open file");
+  EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }), (tmp.path() / "obj_gray.png").string() + ": cannot open file");
   WriteHeightmap(tmp.path(), "obj", PatternHeightmap(ws, 3));
   ASSERT_TRUE(cv::imwrite((tmp.path() / "obj_depth.png").string(), cv::Mat(10, 10, CV_16UC1, cv::Scalar(5))));
   EXPECT_TRUE(Contains(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
                        (tmp.path() / "obj_depth.png").string() + ": size 10x10 does not match"));
-  ASSERT_TRUE(
-      cv::imwrite((tmp.path() / "obj_depth.png").string(), cv::Mat(360, 464, CV_8UC1, cv::Scalar(5))));
+  ASSERT_TRUE(cv::imwrite((tmp.path() / "obj_depth.png").string(), cv::Mat(360, 464, CV_8UC1, cv::Scalar(5))));
   EXPECT_EQ(MessageOf([&] { ReadHeightmap(tmp.path(), "obj"); }),
             (tmp.path() / "obj_depth.png").string() + ": expected 16-bit single channel PNG");
   // Only PNG: other signatures (here GDAL's NITF, which OpenCV would hand to GDAL) are refused
