@@ -11,6 +11,11 @@ tmp=$(mktemp -d)
 trap '[ -n "${KEEP_TMP:-}" ] || rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 unset FORM2FIT_DATA FORM2FIT_KITS
+# One thread for the tool, the example and the package alike: libtorch's sums depend on the
+# thread count, and the tape's pairs along its length tie to 2e-5 in descriptor distance (the same
+# action, picked and placed a few millimetres further along), so each program's own default
+# (every core, or libtorch's choice) can flip which one wins.
+export OMP_NUM_THREADS=1
 
 cmake --install "$build" --prefix "$tmp/prefix" > "$tmp/install.log" || { tail -5 "$tmp/install.log"; fail "cmake --install"; }
 mv "$tmp/prefix" "$tmp/moved"
