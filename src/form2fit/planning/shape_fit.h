@@ -53,11 +53,12 @@ struct ShapeFitOptions {
   /// best of them when its score beats the planned one's by turn_margin metres; the half turn
   /// (turns even) is refined on its own and needs half_turn_margin. Both margins lie above what
   /// the structured-light sensor's noise makes of a fit; they were chosen on tuning seeds
-  /// (docs/RESULTS.md, issue 13, second step). An outline that fits both ways ties and keeps the
-  /// plan's turn.
+  /// (docs/RESULTS.md, issue 13, second step; the half turn's 0.1 -> 0.5 mm at the
+  /// twenty-fifth, where every half turn the deodorants' fit took at 0.1 mm was wrong). An
+  /// outline that fits both ways ties and keeps the plan's turn.
   int turns = 20;
   double turn_margin = 0.0005;
-  double half_turn_margin = 0.0001;
+  double half_turn_margin = 0.0005;
   /// Other turns are tried only when the plan's fit scores below this fraction of `saturation`:
   /// a hole that does not hold the footprint tightly does not tell turns apart.
   double informative = 0.95;
