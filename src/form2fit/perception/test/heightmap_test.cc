@@ -10,6 +10,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -77,19 +78,27 @@ Eigen::Vector3d AtCellCentre(const Workspace& ws, int row, int col, double heigh
 
 // Depth of a straight-down frame seeing an axis-aligned box [lo, hi] (W) on the table: each
 // pixel's ray is cast against the box (slab method); rays that miss it hit the table (z = 0).
+// The entry and exit parameters of the ray o_W + t d_W (t >= 0) through the box [lo, hi] (slab
+// method); entry > exit when it misses.
+std::pair<double, double> Slabs(const Eigen::Vector3d& o_W, const Eigen::Vector3d& d_W, const Eigen::Vector3d& lo,
+                                const Eigen::Vector3d& hi) {
+  double t_near = 0, t_far = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) {
+    double t0 = (lo[i] - o_W[i]) / d_W[i], t1 = (hi[i] - o_W[i]) / d_W[i];
+    if (t0 > t1) std::swap(t0, t1);
+    t_near = std::max(t_near, t0);
+    t_far = std::min(t_far, t1);
+  }
+  return {t_near, t_far};
+}
+
 void RenderBox(RgbdFrame& frame, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, uint8_t box_gray, uint8_t table_gray) {
   const Eigen::Vector3d o_W = frame.X_WC.translation();
   for (int v = 0; v < frame.camera.height; ++v)
     for (int u = 0; u < frame.camera.width; ++u) {
       // Direction with unit depth: the ray parameter is the depth along the optical axis.
       const Eigen::Vector3d d_W = frame.X_WC.linear() * frame.camera.Unproject(u, v, 1.0);
-      double t_near = 0, t_far = std::numeric_limits<double>::infinity();
-      for (int i = 0; i < 3; ++i) {
-        double t0 = (lo[i] - o_W[i]) / d_W[i], t1 = (hi[i] - o_W[i]) / d_W[i];
-        if (t0 > t1) std::swap(t0, t1);
-        t_near = std::max(t_near, t0);
-        t_far = std::min(t_far, t1);
-      }
+      const auto [t_near, t_far] = Slabs(o_W, d_W, lo, hi);
       const bool hits_box = t_near <= t_far;
       const double table_t = -o_W.z() / d_W.z();
       frame.depth.at<float>(v, u) = static_cast<float>(hits_box ? t_near : table_t);
@@ -399,30 +408,19 @@ TEST(Heightmap, RejectsNaNDepthNamingTheField) {
 void RenderPocket(RgbdFrame& frame, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen::Vector2d& pocket_lo,
                   const Eigen::Vector2d& pocket_hi, double floor) {
   const Eigen::Vector3d o_W = frame.X_WC.translation();
-  // The ray's entry and exit parameters through the box [a, b].
-  const auto slabs = [&](const Eigen::Vector3d& d_W, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    double t_near = 0, t_far = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 3; ++i) {
-      double t0 = (a[i] - o_W[i]) / d_W[i], t1 = (b[i] - o_W[i]) / d_W[i];
-      if (t0 > t1) std::swap(t0, t1);
-      t_near = std::max(t_near, t0);
-      t_far = std::min(t_far, t1);
-    }
-    return std::pair{t_near, t_far};
-  };
   const Eigen::Vector3d pocket_a(pocket_lo.x(), pocket_lo.y(), floor), pocket_b(pocket_hi.x(), pocket_hi.y(), hi.z());
   for (int v = 0; v < frame.camera.height; ++v)
     for (int u = 0; u < frame.camera.width; ++u) {
       const Eigen::Vector3d d_W = frame.X_WC.linear() * frame.camera.Unproject(u, v, 1.0);
       double t = -o_W.z() / d_W.z();  // the table
       uint8_t gray = 100;
-      const auto [p_near, p_far] = slabs(d_W, lo, hi);
+      const auto [p_near, p_far] = Slabs(o_W, d_W, lo, hi);
       if (p_near <= p_far) {
         t = p_near, gray = 200;
         const Eigen::Vector3d at = o_W + t * d_W;
         const bool opening =
             at.z() > hi.z() - 1e-9 && at.x() > pocket_lo.x() && at.x() < pocket_hi.x() && at.y() > pocket_lo.y() && at.y() < pocket_hi.y();
-        if (opening) t = slabs(d_W, pocket_a, pocket_b).second, gray = 150;  // the pocket's floor or a wall
+        if (opening) t = Slabs(o_W, d_W, pocket_a, pocket_b).second, gray = 150;  // the pocket's floor or a wall
       }
       frame.depth.at<float>(v, u) = static_cast<float>(t);
       frame.intensity.at<uint8_t>(v, u) = gray;
