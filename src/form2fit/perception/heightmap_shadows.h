@@ -40,8 +40,8 @@ cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cel
 /// from the viewpoint, so that cell is where the hidden surface comes back into the light: on a
 /// cavity's floor, the floor. Only where (r, c) lies in the shadow that the first lit cell
 /// towards the viewpoint (the occluder, higher than the far cell) casts on the far cell's level:
-/// unseen cells nearer the occluder than that shadow reaches are the occluder's own edge with
-/// its reading dropped (sensors drop readings at steps). nullopt otherwise, or if (r, c) is
+/// unseen cells between the occluder and where that shadow begins are the occluder's own edge
+/// with its reading dropped (sensors drop readings at steps). nullopt otherwise, or if (r, c) is
 /// under the viewpoint. `height` (CV_32FC1, metres) holds the lit cells' heights; the grid is
 /// HeightmapShadows's.
 std::optional<cv::Point> ShadowEnd(const cv::Mat& height, const cv::Mat& lit, int r, int c, const Eigen::Vector2d& first_cell_W,
