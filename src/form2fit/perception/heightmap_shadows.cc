@@ -64,8 +64,10 @@ std::optional<cv::Point> ShadowEnd(const cv::Mat& height, const cv::Mat& lit, in
     }
     return std::nullopt;
   };
-  const auto far = first_lit(1), near = first_lit(-1);
-  if (!far || !near) return std::nullopt;
+  const auto far = first_lit(1);
+  if (!far) return std::nullopt;
+  const auto near = first_lit(-1);
+  if (!near) return std::nullopt;
   const double h_far = height.at<float>(far->first), h_near = height.at<float>(near->first);
   const double rise = viewpoint_W.z() - h_far;
   if (!(h_near > h_far) || !(rise > 0)) return std::nullopt;
