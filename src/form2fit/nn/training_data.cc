@@ -219,6 +219,7 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
   // The heightmap's lowest fill (ComputeHeightmap): the lowest unshadowed pixel within the
   // window, or the shadow's far end when that is lower. Fills are read from unshadowed pixels
   // only and written to shadowed ones, so no fill feeds another.
+  const perception::ShadowEnds ends(height, lit, first_cell_W, pixel, viewpoint_W, heightmap.shadow_reach);
   for (int r = 0; r < input.rows; ++r) {
     const uchar* dark = shadow.ptr<uchar>(r);
     cv::Vec2f* out = input.ptr<cv::Vec2f>(r);
@@ -233,7 +234,7 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
           if (!found || v[1] < fill[1]) fill = v, found = true;
         }
       if (heightmap.shadow_reach > 0)
-        if (const auto end = perception::ShadowEnd(height, lit, r, c, first_cell_W, pixel, viewpoint_W, heightmap.shadow_reach)) {
+        if (const auto end = ends.At(r, c)) {
           const cv::Vec2f v = input.at<cv::Vec2f>(end->y, end->x);
           if (!found || v[1] < fill[1]) fill = v, found = true;
         }

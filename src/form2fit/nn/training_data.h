@@ -87,7 +87,7 @@ Normalisation ComputeNormalisation(const TrainingSet& set);
 /// height, `downsample` heightmap cells per pixel) now lies (TrainOptions::recast_shadows): the
 /// pixels HeightmapShadows finds are read as ComputeHeightmap reads cells no point reached, the
 /// lowest unshadowed pixel within the heightmap's fill radius (HeightmapOptions, in heightmap
-/// cells) or, when lower, the unshadowed pixel at the shadow's far end (ShadowEnd, within the
+/// cells) or, when lower, the unshadowed pixel at the shadow's far end (ShadowEnds, within the
 /// heightmap's shadow_reach) giving its gray and height, else gray 0 and height 0. Other pixels
 /// are unchanged.
 void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample, const Eigen::Vector3d& viewpoint_W);

@@ -243,21 +243,21 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
   // cells into their shadow, cavities look narrower on their hidden side). The machinery below
   // takes maxima; the lowest fill runs it on negated heights. A triangulating sensor's shadow in
   // a deep cavity is longer than the window: the lowest fill then also considers the seen cell
-  // at the shadow's far end (ShadowEnd), which is the floor it hides.
+  // at the shadow's far end (ShadowEnds), which is the floor it hides.
   const bool lowest = options.fill == HeightmapFill::kLowest;
   // The sensor's second viewpoint, whose shadows the lowest fill may follow to their far end
   // (HeightmapOptions::shadow_reach); `lit` marks the seen cells before any fill, `seen` their
   // heights (not negated).
-  std::optional<Eigen::Vector3d> viewpoint;
   cv::Mat lit, seen;
+  std::optional<ShadowEnds> shadow_ends;
   if (lowest && options.fill_radius > 0 && options.shadow_reach > 0 && any_empty && frame.sensor && frame.sensor->baseline > 0) {
-    viewpoint = SecondViewpoint(frame.X_WC, frame.sensor->baseline);
     seen = hm.height.clone();
     lit.create(rows, cols, CV_8UC1);
     uint8_t* l = lit.ptr<uint8_t>();
     for (size_t cell = 0; cell < num_cells; ++cell) l[cell] = best[cell] != kEmpty;
+    shadow_ends.emplace(seen, lit, workspace.CellCenter(0, 0), s, SecondViewpoint(frame.X_WC, frame.sensor->baseline),
+                        options.shadow_reach);
   }
-  const Eigen::Vector2d first_cell_W = workspace.CellCenter(0, 0);
   if (lowest && options.fill_radius > 0 && any_empty)
     for (size_t cell = 0; cell < num_cells; ++cell)
       if (best[cell] != kEmpty) best[cell] = -best[cell];
@@ -291,8 +291,8 @@ Heightmap ComputeHeightmap(const RgbdFrame& frame, const geometry::Workspace& wo
         }
         if (row_max[at] > fill.height) fill.height = row_max[at], fill.gray = row_max_gray[at];
       }
-      if (viewpoint)
-        if (const auto end = ShadowEnd(seen, lit, r, c, first_cell_W, s, *viewpoint, options.shadow_reach)) {
+      if (shadow_ends)
+        if (const auto end = shadow_ends->At(r, c)) {
           const size_t at = static_cast<size_t>(end->y) * cols + end->x;
           if (best[at] > fill.height) fill.height = best[at], fill.gray = best_gray[at];  // negated: higher is lower
         }

@@ -28,7 +28,7 @@ struct HeightmapOptions {
   HeightmapFill fill = HeightmapFill::kLowest;
   /// With kLowest and a frame whose sensor has a second viewpoint (RgbdFrame::sensor's baseline:
   /// a projector or second camera, heightmap_shadows.h), an empty cell may also take the first
-  /// seen cell straight away from that viewpoint within this many metres (ShadowEnd), when it is
+  /// seen cell straight away from that viewpoint within this many metres (ShadowEnds), when it is
   /// lower than the window's: the far end of the viewpoint's shadow, the surface it hides. A
   /// deep cavity's shadowed floor is longer than the window, which gives its cells by the wall
   /// the rim's height and leaves the rest 0 (a 60 mm deep cavity 0.7 m off the projector's foot,

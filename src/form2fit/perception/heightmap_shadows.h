@@ -34,17 +34,44 @@ Eigen::Vector3d SecondViewpoint(const geometry::RigidTransform& X_WC, double bas
 cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cell_W, double cell, const Eigen::Vector3d& viewpoint_W,
                          double tolerance = kHeightmapShadowTolerance);
 
-/// Where the shadow a viewpoint casts over cell (r, c) ends: the first cell that `lit` marks
-/// (CV_8UC1, nonzero) going in half-cell steps from (r, c) straight away from the viewpoint's
-/// foot on the table, no further than `reach` metres. A shadow falls on its occluder's far side
-/// from the viewpoint, so that cell is where the hidden surface comes back into the light: on a
-/// cavity's floor, the floor. Only where (r, c) lies in the shadow that the first lit cell
-/// towards the viewpoint (the occluder, higher than the far cell) casts on the far cell's level:
-/// unseen cells between the occluder and where that shadow begins are the occluder's own edge
-/// with its reading dropped (sensors drop readings at steps). nullopt otherwise, or if (r, c) is
-/// under the viewpoint. `height` (CV_32FC1, metres) holds the lit cells' heights; the grid is
-/// HeightmapShadows's.
-std::optional<cv::Point> ShadowEnd(const cv::Mat& height, const cv::Mat& lit, int r, int c, const Eigen::Vector2d& first_cell_W,
-                                   double cell, const Eigen::Vector3d& viewpoint_W, double reach);
+/// Where the shadows a viewpoint casts on a grid end. For cell (r, c), At() gives the first cell
+/// that `lit` marks (CV_8UC1, nonzero) going in half-cell steps from (r, c) straight away from
+/// the viewpoint's foot on the table, no further than `reach` metres. A shadow falls on its
+/// occluder's far side from the viewpoint, so that cell is where the hidden surface comes back
+/// into the light: on a cavity's floor, the floor. Only where (r, c) lies in the shadow that the
+/// first lit cell towards the viewpoint (the occluder, higher than the far cell) casts on the far
+/// cell's level: unseen cells between the occluder and where that shadow begins are the
+/// occluder's own edge with its reading dropped (sensors drop readings at steps). nullopt
+/// otherwise, or if (r, c) is under the viewpoint. `height` (CV_32FC1, metres) holds the lit
+/// cells' heights; the grid is HeightmapShadows's. Both images are kept by reference and must
+/// outlive this.
+///
+/// The walk away from the viewpoint stops as soon as no lit cell further on could end a shadow
+/// over (r, c): from the occluder's height and the lowest lit cell, the longest shadow it can
+/// cast. On a flat stretch that is a step or two, so a sparse grid (a small camera image on a
+/// fine grid: most cells unseen) costs little more than a dense one. Both walks skip, in one
+/// step, the stretch that the distance to the nearest lit cell shows to be unlit, when most cells
+/// are unlit, so a grid that is mostly unseen costs a few steps a cell, not the reach.
+class ShadowEnds {
+ public:
+  /// @throws InputError unless height is CV_32FC1, lit CV_8UC1 of its size, cell > 0 and reach >= 0.
+  ShadowEnds(const cv::Mat& height, const cv::Mat& lit, const Eigen::Vector2d& first_cell_W, double cell,
+             const Eigen::Vector3d& viewpoint_W, double reach);
+  std::optional<cv::Point> At(int r, int c) const;
+
+ private:
+  /// The first lit cell other than (r, c) at (c, r) + k * step_cells for k = 1 .. max_steps, and
+  /// its k; nullopt if none, or the walk leaves the grid first.
+  std::optional<std::pair<cv::Point, int>> FirstLit(int r, int c, const Eigen::Vector2d& step_cells, int max_steps) const;
+
+  const cv::Mat& height_;
+  const cv::Mat& lit_;
+  Eigen::Vector2d foot_cells_;  ///< the viewpoint's foot on the table, in cells (x: columns, y: rows)
+  double cell_, viewpoint_z_;
+  int reach_steps_;  ///< half-cell steps within the reach
+  bool any_lit_ = false;
+  double lowest_ = 0;  ///< the lowest lit cell's height
+  cv::Mat to_lit_;     ///< CV_32FC1: each cell's chessboard distance (cells) to the nearest lit cell; empty if most are lit
+};
 
 }  // namespace form2fit::perception
