@@ -226,5 +226,13 @@ fails_with "tsne with a missing model" "$tmp/nomodel/model.json: no such file" $
 fails_with "tsne with no turns" "--turns: must be >= 1" $bin eval tsne --model "$tmp/demo/model" --kit tape-runner --turns 0 --out "$tmp/tsne3"
 for cmd in "eval add-auc" "eval tsne"; do check "--help of '$cmd'" $bin $cmd --help; done
 
+# paper_tables.sh refuses an output folder another run holds (it would write the same files).
+mkdir -p "$tmp/tables"
+flock "$tmp/tables/.lock" sleep 30 &
+holder=$!
+sleep 0.5
+fails_with "paper_tables.sh into a folder in use" "$tmp/tables is in use by another run" "$root/scripts/paper_tables.sh" --out "$tmp/tables"
+kill $holder 2>/dev/null; wait $holder 2>/dev/null
+
 if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi
 echo "cli_test: all checks passed"

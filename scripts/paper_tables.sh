@@ -9,7 +9,8 @@
 # Usage: scripts/paper_tables.sh [--out DIR] [--jobs N] [--trials N] [--seed S] [--sequences N]
 #                                [--sensors "ideal structured-light"] [--planners "paper full"]
 # Every run's JSON lands in DIR/json/ (written atomically); a rerun skips runs already done, so a
-# killed run resumes. The tables: DIR/paper_tables.md (also printed).
+# killed run resumes. The tables: DIR/paper_tables.md (also printed). One run at a time per DIR:
+# another is refused while the first (or any job it started) is alive.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -29,7 +30,7 @@ while [ $# -gt 0 ]; do
     --sequences) sequences="$2"; shift 2 ;;
     --sensors) sensors="$2"; shift 2 ;;
     --planners) planners="$2"; shift 2 ;;
-    -h|--help) sed -n 2,12p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,13p "$0"; exit 0 ;;
     *) echo "paper_tables.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -37,6 +38,11 @@ if [ "$seed" -lt 1000 ]; then
   echo "paper_tables.sh: --seed $seed: reported figures use held-out test seeds (>= 1000)" >&2
   exit 2
 fi
+# One run per output folder: a second one (or a killed run's leftover jobs, which keep the lock)
+# would write the same JSON files.
+mkdir -p "$out"
+exec 9> "$out/.lock"
+flock -n 9 || { echo "paper_tables.sh: $out is in use by another run (it holds $out/.lock)" >&2; exit 1; }
 bin=build/form2fit
 [ -x "$bin" ] || { echo "paper_tables.sh: $bin not found; run scripts/setup.sh first" >&2; exit 1; }
 python=/usr/bin/python3
