@@ -43,8 +43,8 @@ cv::Mat HeightmapShadows(const cv::Mat& height, const Eigen::Vector2d& first_cel
 /// cell's level: unseen cells between the occluder and where that shadow begins are the
 /// occluder's own edge with its reading dropped (sensors drop readings at steps). nullopt
 /// otherwise, or if (r, c) is under the viewpoint. `height` (CV_32FC1, metres) holds the lit
-/// cells' heights; the grid is HeightmapShadows's. Both images are kept by reference and must
-/// outlive this.
+/// cells' heights; the grid is HeightmapShadows's. Both images' data are shared, not copied
+/// (cv::Mat headers): they must not change while this is used.
 ///
 /// The walk away from the viewpoint stops as soon as no lit cell further on could end a shadow
 /// over (r, c): from the occluder's height and the lowest lit cell, the longest shadow it can
@@ -64,8 +64,7 @@ class ShadowEnds {
   /// its k; nullopt if none, or the walk leaves the grid first.
   std::optional<std::pair<cv::Point, int>> FirstLit(int r, int c, const Eigen::Vector2d& step_cells, int max_steps) const;
 
-  const cv::Mat& height_;
-  const cv::Mat& lit_;
+  cv::Mat height_, lit_;
   Eigen::Vector2d foot_cells_;  ///< the viewpoint's foot on the table, in cells (x: columns, y: rows)
   double cell_, viewpoint_z_;
   int reach_steps_;  ///< half-cell steps within the reach
