@@ -228,10 +228,12 @@ for cmd in "eval add-auc" "eval tsne"; do check "--help of '$cmd'" $bin $cmd --h
 
 # paper_tables.sh refuses an output folder another run holds (it would write the same files).
 mkdir -p "$tmp/tables"
-flock "$tmp/tables/.lock" sleep 30 &
+flock "$tmp/tables/.lock" sleep 60 &
 holder=$!
-sleep 0.5
-fails_with "paper_tables.sh into a folder in use" "$tmp/tables is in use by another run" "$root/scripts/paper_tables.sh" --out "$tmp/tables"
+for _ in $(seq 300); do flock -n "$tmp/tables/.lock" true || break; sleep 0.1; done  # until the holder has it
+# (an unknown sensor, so that a run let through by mistake fails in seconds instead of running the tables)
+fails_with "paper_tables.sh into a folder in use" "$tmp/tables is in use by another run" \
+  "$root/scripts/paper_tables.sh" --out "$tmp/tables" --sensors no-such-sensor --trials 1
 kill $holder 2>/dev/null; wait $holder 2>/dev/null
 
 if [ $failures -gt 0 ]; then echo "cli_test: $failures failure(s)"; exit 1; fi
