@@ -233,11 +233,10 @@ void RecastShadows(cv::Mat& input, const geometry::Workspace& ws, int downsample
           const cv::Vec2f v = input.at<cv::Vec2f>(rr, cc);
           if (!found || v[1] < fill[1]) fill = v, found = true;
         }
-      if (heightmap.shadow_reach > 0)
-        if (const auto end = ends.At(r, c)) {
-          const cv::Vec2f v = input.at<cv::Vec2f>(end->y, end->x);
-          if (!found || v[1] < fill[1]) fill = v, found = true;
-        }
+      if (const auto end = ends.At(r, c)) {  // none with a reach of 0
+        const cv::Vec2f v = input.at<cv::Vec2f>(end->y, end->x);
+        if (!found || v[1] < fill[1]) fill = v, found = true;
+      }
       out[c] = fill;
     }
   }

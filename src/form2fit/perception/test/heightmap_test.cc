@@ -76,8 +76,6 @@ Eigen::Vector3d AtCellCentre(const Workspace& ws, int row, int col, double heigh
   return Eigen::Vector3d(p.x(), p.y(), height);
 }
 
-// Depth of a straight-down frame seeing an axis-aligned box [lo, hi] (W) on the table: each
-// pixel's ray is cast against the box (slab method); rays that miss it hit the table (z = 0).
 // The entry and exit parameters of the ray o_W + t d_W (t >= 0) through the box [lo, hi] (slab
 // method); entry > exit when it misses.
 std::pair<double, double> Slabs(const Eigen::Vector3d& o_W, const Eigen::Vector3d& d_W, const Eigen::Vector3d& lo,
@@ -92,6 +90,8 @@ std::pair<double, double> Slabs(const Eigen::Vector3d& o_W, const Eigen::Vector3
   return {t_near, t_far};
 }
 
+// Depth of a straight-down frame seeing an axis-aligned box [lo, hi] (W) on the table: each
+// pixel's ray is cast against the box (slab method); rays that miss it hit the table (z = 0).
 void RenderBox(RgbdFrame& frame, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, uint8_t box_gray, uint8_t table_gray) {
   const Eigen::Vector3d o_W = frame.X_WC.translation();
   for (int v = 0; v < frame.camera.height; ++v)
